@@ -1,0 +1,303 @@
+//! Run configuration: one TOML format for every protocol. Unknown keys are rejected, every key
+//! has a documented default (README, "Config reference"), and `--set section.key=value`
+//! overrides are applied to the TOML tree before it is read, so scripts need no file edits.
+//!
+//! Validation happens here, before anything is written: each error is one line naming the
+//! field, its value and the allowed range.
+
+use crate::contact::{SpringDashpot, DEFAULT_MASS};
+use crate::error::Error;
+use crate::integrate::{Dynamics, DEFAULT_MAX_DT, DEFAULT_MAX_STRAIN_STEP};
+use crate::minimize::FireParams;
+use crate::neighbor::DEFAULT_SKIN;
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// Largest volume fraction accepted: below the FCC close packing 0.7405.
+pub const PHI_MAX: f64 = 0.74;
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    pub system: SystemConfig,
+    pub contact: SpringDashpot,
+    pub shear: ShearConfig,
+    pub neighbor: NeighborConfig,
+    pub fire: FireParams,
+    pub output: OutputConfig,
+    pub run: RunConfig,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SystemConfig {
+    /// Number of particles (even: N/2 of each species).
+    pub n: usize,
+    /// Volume fraction of the random start.
+    pub phi: f64,
+    /// Seed of the random initial positions.
+    pub seed: u64,
+    /// Particle mass; m = eta^2 / (2k) gives zero restitution (spec §1).
+    pub mass: f64,
+    /// Start from this extended-XYZ file instead of a random packing (n and phi then come
+    /// from the file).
+    pub init_file: Option<PathBuf>,
+    /// FIRE-relax the start before shearing (spec §4.1 step 2).
+    pub relax: bool,
+}
+
+impl Default for SystemConfig {
+    fn default() -> Self {
+        Self {
+            n: 1000,
+            phi: 0.64,
+            seed: 1,
+            mass: DEFAULT_MASS,
+            init_file: None,
+            relax: true,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ShearConfig {
+    /// Shear rate gammadot in 1/t0.
+    pub rate: f64,
+    /// Total strain of the run.
+    pub strain: f64,
+    /// Steady-state window (lo, hi]: statistics use lo < gamma <= hi (paper: 1 < gamma < 5).
+    pub window: [f64; 2],
+    /// Delta t = min(max_dt, max_strain_step / rate) (spec §3.6).
+    pub max_dt: f64,
+    pub max_strain_step: f64,
+    /// "paper" (m du/dt = F) or "sllod" (spec §3.2, A6).
+    pub dynamics: Dynamics,
+}
+
+impl Default for ShearConfig {
+    fn default() -> Self {
+        Self {
+            rate: 1e-4,
+            strain: 5.0,
+            window: [1.0, 5.0],
+            max_dt: DEFAULT_MAX_DT,
+            max_strain_step: DEFAULT_MAX_STRAIN_STEP,
+            dynamics: Dynamics::Paper,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NeighborConfig {
+    /// Verlet skin in d.
+    pub skin: f64,
+}
+
+impl Default for NeighborConfig {
+    fn default() -> Self {
+        Self { skin: DEFAULT_SKIN }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputConfig {
+    /// Observe (and accumulate window statistics) every this many steps (spec A11: 1–10).
+    pub sample_every: u64,
+    /// Strain between rows of timeseries.csv (spec §6.4: 1e-4).
+    pub series_every: f64,
+    /// Strain between trajectory frames (extended XYZ); 0 disables the trajectory.
+    pub trajectory_every: f64,
+    /// Wall-clock seconds between checkpoints.
+    pub checkpoint_interval: f64,
+}
+
+impl Default for OutputConfig {
+    fn default() -> Self {
+        Self {
+            sample_every: 5,
+            series_every: 1e-4,
+            trajectory_every: 0.0,
+            checkpoint_interval: 300.0,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunConfig {
+    /// Worker threads for the force loop; 0 = all cores. Results do not depend on it.
+    pub threads: usize,
+}
+
+impl Config {
+    /// Parse a TOML document, apply `key=value` overrides, and validate.
+    pub fn from_toml(text: &str, overrides: &[String]) -> Result<Self, Error> {
+        let mut table: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| Error::Config(one_line(&e.to_string())))?;
+        for o in overrides {
+            apply_override(&mut table, o)?;
+        }
+        let cfg: Config = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(
+            |e: serde_path_to_error::Error<toml::de::Error>| {
+                Error::Config(format!(
+                    "{}: {}",
+                    e.path(),
+                    one_line(&e.inner().to_string())
+                ))
+            },
+        )?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Read a config file (see [`Config::from_toml`]).
+    pub fn load(path: &std::path::Path, overrides: &[String]) -> Result<Self, Error> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        Self::from_toml(&text, overrides)
+    }
+
+    /// The resolved config as TOML (written beside every output).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("config serialises")
+    }
+
+    pub fn validate(&self) -> Result<(), Error> {
+        let s = &self.system;
+        let bad = |field: &str, value: String, allowed: &str| {
+            Err(Error::Config(format!(
+                "{field} = {value}: must be {allowed}"
+            )))
+        };
+        if s.init_file.is_none() {
+            if s.n < 2 || s.n % 2 != 0 {
+                return bad(
+                    "system.n",
+                    s.n.to_string(),
+                    "an even number >= 2 (N/2 per species)",
+                );
+            }
+            if !(s.phi > 0.0 && s.phi < PHI_MAX) {
+                return bad("system.phi", s.phi.to_string(), "in (0, 0.74)");
+            }
+        }
+        if !(s.mass > 0.0 && s.mass.is_finite()) {
+            return bad("system.mass", s.mass.to_string(), "> 0");
+        }
+        let c = &self.contact;
+        if !(c.stiffness > 0.0 && c.stiffness.is_finite()) {
+            return bad("contact.stiffness", c.stiffness.to_string(), "> 0");
+        }
+        if !(c.damping >= 0.0 && c.damping.is_finite()) {
+            return bad("contact.damping", c.damping.to_string(), ">= 0");
+        }
+        let sh = &self.shear;
+        if !(sh.rate > 0.0 && sh.rate.is_finite()) {
+            return bad("shear.rate", sh.rate.to_string(), "> 0 (1/t0)");
+        }
+        if !(sh.strain > 0.0 && sh.strain.is_finite()) {
+            return bad("shear.strain", sh.strain.to_string(), "> 0");
+        }
+        let [lo, hi] = sh.window;
+        if !(lo >= 0.0 && lo < hi && hi <= sh.strain) {
+            return bad(
+                "shear.window",
+                format!("[{lo}, {hi}]"),
+                &format!("[lo, hi] with 0 <= lo < hi <= shear.strain = {}", sh.strain),
+            );
+        }
+        if !(sh.max_dt > 0.0 && sh.max_dt <= 0.5) {
+            return bad("shear.max_dt", sh.max_dt.to_string(), "in (0, 0.5] t0");
+        }
+        if !(sh.max_strain_step > 0.0 && sh.max_strain_step <= 1e-2) {
+            return bad(
+                "shear.max_strain_step",
+                sh.max_strain_step.to_string(),
+                "in (0, 1e-2]",
+            );
+        }
+        if !(self.neighbor.skin > 0.0 && self.neighbor.skin <= 2.0) {
+            return bad(
+                "neighbor.skin",
+                self.neighbor.skin.to_string(),
+                "in (0, 2] d",
+            );
+        }
+        let f = &self.fire;
+        if !(f.force_tol > 0.0) {
+            return bad("fire.force_tol", f.force_tol.to_string(), "> 0");
+        }
+        if !(f.dt_start > 0.0 && f.dt_start <= f.dt_max && f.dt_max <= 1.0) {
+            return bad(
+                "fire.dt_start",
+                format!("{} (dt_max {})", f.dt_start, f.dt_max),
+                "0 < dt_start <= dt_max <= 1",
+            );
+        }
+        if f.max_iter == 0 {
+            return bad("fire.max_iter", "0".into(), ">= 1");
+        }
+        let o = &self.output;
+        if o.sample_every == 0 {
+            return bad("output.sample_every", "0".into(), ">= 1 step");
+        }
+        if !(o.series_every > 0.0) {
+            return bad(
+                "output.series_every",
+                o.series_every.to_string(),
+                "> 0 (strain)",
+            );
+        }
+        if !(o.trajectory_every >= 0.0) {
+            return bad(
+                "output.trajectory_every",
+                o.trajectory_every.to_string(),
+                ">= 0 (0 = off)",
+            );
+        }
+        if !(o.checkpoint_interval > 0.0) {
+            return bad(
+                "output.checkpoint_interval",
+                o.checkpoint_interval.to_string(),
+                "> 0 s",
+            );
+        }
+        if s.init_file.is_none() {
+            let l = crate::state::box_length(s.n, s.phi);
+            let cutoff = 2.0 * 0.5 * crate::state::LARGE_DIAMETER + self.neighbor.skin;
+            crate::neighbor::check_box(l, cutoff)?;
+        }
+        Ok(())
+    }
+}
+
+/// Apply one `a.b.c=value` override; the value is read as TOML (number, bool, array, quoted
+/// string) and, failing that, as a bare string.
+pub fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), Error> {
+    let (key, raw) = assignment
+        .split_once('=')
+        .ok_or_else(|| Error::Config(format!("--set {assignment}: expected section.key=value")))?;
+    let key = key.trim();
+    let value = match format!("v = {}", raw.trim()).parse::<toml::Table>() {
+        Ok(mut t) => t.remove("v").expect("parsed key"),
+        Err(_) => toml::Value::String(raw.trim().to_string()),
+    };
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut node = table;
+    for p in &parts[..parts.len() - 1] {
+        node = node
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+            .as_table_mut()
+            .ok_or_else(|| Error::Config(format!("--set {key}: {p} is not a section")))?;
+    }
+    node.insert(parts[parts.len() - 1].to_string(), value);
+    Ok(())
+}
+
+fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}

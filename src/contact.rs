@@ -1,0 +1,99 @@
+//! The normal contact law: a linear spring-dashpot between frictionless spheres
+//! (the paper's Sec. 2; spec §2). Pure pair algebra, no loops, no storage.
+//!
+//! f_ij = [k xi_ij - eta (w_ij . n_ij)] n_ij for xi_ij = R_i + R_j - r_ij > 0 (spec §2), with the
+//! dissipative sign: d(xi)/dt = -(w . n), so the dashpot opposes the approach (ambiguity A4).
+
+use serde::{Deserialize, Serialize};
+
+/// Spring constant k (units: the force unit over d), spec §13.
+pub const DEFAULT_STIFFNESS: f64 = 1.0;
+/// Dashpot coefficient eta; t0 = eta/k = 1 (spec §13).
+pub const DEFAULT_DAMPING: f64 = 1.0;
+/// Particle mass m = eta^2/(2k) = 1/2: critical damping of the two-body normal mode, i.e. zero
+/// restitution (spec §1, Luding 2005).
+pub const DEFAULT_MASS: f64 = 0.5;
+
+/// Parameters of the spring-dashpot law and its documented variants (spec §11).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SpringDashpot {
+    /// k.
+    pub stiffness: f64,
+    /// eta.
+    pub damping: f64,
+    /// A5: include the affine flow gammadot * y_ij e_x in the dashpot's relative velocity.
+    pub dashpot_affine: bool,
+    /// A7: clip the total normal force at zero (no attractive dashpot tail).
+    pub clip_attractive: bool,
+}
+
+impl Default for SpringDashpot {
+    fn default() -> Self {
+        Self {
+            stiffness: DEFAULT_STIFFNESS,
+            damping: DEFAULT_DAMPING,
+            dashpot_affine: true,
+            clip_attractive: false,
+        }
+    }
+}
+
+impl SpringDashpot {
+    /// Elastic and dissipative force magnitudes along n for overlap `xi` and normal relative
+    /// velocity `wn = w . n` (positive when separating).
+    #[inline(always)]
+    pub fn normal_force(&self, xi: f64, wn: f64) -> (f64, f64) {
+        let f_el = self.stiffness * xi;
+        let mut f_dis = -self.damping * wn;
+        if self.clip_attractive && f_el + f_dis < 0.0 {
+            f_dis = -f_el;
+        }
+        (f_el, f_dis)
+    }
+
+    /// Pair potential energy (k/2) xi^2 (spec §2); the dashpot stores none.
+    #[inline(always)]
+    pub fn energy(&self, xi: f64) -> f64 {
+        0.5 * self.stiffness * xi * xi
+    }
+
+    /// Restitution coefficient of the two-body normal collision for particle mass m
+    /// (reduced mass m/2): e = exp(-pi / sqrt(2 m k / eta^2 - 1)), zero at or past critical
+    /// damping (spec §1).
+    pub fn restitution(&self, mass: f64) -> f64 {
+        let q = 2.0 * mass * self.stiffness / (self.damping * self.damping) - 1.0;
+        if q <= 0.0 {
+            0.0
+        } else {
+            (-std::f64::consts::PI / q.sqrt()).exp()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_critically_damped() {
+        assert_eq!(SpringDashpot::default().restitution(DEFAULT_MASS), 0.0);
+        let under = SpringDashpot {
+            damping: 0.5,
+            ..Default::default()
+        };
+        assert!(under.restitution(DEFAULT_MASS) > 0.0);
+    }
+
+    #[test]
+    fn clipping_removes_attraction_only() {
+        let c = SpringDashpot {
+            clip_attractive: true,
+            ..Default::default()
+        };
+        let (fe, fd) = c.normal_force(0.01, 0.1);
+        assert_eq!(fe + fd, 0.0);
+        let (fe, fd) = c.normal_force(0.01, -0.1);
+        assert!((fe + fd - 0.11).abs() < 1e-15);
+    }
+}

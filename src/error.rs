@@ -1,0 +1,48 @@
+//! The library's error type. Every message is one line that names what went wrong, where, and
+//! (for configuration) the field and its allowed range.
+
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum Error {
+    /// A configuration value is out of range or inconsistent.
+    #[error("config error: {0}")]
+    Config(String),
+    /// The dynamics broke down (NaN, exploding overlap); the last checkpoint is kept.
+    #[error("simulation failed at step {step} (strain {strain:.6}): {what}")]
+    Blowup {
+        step: u64,
+        strain: f64,
+        what: String,
+    },
+    /// A minimiser did not reach its tolerance.
+    #[error("{what} did not converge: max|F| = {fmax:.3e} after {iterations} iterations (tolerance {tol:.1e})")]
+    NotConverged {
+        what: String,
+        fmax: f64,
+        iterations: u64,
+        tol: f64,
+    },
+    /// A file could not be parsed.
+    #[error("{path}: {what}")]
+    Format { path: String, what: String },
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    /// The run was asked to stop (signal); a checkpoint was written.
+    #[error("interrupted at step {step}; checkpoint written, rerun the same command to resume")]
+    Interrupted { step: u64 },
+}
+
+impl Error {
+    pub fn io(path: impl AsRef<std::path::Path>, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.as_ref().display().to_string(),
+            source,
+        }
+    }
+}
+
+pub type Result<T> = std::result::Result<T, Error>;

@@ -1,0 +1,98 @@
+//! Time integration under simple shear: velocity Verlet on peculiar velocities with the affine
+//! shift each step (spec §3.5; Saitoh & Mizuno 2016's "affine shift + integrate" scheme).
+//!
+//! Per step: (1) half kick u += dt F / 2m; (2) affine shift x += dgamma (y - L/2) and
+//! gamma += dgamma; (3) drift r += dt u; then (4) forces from half-step velocities, done by the
+//! caller, and (5) the second half kick. In SLLOD mode (spec §3.2) the term -gammadot u_y e_x is
+//! added, split symmetrically over the two half kicks.
+
+use crate::neighbor::NeighborList;
+use crate::state::State;
+use serde::{Deserialize, Serialize};
+
+/// Paper's bound Delta t <= 0.1 t0 (spec §3.1).
+pub const DEFAULT_MAX_DT: f64 = 0.1;
+/// Paper's bound Delta gamma <= 1e-6 (spec §3.1).
+pub const DEFAULT_MAX_STRAIN_STEP: f64 = 1e-6;
+
+/// Equation of motion for the peculiar velocity (ambiguity A6).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Dynamics {
+    /// m du/dt = F (the paper's scheme).
+    Paper,
+    /// m du/dt = F - m gammadot u_y e_x (SLLOD; lab-frame Newton at constant rate).
+    Sllod,
+}
+
+/// Step schedule Delta t = min(max_dt, max_strain_step / rate), Delta gamma = rate Delta t
+/// (spec §3.6, §13).
+pub fn step_schedule(rate: f64, max_dt: f64, max_strain_step: f64) -> (f64, f64) {
+    let dt = if rate > 0.0 {
+        max_dt.min(max_strain_step / rate)
+    } else {
+        max_dt
+    };
+    (dt, rate * dt)
+}
+
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub struct ShearIntegrator {
+    pub dt: f64,
+    pub rate: f64,
+    pub mass: f64,
+    pub dynamics: Dynamics,
+}
+
+impl ShearIntegrator {
+    pub fn dgamma(&self) -> f64 {
+        self.rate * self.dt
+    }
+
+    /// Steps (1)–(3); the strain is set to gamma_0 + step * dgamma so it carries no
+    /// accumulated round-off. Records displacements in the neighbour list.
+    pub fn first_half(&self, state: &mut State, nl: &mut NeighborList, strain0: f64) {
+        let h = 0.5 * self.dt / self.mass;
+        let dg = self.dgamma();
+        let half_sllod = 0.5 * self.dt * self.rate;
+        let y0 = 0.5 * state.space.l;
+        let dt = self.dt;
+        let sllod = self.dynamics == Dynamics::Sllod;
+        let mut max2: f64 = 0.0;
+        let mut nan = false;
+        for ((p, u), (f, d)) in state
+            .pos
+            .iter_mut()
+            .zip(state.vel.iter_mut())
+            .zip(state.force.iter().zip(nl.disp.iter_mut()))
+        {
+            *u += *f * h;
+            if sllod {
+                u.x -= half_sllod * u.y;
+            }
+            p.x += dg * (p.y - y0);
+            let step = *u * dt;
+            *p += step;
+            *d += step;
+            let l2 = d.length_squared();
+            nan |= l2.is_nan();
+            max2 = max2.max(l2);
+        }
+        nl.note_displacement(if nan { f64::NAN } else { max2.sqrt() });
+        state.step += 1;
+        state.space.strain = strain0 + state.step as f64 * dg;
+    }
+
+    /// Step (5).
+    pub fn second_half(&self, state: &mut State) {
+        let h = 0.5 * self.dt / self.mass;
+        let half_sllod = 0.5 * self.dt * self.rate;
+        let sllod = self.dynamics == Dynamics::Sllod;
+        for (u, f) in state.vel.iter_mut().zip(state.force.iter()) {
+            *u += *f * h;
+            if sllod {
+                u.x -= half_sllod * u.y;
+            }
+        }
+    }
+}

@@ -1,0 +1,223 @@
+//! Extended XYZ configurations (the format OVITO, ASE and ovito-python read), with the sheared
+//! cell as `Lattice`. A Lees-Edwards box of edge L at offset Delta is the periodic lattice
+//! a = (L,0,0), b = (Delta,L,0), c = (0,0,L), so the cell is exact, not a drawing aid.
+//!
+//! Comment line keys: `Lattice`, `Properties=species:S:1:pos:R:3:radius:R:1:velo:R:3[...]`,
+//! `strain` (the accumulated strain, which the offset alone loses), `step`, `softshear`.
+//! Species S (d = 1) or L (d = 1.4). Per-particle extras (sigma_i, z_i) may follow and are
+//! ignored on reading. Numbers are written in shortest round-trip form, so a configuration
+//! read back is bit-identical.
+
+use crate::error::Error;
+use crate::space::LeesEdwardsBox;
+use crate::state::{State, LARGE_DIAMETER, SMALL_DIAMETER};
+use glam::DVec3;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Optional per-particle columns (slot order) written after the standard ones.
+pub struct Extras<'a> {
+    pub sigma_i: &'a [f64],
+    pub z_i: &'a [u32],
+}
+
+/// One frame as text, particles in original-id order.
+pub fn frame(state: &State, extras: Option<Extras>) -> String {
+    let sp = &state.space;
+    let l = sp.l;
+    let mut s = String::with_capacity(state.len() * 120 + 300);
+    let props = if extras.is_some() {
+        "species:S:1:pos:R:3:radius:R:1:velo:R:3:sigma_i:R:1:z_i:I:1"
+    } else {
+        "species:S:1:pos:R:3:radius:R:1:velo:R:3"
+    };
+    let _ = writeln!(s, "{}", state.len());
+    let _ = writeln!(
+        s,
+        "Lattice=\"{l} 0 0 {} {l} 0 0 0 {l}\" Properties={props} strain={} step={} pbc=\"T T T\" softshear={}",
+        sp.offset(),
+        sp.strain,
+        state.step,
+        env!("CARGO_PKG_VERSION")
+    );
+    let mut order: Vec<usize> = (0..state.len()).collect();
+    order.sort_by_key(|&k| state.id[k]);
+    for k in order {
+        let p = sp.wrap(state.pos[k]);
+        let u = state.vel[k];
+        let r = state.radius[k];
+        let species = if 2.0 * r < 0.5 * (SMALL_DIAMETER + LARGE_DIAMETER) {
+            "S"
+        } else {
+            "L"
+        };
+        let _ = write!(
+            s,
+            "{species} {} {} {} {r} {} {} {}",
+            p.x, p.y, p.z, u.x, u.y, u.z
+        );
+        if let Some(e) = &extras {
+            let _ = write!(s, " {} {}", e.sigma_i[k], e.z_i[k]);
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// Read the first frame of an extended XYZ file written by [`frame`] (or any file with a cubic
+/// `Lattice` whose b vector may carry an x offset, species and pos, optionally radius and velo).
+pub fn read(path: &Path) -> Result<State, Error> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    parse(&text).map_err(|what| Error::Format {
+        path: path.display().to_string(),
+        what,
+    })
+}
+
+pub fn parse(text: &str) -> Result<State, String> {
+    let mut lines = text.lines();
+    let n: usize = lines
+        .next()
+        .and_then(|l| l.trim().parse().ok())
+        .ok_or("line 1: expected the particle count")?;
+    let comment = lines.next().ok_or("line 2: missing comment line")?;
+    let lattice: Vec<f64> = quoted(comment, "Lattice")
+        .ok_or("line 2: missing Lattice=\"...\"")?
+        .split_whitespace()
+        .map(|v| {
+            v.parse::<f64>()
+                .map_err(|_| format!("line 2: bad Lattice number {v}"))
+        })
+        .collect::<Result<_, _>>()?;
+    if lattice.len() != 9 {
+        return Err("line 2: Lattice needs 9 numbers".into());
+    }
+    let l = lattice[0];
+    let cubic = lattice[1] == 0.0
+        && lattice[2] == 0.0
+        && lattice[4] == l
+        && lattice[5] == 0.0
+        && lattice[6] == 0.0
+        && lattice[7] == 0.0
+        && lattice[8] == l;
+    if !(cubic && l > 0.0) {
+        return Err(
+            "line 2: Lattice must be a cubic box sheared along x: \"L 0 0 D L 0 0 0 L\"".into(),
+        );
+    }
+    let strain = match value(comment, "strain") {
+        Some(v) => v
+            .parse::<f64>()
+            .map_err(|_| "line 2: bad strain".to_string())?,
+        None => lattice[3] / l,
+    };
+    let props = value(comment, "Properties").unwrap_or("species:S:1:pos:R:3");
+    let cols = columns(props)?;
+    let col = |name: &str| cols.iter().find(|c| c.0 == name).map(|c| c.1);
+    let pos_c = col("pos").ok_or("Properties: no pos column")?;
+    let rad_c = col("radius");
+    let vel_c = col("velo");
+    let spec_c = col("species");
+    let mut space = LeesEdwardsBox::new(l);
+    space.strain = strain;
+    let mut pos = Vec::with_capacity(n);
+    let mut vel = Vec::with_capacity(n);
+    let mut radius = Vec::with_capacity(n);
+    for k in 0..n {
+        let line = lines
+            .next()
+            .ok_or_else(|| format!("expected {n} particles, found {k}"))?;
+        let f: Vec<&str> = line.split_whitespace().collect();
+        let num = |c: usize| -> Result<f64, String> {
+            f.get(c)
+                .and_then(|v| v.parse().ok())
+                .ok_or_else(|| format!("particle line {}: bad or missing column {}", k + 1, c + 1))
+        };
+        pos.push(DVec3::new(num(pos_c)?, num(pos_c + 1)?, num(pos_c + 2)?));
+        vel.push(match vel_c {
+            Some(c) => DVec3::new(num(c)?, num(c + 1)?, num(c + 2)?),
+            None => DVec3::ZERO,
+        });
+        radius.push(match (rad_c, spec_c) {
+            (Some(c), _) => num(c)?,
+            (None, Some(c)) => match f.get(c) {
+                Some(&"S") => 0.5 * SMALL_DIAMETER,
+                Some(&"L") => 0.5 * LARGE_DIAMETER,
+                other => {
+                    return Err(format!(
+                        "particle line {}: species {other:?} is not S or L",
+                        k + 1
+                    ))
+                }
+            },
+            (None, None) => return Err("Properties: need radius or species".into()),
+        });
+    }
+    let mut state = State::new(space, pos);
+    state.vel = vel;
+    state.radius = radius;
+    state.step = value(comment, "step")
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0);
+    Ok(state)
+}
+
+/// (name, first column) of each property.
+fn columns(props: &str) -> Result<Vec<(String, usize)>, String> {
+    let parts: Vec<&str> = props.split(':').collect();
+    if parts.len() % 3 != 0 {
+        return Err(format!(
+            "Properties={props}: expected name:type:count triples"
+        ));
+    }
+    let mut out = Vec::new();
+    let mut c = 0;
+    for t in parts.chunks(3) {
+        let count: usize = t[2]
+            .parse()
+            .map_err(|_| format!("Properties: bad count {}", t[2]))?;
+        out.push((t[0].to_string(), c));
+        c += count;
+    }
+    Ok(out)
+}
+
+fn quoted<'a>(comment: &'a str, key: &str) -> Option<&'a str> {
+    let start = comment.find(&format!("{key}=\""))? + key.len() + 2;
+    let end = comment[start..].find('"')? + start;
+    Some(&comment[start..end])
+}
+
+fn value<'a>(comment: &'a str, key: &str) -> Option<&'a str> {
+    comment
+        .split_whitespace()
+        .find_map(|kv| kv.strip_prefix(&format!("{key}=")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::prepare::random_packing;
+
+    #[test]
+    fn round_trip_is_bit_exact() {
+        let mut s = random_packing(20, 0.5, 9);
+        s.space.strain = 1.37;
+        s.vel[3] = DVec3::new(1e-7, -3.5e-9, 0.25);
+        s.step = 42;
+        let back = parse(&frame(&s, None)).unwrap();
+        assert_eq!(back.space, s.space);
+        assert_eq!(back.step, 42);
+        for k in 0..s.len() {
+            assert_eq!(back.pos[k], s.space.wrap(s.pos[k]));
+            assert_eq!(back.vel[k], s.vel[k]);
+            assert_eq!(back.radius[k], s.radius[k]);
+        }
+    }
+
+    #[test]
+    fn rejects_non_cubic_lattice() {
+        let bad = "1\nLattice=\"2 0 0 0 3 0 0 0 2\" Properties=species:S:1:pos:R:3\nS 0 0 0\n";
+        assert!(parse(bad).unwrap_err().contains("cubic"));
+    }
+}

@@ -1,0 +1,45 @@
+//! # softshear
+//!
+//! Molecular dynamics and analysis for the rheology of dense soft athermal spheres near
+//! jamming, after Oyama, Kawasaki & Saitoh, *Front. Phys.* 9, 667103 (2021). The implementation
+//! spec is `physics.md` (cited as "spec §n" throughout).
+//!
+//! ## Model, units and signs
+//! 3D, 50:50 bidisperse spheres of diameters d and 1.4 d, equal mass, linear spring-dashpot
+//! normal contacts at zero restitution. Units d = k = eta = 1, so t0 = eta/k = 1 and
+//! m = eta^2/(2k) = 1/2 (spec §1, §13). Rates are in 1/t0, stresses and pressures in k/d.
+//! Flow is along +x with gradient along +y; sigma = -P_xy > 0 under positive shear, pressure
+//! > 0 for repulsion.
+//!
+//! ## Layout
+//! Data flows one way: [`config`] -> [`prepare`] -> a protocol loop ([`neighbor`] ->
+//! [`forces`] -> [`integrate`] / [`minimize`] -> [`observe`], [`stats`]) -> outputs ([`io`],
+//! [`run`]). The library prints nothing.
+//!
+//! ## Determinism
+//! The same config and seed give the same bits for any thread count: every particle sums its
+//! own neighbours in a fixed order and global sums are reduced over fixed chunks in a fixed
+//! order ([`forces`]).
+
+// `!(x > 0.0)` is how range checks here reject NaN along with out-of-range values.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+pub mod bench;
+pub mod config;
+pub mod contact;
+pub mod error;
+pub mod forces;
+pub mod integrate;
+pub mod io;
+pub mod minimize;
+pub mod neighbor;
+pub mod observe;
+pub mod prepare;
+pub mod protocol;
+pub mod rng;
+pub mod run;
+pub mod space;
+pub mod state;
+pub mod stats;
+
+pub use error::{Error, Result};

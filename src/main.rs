@@ -1,0 +1,256 @@
+//! The `softshear` command line: a thin layer over the library (parse, steer, report).
+
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use softshear::bench::{self, Case};
+use softshear::config::Config;
+use softshear::run::{self, Control, Outcome, Progress};
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+/// Exit status of a run stopped by a signal after writing its checkpoint (EX_TEMPFAIL: rerun
+/// the same command to resume).
+const EXIT_INTERRUPTED: i32 = 75;
+
+#[derive(Parser)]
+#[command(
+    name = "softshear",
+    version,
+    about = "Sheared dense soft athermal spheres near jamming"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run one finite-rate shear simulation: prepare (random packing + FIRE), shear under
+    /// Lees-Edwards boundaries, write summary.json, timeseries.csv and final.xyz into DIR.
+    /// Rerunning the same command on DIR resumes from its checkpoint or skips a finished run.
+    Run(RunArgs),
+    /// Throughput of the shear loop in particle-steps per second (median of repeats), and
+    /// beside it LAMMPS on the same model when `lmp` is on PATH.
+    Bench(BenchArgs),
+}
+
+#[derive(Args)]
+struct RunArgs {
+    /// TOML config (see README, "Config reference"); unknown keys are errors.
+    config: PathBuf,
+    /// Override a config key, e.g. --set shear.rate=1e-3 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Output directory [default: out/<config file stem>].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Worker threads (overrides run.threads; 0 = all cores). Results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Testing hook: stop as if interrupted after this many shear steps.
+    #[arg(long, hide = true)]
+    halt_after_steps: Option<u64>,
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    /// Particle numbers to time.
+    #[arg(long, value_delimiter = ',', default_values_t = [1000usize, 8000])]
+    n: Vec<usize>,
+    /// Volume fractions to time.
+    #[arg(long, value_delimiter = ',', default_values_t = [0.64])]
+    phi: Vec<f64>,
+    /// Shear rates (1/t0).
+    #[arg(long, value_delimiter = ',', default_values_t = [1e-4])]
+    rate: Vec<f64>,
+    /// Time step (t0).
+    #[arg(long, default_value_t = 0.1)]
+    dt: f64,
+    /// Timed steps per repeat.
+    #[arg(long, default_value_t = 5000)]
+    steps: u64,
+    /// Timed repeats (the median is reported).
+    #[arg(long, default_value_t = 5)]
+    repeats: usize,
+    /// Observe every this many steps, as in production.
+    #[arg(long, default_value_t = 5)]
+    sample_every: u64,
+    /// Threads (0 = all cores).
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+    /// Skip LAMMPS even if `lmp` is on PATH.
+    #[arg(long)]
+    no_lammps: bool,
+    /// LAMMPS input for the comparison.
+    #[arg(long, default_value = "bench/in.shear.lmp")]
+    lammps_input: PathBuf,
+    /// Write the results as JSON here.
+    #[arg(long)]
+    json: Option<PathBuf>,
+}
+
+fn main() {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let code = match cli.command {
+        Cmd::Run(a) => cmd_run(a),
+        Cmd::Bench(a) => cmd_bench(a).map(|_| 0),
+    };
+    match code {
+        Ok(c) => std::process::exit(c),
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::exit(1);
+        }
+    }
+}
+
+fn cmd_run(a: RunArgs) -> Result<i32> {
+    let mut sets = a.set.clone();
+    if let Some(t) = a.threads {
+        sets.push(format!("run.threads={t}"));
+    }
+    let cfg = Config::load(&a.config, &sets)?;
+    let out = a
+        .out
+        .unwrap_or_else(|| PathBuf::from("out").join(a.config.file_stem().unwrap_or_default()));
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, Arc::clone(&stop)).context("installing signal handler")?;
+    }
+    let bar = ProgressBar::new(0);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} {msg} [{bar:30}] {human_pos}/{human_len} steps  {per_sec}  ETA {eta}",
+        )
+        .expect("template")
+        .progress_chars("=> "),
+    );
+    let mut progress = |p: Progress| {
+        if p.phase == "relax" {
+            bar.set_message("relaxing (FIRE)");
+            bar.tick();
+        } else {
+            bar.set_length(p.total_steps);
+            bar.set_position(p.step);
+            bar.set_message(format!("strain {:.4}", p.strain));
+        }
+    };
+    let mut ctl = Control {
+        stop: &stop,
+        progress: &mut progress,
+        halt_after_steps: a.halt_after_steps,
+    };
+    let outcome = run::run_shear(&cfg, &out, &mut ctl);
+    bar.finish_and_clear();
+    match outcome? {
+        Outcome::AlreadyDone => {
+            println!(
+                "{}: already complete (summary.json present); nothing to do",
+                out.display()
+            );
+            Ok(0)
+        }
+        Outcome::Interrupted { step } => {
+            eprintln!(
+                "interrupted at step {step}; checkpoint in {}; rerun the same command to resume",
+                out.display()
+            );
+            Ok(EXIT_INTERRUPTED)
+        }
+        Outcome::Completed(s) => {
+            let ss = &s.steady_state;
+            println!(
+                "done: N = {}, phi = {:.4}, rate = {:e}: <sigma_el> = {:.4e} ± {:.1e}, <z> = {:.4} ± {:.1e}, \
+                 chi_sigma = {:.3} ± {:.2}, chi_z = {:.3} ± {:.2}; {:.3e} particle-steps/s; outputs in {}",
+                s.preparation.n,
+                s.preparation.phi,
+                s.schedule.rate,
+                ss.sigma_el.mean,
+                ss.sigma_el.se,
+                ss.z.mean,
+                ss.z.se,
+                ss.chi_sigma.mean,
+                ss.chi_sigma.se,
+                ss.chi_z.mean,
+                ss.chi_z.se,
+                s.performance.particle_steps_per_s,
+                out.display()
+            );
+            Ok(0)
+        }
+    }
+}
+
+fn cmd_bench(a: BenchArgs) -> Result<()> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(a.threads)
+        .build()?;
+    let base = Config::default();
+    let lammps = !a.no_lammps && which("lmp") && a.lammps_input.exists();
+    let work = std::env::temp_dir().join(format!("softshear-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&work)?;
+    let mut results = Vec::new();
+    println!(
+        "{:>7} {:>6} {:>8} {:>5} {:>14} {:>14} {:>7} {:>6}",
+        "N", "phi", "rate", "dt", "softshear", "LAMMPS", "ratio", "nbrs"
+    );
+    for &n in &a.n {
+        for &phi in &a.phi {
+            for &rate in &a.rate {
+                let case = Case {
+                    n,
+                    phi,
+                    rate,
+                    dt: a.dt,
+                    steps: a.steps,
+                    repeats: a.repeats,
+                    sample_every: a.sample_every,
+                };
+                let t = pool.install(|| bench::shear_throughput(&case, &base))?;
+                let lmp = if lammps {
+                    let input = std::fs::canonicalize(&a.lammps_input)?;
+                    Some(bench::lammps_throughput(&case, &input, &work)?)
+                } else {
+                    None
+                };
+                let lmp_med = lmp.as_ref().map(|v| bench::median(v));
+                println!(
+                    "{:>7} {:>6} {:>8.1e} {:>5} {:>14.4e} {:>14} {:>7} {:>6.2}",
+                    n,
+                    phi,
+                    rate,
+                    a.dt,
+                    t.median,
+                    lmp_med.map_or("-".into(), |v| format!("{v:.4e}")),
+                    lmp_med.map_or("-".into(), |v| format!("{:.2}x", t.median / v)),
+                    t.mean_neighbors / 2.0
+                );
+                results.push(serde_json::json!({
+                    "softshear": t,
+                    "lammps_particle_steps_per_s": lmp,
+                    "lammps_median": lmp_med,
+                }));
+            }
+        }
+    }
+    println!("particle-steps/s, median of {} repeats of {} steps on {} thread(s); nbrs = half-list neighbours per particle", a.repeats, a.steps, a.threads);
+    let _ = std::fs::remove_dir_all(&work);
+    if let Some(p) = a.json {
+        std::fs::write(&p, serde_json::to_string_pretty(&results)?)?;
+    }
+    Ok(())
+}
+
+fn which(cmd: &str) -> bool {
+    std::env::var_os("PATH")
+        .is_some_and(|p| std::env::split_paths(&p).any(|d| d.join(cmd).is_file()))
+}

@@ -1,0 +1,292 @@
+//! Verlet neighbour list with a skin, built through a Lees-Edwards-aware cell list
+//! (spec §3.4, sliding-brick variant), and the rebuild criterion that accounts for affine drift.
+//!
+//! The list is *full* (each pair stored from both sides, each particle's neighbours in
+//! ascending index order) and in CSR form: one `u32` per entry holding the neighbour index and
+//! its image code. A full list lets every particle sum its own force without scattered writes,
+//! so the force loop is thread-parallel with results independent of the thread count.
+//!
+//! Positions are wrapped only at a build; in between each pair keeps the image it had at the
+//! build, and the force loop translates it with [`crate::space::ImageShifts`]. Because the box
+//! edge exceeds twice the list cutoff (checked), the image within the cutoff is unique, so a
+//! fixed image is the minimum image whenever the pair is within reach.
+//!
+//! The list must never miss a contact. Let D be the largest non-affine displacement of any
+//! particle since the build (a running maximum) and Delta gamma the strain since the build.
+//! The y separation of a pair changes only non-affinely (by at most 2D), so the affine flow
+//! changes its x separation by at most Delta gamma (|dy_build| + 2D) and a pair that reaches
+//! contact at separation c <= c_max had |dy_build| <= c_max + 2D. A pair further than c + skin
+//! at the build is therefore still outside contact while
+//!
+//!     2 D + |Delta gamma| (c_max + 4 D) < skin,
+//!
+//! and the list is rebuilt as soon as that fails.
+
+use crate::error::Error;
+use crate::space::{image_code, LeesEdwardsBox};
+use crate::state::State;
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+/// Default skin, 0.3 d as in the LAMMPS reference input (spec §3.4: 0.2–0.3 d).
+pub const DEFAULT_SKIN: f64 = 0.3;
+
+const INDEX_BITS: u32 = 26;
+const INDEX_MASK: u32 = (1 << INDEX_BITS) - 1;
+/// Largest N a list entry can index.
+pub const MAX_PARTICLES: usize = 1 << INDEX_BITS;
+
+/// Split a list entry into (neighbour index, image code).
+#[inline(always)]
+pub fn unpack(entry: u32) -> (usize, usize) {
+    (
+        (entry & INDEX_MASK) as usize,
+        (entry >> INDEX_BITS) as usize,
+    )
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NeighborList {
+    pub skin: f64,
+    /// Largest contact distance R_i + R_j over all pairs.
+    pub contact_max: f64,
+    /// CSR row starts, N + 1 of them.
+    pub start: Vec<u32>,
+    pub entries: Vec<u32>,
+    pub offset_build: f64,
+    pub strain_build: f64,
+    /// Non-affine displacement of each particle since the build.
+    pub disp: Vec<DVec3>,
+    /// Running maximum of max_i |disp_i| since the build.
+    pub max_disp: f64,
+    pub builds: u64,
+}
+
+impl NeighborList {
+    /// Check that the box can hold the list, then build it (which wraps and re-sorts `state`).
+    pub fn new(state: &mut State, skin: f64) -> Result<Self, Error> {
+        let r_max = state.radius.iter().cloned().fold(0.0, f64::max);
+        let contact_max = 2.0 * r_max;
+        check_box(state.space.l, contact_max + skin)?;
+        if state.len() >= MAX_PARTICLES {
+            return Err(Error::Config(format!(
+                "system.n = {}: the neighbour list holds at most {} particles",
+                state.len(),
+                MAX_PARTICLES - 1
+            )));
+        }
+        let mut nl = Self {
+            skin,
+            contact_max,
+            start: Vec::new(),
+            entries: Vec::new(),
+            offset_build: 0.0,
+            strain_build: 0.0,
+            disp: Vec::new(),
+            max_disp: 0.0,
+            builds: 0,
+        };
+        nl.build(state);
+        Ok(nl)
+    }
+
+    pub fn cutoff_max(&self) -> f64 {
+        self.contact_max + self.skin
+    }
+
+    /// Whether the list may miss a contact after the displacements recorded so far
+    /// (criterion in the module docs).
+    pub fn needs_rebuild(&self, strain: f64) -> bool {
+        let d = self.max_disp;
+        let dg = (strain - self.strain_build).abs();
+        !(2.0 * d + dg * (self.contact_max + 4.0 * d) < self.skin)
+    }
+
+    /// Record the largest current displacement (max_i |disp_i|) after a move.
+    pub fn note_displacement(&mut self, max_disp: f64) {
+        if !(max_disp <= self.max_disp) {
+            // NaN lands here too and forces a rebuild, where it is caught.
+            self.max_disp = if max_disp.is_nan() {
+                f64::INFINITY
+            } else {
+                max_disp
+            };
+        }
+    }
+
+    /// Wrap positions, sort particles into cell order, and rebuild the list.
+    pub fn build(&mut self, state: &mut State) {
+        let space = state.space;
+        for p in state.pos.iter_mut() {
+            *p = space.wrap(*p);
+        }
+        let mut cells = CellGrid::new(space.l, self.cutoff_max());
+        if let Some(grid) = cells.as_mut() {
+            let perm = grid.sort_order(&state.pos);
+            state.permute(&perm);
+        }
+        let n = state.len();
+        self.start.clear();
+        self.entries.clear();
+        self.start.push(0);
+        let mut row: Vec<(u32, u32)> = Vec::with_capacity(64);
+        for i in 0..n {
+            row.clear();
+            let ri = state.pos[i];
+            let mut consider = |j: usize| {
+                if j == i {
+                    return;
+                }
+                let d = ri - state.pos[j];
+                let (ny, nx, nz) = space.image_of(d);
+                let dm = d - space.shift(nx, ny, nz, space.offset());
+                let rc = state.radius[i] + state.radius[j] + self.skin;
+                if dm.length_squared() < rc * rc {
+                    row.push((j as u32, image_code(nx, ny, nz)));
+                }
+            };
+            match &cells {
+                Some(grid) => grid.for_each_candidate(&space, ri, &mut consider),
+                None => (0..n).for_each(consider),
+            }
+            row.sort_unstable_by_key(|e| e.0);
+            self.entries
+                .extend(row.iter().map(|&(j, c)| j | (c << INDEX_BITS)));
+            self.start.push(self.entries.len() as u32);
+        }
+        self.offset_build = space.offset();
+        self.strain_build = space.strain;
+        self.disp.clear();
+        self.disp.resize(n, DVec3::ZERO);
+        self.max_disp = 0.0;
+        self.builds += 1;
+    }
+
+    /// Rebuild if the criterion says so; true when it rebuilt. A non-finite displacement
+    /// (NaN or infinite positions) is an error, reported with the step and strain.
+    pub fn update(&mut self, state: &mut State) -> Result<bool, Error> {
+        if !self.needs_rebuild(state.space.strain) {
+            return Ok(false);
+        }
+        if !self.max_disp.is_finite() {
+            return Err(Error::Blowup {
+                step: state.step,
+                strain: state.space.strain,
+                what: "non-finite particle positions (NaN or infinite displacement)".into(),
+            });
+        }
+        self.build(state);
+        Ok(true)
+    }
+
+    pub fn neighbors(&self, i: usize) -> &[u32] {
+        &self.entries[self.start[i] as usize..self.start[i + 1] as usize]
+    }
+
+    /// Mean number of list entries per particle (full list: twice the pairs).
+    pub fn mean_neighbors(&self) -> f64 {
+        self.entries.len() as f64 / (self.start.len() - 1).max(1) as f64
+    }
+}
+
+/// The box must exceed twice the largest list cutoff so that every pair within reach has
+/// exactly one image there.
+pub fn check_box(l: f64, cutoff: f64) -> Result<(), Error> {
+    if !(l > 2.0 * cutoff) {
+        return Err(Error::Config(format!(
+            "box edge L = {l:.4} is smaller than twice the neighbour-list cutoff 2 x {cutoff:.4}: \
+             raise system.n or lower neighbor.skin"
+        )));
+    }
+    Ok(())
+}
+
+/// A cubic cell grid of side >= the list cutoff; absent when fewer than 3 cells fit per edge
+/// (the list then falls back to the O(N^2) scan, which finds the same pairs).
+struct CellGrid {
+    nc: usize,
+    w: f64,
+    cutoff: f64,
+    head: Vec<u32>,
+    particles: Vec<u32>,
+}
+
+impl CellGrid {
+    fn new(l: f64, cutoff: f64) -> Option<Self> {
+        let nc = (l / cutoff).floor() as usize;
+        if nc < 3 {
+            return None;
+        }
+        Some(Self {
+            nc,
+            w: l / nc as f64,
+            cutoff,
+            head: Vec::new(),
+            particles: Vec::new(),
+        })
+    }
+
+    fn coord(&self, a: f64) -> usize {
+        ((a / self.w) as usize).min(self.nc - 1)
+    }
+
+    fn cell_of(&self, r: DVec3) -> usize {
+        (self.coord(r.z) * self.nc + self.coord(r.y)) * self.nc + self.coord(r.x)
+    }
+
+    /// Stable counting sort of particles by cell; fills the grid as a side effect so that
+    /// after the permutation slot order equals cell order.
+    fn sort_order(&mut self, pos: &[DVec3]) -> Vec<u32> {
+        let ncell = self.nc * self.nc * self.nc;
+        let mut count = vec![0u32; ncell + 1];
+        let cells: Vec<usize> = pos.iter().map(|&r| self.cell_of(r)).collect();
+        for &c in &cells {
+            count[c + 1] += 1;
+        }
+        for c in 0..ncell {
+            count[c + 1] += count[c];
+        }
+        self.head = count.clone();
+        let mut perm = vec![0u32; pos.len()];
+        for (k, &c) in cells.iter().enumerate() {
+            perm[count[c] as usize] = k as u32;
+            count[c] += 1;
+        }
+        // After permuting, cell c holds slots head[c]..head[c+1].
+        self.particles = (0..pos.len() as u32).collect();
+        perm
+    }
+
+    /// Call `f(j)` for every particle in the cells that can hold a neighbour of a particle
+    /// at `r`: 3 x 3 x 3 cells, with the row across a y boundary shifted by the LE offset.
+    fn for_each_candidate(&self, space: &LeesEdwardsBox, r: DVec3, f: &mut impl FnMut(usize)) {
+        let nc = self.nc as i64;
+        let cy = self.coord(r.y) as i64;
+        let cz = self.coord(r.z) as i64;
+        for dy in -1..=1i64 {
+            let y = cy + dy;
+            // A neighbour across the top (y >= nc) is the image of a particle near y = 0 moved
+            // by +offset in x; across the bottom, by -offset.
+            let x_centre = if y >= nc {
+                r.x - space.offset()
+            } else if y < 0 {
+                r.x + space.offset()
+            } else {
+                r.x
+            };
+            let yc = y.rem_euclid(nc);
+            let x_lo = ((x_centre - self.cutoff) / self.w).floor() as i64;
+            let x_hi = ((x_centre + self.cutoff) / self.w).floor() as i64;
+            for dz in -1..=1i64 {
+                let zc = (cz + dz).rem_euclid(nc);
+                for x in x_lo..=x_hi {
+                    let xc = x.rem_euclid(nc);
+                    let c = ((zc * nc + yc) * nc + xc) as usize;
+                    for j in self.head[c]..self.head[c + 1] {
+                        f(self.particles[j as usize] as usize);
+                    }
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,67 @@
+//! Instantaneous observables from one observing force evaluation (paper Eq. 1; spec §6.1–§6.3).
+//!
+//! Conventions (spec §13): sigma = -P_xy, positive for flow along +x increasing with +y;
+//! pressure positive for repulsion. Stresses in k/d, energies in k d^2.
+
+use crate::forces::{PairSums, PerParticle};
+use crate::state::State;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Observables {
+    pub strain: f64,
+    /// Elastic shear stress sigma = -(1/V) sum_{i<j} f^el_x r_y (paper Eq. 1, contacts once).
+    pub sigma_el: f64,
+    /// Dashpot part, same form with f^dis.
+    pub sigma_dis: f64,
+    /// Kinetic part -(1/V) sum_i m u_x u_y from peculiar velocities.
+    pub sigma_kin: f64,
+    /// P_el = (1/3V) sum_{i<j} f^el . r.
+    pub pressure_el: f64,
+    pub pressure_dis: f64,
+    /// (1/3V) sum_i m |u_i|^2.
+    pub pressure_kin: f64,
+    /// Potential energy per particle U/N, U = sum_{i<j} (k/2) xi^2.
+    pub energy: f64,
+    /// Mean contact number z = (1/N) sum_i z_i, rattlers included (spec §6.3).
+    pub z: f64,
+    /// (1/N) sum_i sigma_i^2 with sigma_i = -(N/2V) sum_j f^el_x r_y (paper, per-particle stress).
+    pub sigma_local_sq: f64,
+    /// (1/N) sum_i z_i^2.
+    pub z_local_sq: f64,
+    /// Largest overlap xi.
+    pub max_overlap: f64,
+}
+
+impl Observables {
+    pub fn from_sums(state: &State, sums: &PairSums, mass: f64) -> Self {
+        let n = state.len() as f64;
+        let v = state.space.volume();
+        let (mut kxy, mut k2) = (0.0, 0.0);
+        for u in &state.vel {
+            kxy += u.x * u.y;
+            k2 += u.length_squared();
+        }
+        let local = n / (2.0 * v);
+        Self {
+            strain: state.space.strain,
+            sigma_el: -sums.fxry_el / (2.0 * v),
+            sigma_dis: -sums.fxry_dis / (2.0 * v),
+            sigma_kin: -mass * kxy / v,
+            pressure_el: sums.virial_el / (6.0 * v),
+            pressure_dis: sums.virial_dis / (6.0 * v),
+            pressure_kin: mass * k2 / (3.0 * v),
+            energy: 0.5 * sums.energy2 / n,
+            z: sums.contacts as f64 / n,
+            sigma_local_sq: local * local * sums.s2 / n,
+            z_local_sq: sums.z2 as f64 / n,
+            max_overlap: sums.max_overlap,
+        }
+    }
+
+    /// Per-particle stresses sigma_i in slot order.
+    pub fn sigma_i(state: &State, per: &PerParticle) -> Vec<f64> {
+        let scale = -(state.len() as f64) / (2.0 * state.space.volume());
+        per.s.iter().map(|s| scale * s).collect()
+    }
+}

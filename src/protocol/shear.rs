@@ -1,0 +1,230 @@
+//! Finite-rate simple shear (the paper's Sec. 2; spec §3, §4.1 step 3): velocity Verlet with
+//! the affine shift each step under Lees-Edwards boundaries, observing on a schedule and
+//! accumulating the steady-state window statistics.
+//!
+//! The whole run is one serialisable value ([`ShearRun`]): checkpointing is serialising it,
+//! and resuming continues with the same bits as an uninterrupted run.
+
+use crate::config::Config;
+use crate::error::Error;
+use crate::forces::{self, ForceField, PerParticle};
+use crate::integrate::{step_schedule, ShearIntegrator};
+use crate::neighbor::NeighborList;
+use crate::observe::Observables;
+use crate::state::State;
+use crate::stats::WindowStats;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// An overlap this deep (half the small diameter) means the dynamics has broken down.
+pub const MAX_OVERLAP: f64 = 0.5;
+
+/// Receives what the run observes. Errors abort the run.
+pub trait ShearObserver {
+    /// A row of the strain series (every `series_interval` steps, and at steps 0 and last).
+    fn series(&mut self, obs: &Observables) -> Result<(), Error>;
+    /// A trajectory frame with per-particle stress and contact number in slot order.
+    fn frame(&mut self, state: &State, sigma_i: &[f64], z_i: &[u32]) -> Result<(), Error>;
+}
+
+/// An observer that keeps nothing (benchmarks, tests).
+pub struct Discard;
+
+impl ShearObserver for Discard {
+    fn series(&mut self, _: &Observables) -> Result<(), Error> {
+        Ok(())
+    }
+    fn frame(&mut self, _: &State, _: &[f64], _: &[u32]) -> Result<(), Error> {
+        Ok(())
+    }
+}
+
+/// Everything fixed for the run.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub struct ShearSettings {
+    pub integrator: ShearIntegrator,
+    pub field: ForceField,
+    pub sample_every: u64,
+    pub series_interval: u64,
+    /// 0 = no trajectory.
+    pub trajectory_interval: u64,
+    pub total_steps: u64,
+    /// Strain of the configuration the run started from; the run's strain is measured from it.
+    pub strain0: f64,
+}
+
+impl ShearSettings {
+    pub fn from_config(cfg: &Config, strain0: f64) -> Self {
+        let sh = &cfg.shear;
+        let (dt, dgamma) = step_schedule(sh.rate, sh.max_dt, sh.max_strain_step);
+        let steps_for = |strain: f64| ((strain / dgamma).round() as u64).max(1);
+        Self {
+            integrator: ShearIntegrator {
+                dt,
+                rate: sh.rate,
+                mass: cfg.system.mass,
+                dynamics: sh.dynamics,
+            },
+            field: ForceField {
+                law: cfg.contact,
+                shear_rate: sh.rate,
+                damped: true,
+            },
+            sample_every: cfg.output.sample_every,
+            series_interval: steps_for(cfg.output.series_every),
+            trajectory_interval: if cfg.output.trajectory_every > 0.0 {
+                steps_for(cfg.output.trajectory_every)
+            } else {
+                0
+            },
+            total_steps: steps_for(sh.strain),
+            strain0,
+        }
+    }
+}
+
+/// Wall time spent per stage (seconds); not part of the deterministic state.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
+pub struct StageTimers {
+    pub integrate: f64,
+    pub neighbor: f64,
+    pub force: f64,
+    pub observe: f64,
+}
+
+impl StageTimers {
+    pub fn total(&self) -> f64 {
+        self.integrate + self.neighbor + self.force + self.observe
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ShearRun {
+    pub state: State,
+    pub nl: NeighborList,
+    pub stats: WindowStats,
+    pub settings: ShearSettings,
+    pub timers: StageTimers,
+    /// The most recent observation.
+    pub last: Observables,
+    #[serde(skip)]
+    per: PerParticle,
+}
+
+impl ShearRun {
+    /// Start shearing `state` (relaxed, u = 0 by the protocol of spec §4.1) at step 0.
+    pub fn new(
+        mut state: State,
+        mut nl: NeighborList,
+        settings: ShearSettings,
+        window: [f64; 2],
+    ) -> Self {
+        state.step = 0;
+        let mut per = PerParticle::default();
+        let sums = forces::compute::<true>(&mut state, &nl, &settings.field, &mut per);
+        let mut last = Observables::from_sums(&state, &sums, settings.integrator.mass);
+        last.strain -= settings.strain0;
+        nl.max_disp = nl.max_disp.max(0.0);
+        let n = state.len();
+        Self {
+            state,
+            nl,
+            stats: WindowStats::new(window[0], window[1], n),
+            settings,
+            timers: StageTimers::default(),
+            last,
+            per,
+        }
+    }
+
+    pub fn done(&self) -> bool {
+        self.state.step >= self.settings.total_steps
+    }
+
+    /// Emit the step-0 observation (call once before the first `advance` of a fresh run).
+    pub fn observe_start(&mut self, obs: &mut impl ShearObserver) -> Result<(), Error> {
+        obs.series(&self.last)?;
+        if self.settings.trajectory_interval > 0 {
+            forces::compute::<true>(
+                &mut self.state,
+                &self.nl,
+                &self.settings.field,
+                &mut self.per,
+            );
+            obs.frame(
+                &self.state,
+                &Observables::sigma_i(&self.state, &self.per),
+                &self.per.z,
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Take steps until `until` (or the end of the run).
+    pub fn advance(&mut self, until: u64, obs: &mut impl ShearObserver) -> Result<(), Error> {
+        let s = self.settings;
+        let until = until.min(s.total_steps);
+        while self.state.step < until {
+            let t0 = Instant::now();
+            s.integrator
+                .first_half(&mut self.state, &mut self.nl, s.strain0);
+            let t1 = Instant::now();
+            self.nl.update(&mut self.state)?;
+            let t2 = Instant::now();
+            let step = self.state.step;
+            let sample = step % s.sample_every == 0;
+            let series = step % s.series_interval == 0 || step == s.total_steps;
+            let frame = s.trajectory_interval > 0
+                && (step % s.trajectory_interval == 0 || step == s.total_steps);
+            let sums = if sample || series || frame {
+                Some(forces::compute::<true>(
+                    &mut self.state,
+                    &self.nl,
+                    &s.field,
+                    &mut self.per,
+                ))
+            } else {
+                forces::compute::<false>(&mut self.state, &self.nl, &s.field, &mut self.per);
+                None
+            };
+            let t3 = Instant::now();
+            s.integrator.second_half(&mut self.state);
+            let t4 = Instant::now();
+            if let Some(sums) = sums {
+                let mut o = Observables::from_sums(&self.state, &sums, s.integrator.mass);
+                o.strain -= s.strain0;
+                if !(o.max_overlap < MAX_OVERLAP && o.sigma_el.is_finite()) {
+                    return Err(Error::Blowup {
+                        step,
+                        strain: o.strain,
+                        what: format!(
+                            "overlap {:.3e} d exceeds {MAX_OVERLAP} d or stress not finite \
+                             (sigma_el = {:e}); lower shear.max_dt",
+                            o.max_overlap, o.sigma_el
+                        ),
+                    });
+                }
+                if sample {
+                    self.stats.add(&o);
+                }
+                if series {
+                    obs.series(&o)?;
+                }
+                if frame {
+                    obs.frame(
+                        &self.state,
+                        &Observables::sigma_i(&self.state, &self.per),
+                        &self.per.z,
+                    )?;
+                }
+                self.last = o;
+            }
+            let t5 = Instant::now();
+            self.timers.integrate += (t1 - t0).as_secs_f64() + (t4 - t3).as_secs_f64();
+            self.timers.neighbor += (t2 - t1).as_secs_f64();
+            self.timers.force += (t3 - t2).as_secs_f64();
+            self.timers.observe += (t5 - t4).as_secs_f64();
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,436 @@
+//! One shear run end to end in a run directory: prepare (random packing or file, FIRE),
+//! shear, checkpoint, resume, and write the outputs. Used by `softshear run` and by sweeps.
+//!
+//! Directory contents: `config.toml` (resolved config), `timeseries.csv`, `summary.json`
+//! (written last: its presence marks a finished run), `final.xyz`, optional
+//! `trajectory.xyz`, and `checkpoint.json` while the run is unfinished.
+//!
+//! Resuming: a directory with a checkpoint continues from it (the config must be the same);
+//! the series files are cut back to the length they had at the checkpoint, so a killed and
+//! resumed run ends with the same bits as an uninterrupted one.
+
+use crate::config::Config;
+use crate::error::Error;
+use crate::io::{self, xyz};
+use crate::minimize::{self, FireReport};
+use crate::neighbor::NeighborList;
+use crate::observe::Observables;
+use crate::prepare::random_packing;
+use crate::protocol::shear::{ShearObserver, ShearRun, ShearSettings, StageTimers};
+use crate::state::State;
+use crate::stats::WindowSummary;
+use serde::{Deserialize, Serialize};
+use std::fs::{File, OpenOptions};
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+pub const CHECKPOINT: &str = "checkpoint.json";
+pub const SUMMARY: &str = "summary.json";
+pub const SERIES: &str = "timeseries.csv";
+pub const TRAJECTORY: &str = "trajectory.xyz";
+pub const FINAL: &str = "final.xyz";
+pub const CONFIG: &str = "config.toml";
+
+/// Columns of timeseries.csv.
+pub const SERIES_COLUMNS: [&str; 10] = [
+    "strain",
+    "sigma_el",
+    "sigma_dis",
+    "sigma_kin",
+    "pressure_el",
+    "pressure_dis",
+    "pressure_kin",
+    "energy",
+    "z",
+    "max_overlap",
+];
+
+/// Steps between progress reports and checkpoint checks.
+const CHUNK_STEPS: u64 = 1000;
+
+/// Where the run stands, for progress displays.
+#[derive(Clone, Copy, Debug)]
+pub struct Progress {
+    pub phase: &'static str,
+    pub step: u64,
+    pub total_steps: u64,
+    pub strain: f64,
+}
+
+/// How the caller steers a run: a stop flag (set by a signal handler) and a progress callback.
+pub struct Control<'a> {
+    pub stop: &'a AtomicBool,
+    pub progress: &'a mut (dyn FnMut(Progress) + Send),
+    /// Testing hook: behave as if stopped once this many shear steps are done.
+    pub halt_after_steps: Option<u64>,
+}
+
+pub enum Outcome {
+    Completed(Box<Summary>),
+    AlreadyDone,
+    Interrupted { step: u64 },
+}
+
+/// How the start was prepared.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Preparation {
+    pub source: String,
+    pub n: usize,
+    pub phi: f64,
+    pub l: f64,
+    pub fire: Option<FireReport>,
+    pub wall_s: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Performance {
+    /// Wall time of the shear loop alone.
+    pub shear_wall_s: f64,
+    pub particle_steps_per_s: f64,
+    pub stages_s: StageTimers,
+    pub list_builds: u64,
+    pub mean_neighbors: f64,
+    pub threads: usize,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Schedule {
+    pub rate: f64,
+    pub dt: f64,
+    pub dgamma: f64,
+    pub steps: u64,
+    pub strain: f64,
+    pub window: [f64; 2],
+}
+
+/// summary.json.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Summary {
+    pub softshear_version: String,
+    pub protocol: String,
+    pub seed: u64,
+    pub config: Config,
+    pub preparation: Preparation,
+    pub schedule: Schedule,
+    pub steady_state: WindowSummary,
+    pub performance: Performance,
+}
+
+#[derive(Serialize, Deserialize)]
+struct Checkpoint {
+    softshear_version: String,
+    config: Config,
+    preparation: Preparation,
+    run: ShearRun,
+    series_bytes: u64,
+    trajectory_bytes: u64,
+    shear_wall_s: f64,
+}
+
+/// Run (or resume, or skip if finished) the shear run of `cfg` in `dir`.
+pub fn run_shear(cfg: &Config, dir: &Path, ctl: &mut Control) -> Result<Outcome, Error> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(cfg.run.threads)
+        .build()
+        .map_err(|e| Error::Config(format!("run.threads = {}: {e}", cfg.run.threads)))?;
+    pool.install(|| run_in_pool(cfg, dir, ctl))
+}
+
+fn run_in_pool(cfg: &Config, dir: &Path, ctl: &mut Control) -> Result<Outcome, Error> {
+    let summary_path = dir.join(SUMMARY);
+    if summary_path.exists() {
+        let done: Summary = read_json(&summary_path)?;
+        if same_physics(&done.config, cfg) {
+            return Ok(Outcome::AlreadyDone);
+        }
+        return Err(Error::Config(format!(
+            "{} holds a finished run with a different config; choose another --out",
+            dir.display()
+        )));
+    }
+    let ckpt_path = dir.join(CHECKPOINT);
+    let (mut ck, fresh) = if ckpt_path.exists() {
+        let ck: Checkpoint = read_json(&ckpt_path)?;
+        if !same_physics(&ck.config, cfg) {
+            return Err(Error::Config(format!(
+                "{} holds a checkpoint of a different config; choose another --out or delete it",
+                dir.display()
+            )));
+        }
+        (ck, false)
+    } else {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        io::write_atomic(&dir.join(CONFIG), cfg.to_toml().as_bytes())?;
+        (prepare(cfg, ctl)?, true)
+    };
+    let mut out = RunFiles::open(dir, fresh, ck.series_bytes, ck.trajectory_bytes, cfg)?;
+    if fresh {
+        ck.run.observe_start(&mut out)?;
+        save(&ckpt_path, &mut ck, &mut out)?;
+    }
+    let total = ck.run.settings.total_steps;
+    let mut last_ckpt = Instant::now();
+    while !ck.run.done() {
+        let t = Instant::now();
+        let next = ck.run.state.step + CHUNK_STEPS;
+        let next = ctl
+            .halt_after_steps
+            .map_or(next, |h| next.min(h.max(ck.run.state.step)));
+        ck.run.advance(next, &mut out)?;
+        ck.shear_wall_s += t.elapsed().as_secs_f64();
+        (ctl.progress)(Progress {
+            phase: "shear",
+            step: ck.run.state.step,
+            total_steps: total,
+            strain: ck.run.last.strain,
+        });
+        let halted = ctl.halt_after_steps.is_some_and(|h| ck.run.state.step >= h);
+        if !ck.run.done() && (ctl.stop.load(Ordering::SeqCst) || halted) {
+            save(&ckpt_path, &mut ck, &mut out)?;
+            return Ok(Outcome::Interrupted {
+                step: ck.run.state.step,
+            });
+        }
+        if last_ckpt.elapsed().as_secs_f64() >= cfg.output.checkpoint_interval {
+            save(&ckpt_path, &mut ck, &mut out)?;
+            last_ckpt = Instant::now();
+        }
+    }
+    out.flush()?;
+    io::write_atomic(&dir.join(FINAL), xyz::frame(&ck.run.state, None).as_bytes())?;
+    let summary = summarize(cfg, &ck);
+    io::write_json(&summary_path, &summary)?;
+    std::fs::remove_file(&ckpt_path).map_err(|e| Error::io(&ckpt_path, e))?;
+    Ok(Outcome::Completed(Box::new(summary)))
+}
+
+/// Two configs describe the same run if they differ at most in thread count and checkpoint
+/// interval (neither changes the bits).
+fn same_physics(a: &Config, b: &Config) -> bool {
+    let norm = |c: &Config| {
+        let mut c = c.clone();
+        c.run.threads = 0;
+        c.output.checkpoint_interval = 0.0;
+        c
+    };
+    norm(a) == norm(b)
+}
+
+/// The initial configuration of `cfg`: a random packing or the init file.
+pub fn initial_state(cfg: &Config) -> Result<(State, String), Error> {
+    match &cfg.system.init_file {
+        Some(p) => {
+            let s = xyz::read(p)?;
+            Ok((s, p.display().to_string()))
+        }
+        None => Ok((
+            random_packing(cfg.system.n, cfg.system.phi, cfg.system.seed),
+            format!("random packing, seed {}", cfg.system.seed),
+        )),
+    }
+}
+
+/// Spec §4.1 steps 1–3: place, relax with FIRE, set u = 0, and set up the shear run.
+fn prepare(cfg: &Config, ctl: &mut Control) -> Result<Checkpoint, Error> {
+    let t = Instant::now();
+    (ctl.progress)(Progress {
+        phase: "relax",
+        step: 0,
+        total_steps: 0,
+        strain: 0.0,
+    });
+    let (mut state, source) = initial_state(cfg)?;
+    let mut nl = NeighborList::new(&mut state, cfg.neighbor.skin)?;
+    let fire = if cfg.system.relax {
+        Some(minimize::fire(
+            &mut state,
+            &mut nl,
+            &cfg.contact,
+            &cfg.fire,
+        )?)
+    } else {
+        None
+    };
+    for u in state.vel.iter_mut() {
+        *u = glam::DVec3::ZERO;
+    }
+    let preparation = Preparation {
+        source,
+        n: state.len(),
+        phi: state.phi(),
+        l: state.space.l,
+        fire,
+        wall_s: t.elapsed().as_secs_f64(),
+    };
+    let settings = ShearSettings::from_config(cfg, state.space.strain);
+    let run = ShearRun::new(state, nl, settings, cfg.shear.window);
+    Ok(Checkpoint {
+        softshear_version: env!("CARGO_PKG_VERSION").into(),
+        config: cfg.clone(),
+        preparation,
+        run,
+        series_bytes: 0,
+        trajectory_bytes: 0,
+        shear_wall_s: 0.0,
+    })
+}
+
+fn save(path: &Path, ck: &mut Checkpoint, out: &mut RunFiles) -> Result<(), Error> {
+    let (s, t) = out.flush()?;
+    ck.series_bytes = s;
+    ck.trajectory_bytes = t;
+    let text = serde_json::to_vec(ck).expect("checkpoint serialises");
+    io::write_atomic(path, &text)
+}
+
+fn summarize(cfg: &Config, ck: &Checkpoint) -> Summary {
+    let r = &ck.run;
+    let s = &r.settings;
+    let n = r.state.len();
+    Summary {
+        softshear_version: env!("CARGO_PKG_VERSION").into(),
+        protocol: "shear".into(),
+        seed: cfg.system.seed,
+        config: cfg.clone(),
+        preparation: ck.preparation.clone(),
+        schedule: Schedule {
+            rate: s.integrator.rate,
+            dt: s.integrator.dt,
+            dgamma: s.integrator.dgamma(),
+            steps: s.total_steps,
+            strain: r.last.strain,
+            window: cfg.shear.window,
+        },
+        steady_state: r.stats.summary(),
+        performance: Performance {
+            shear_wall_s: ck.shear_wall_s,
+            particle_steps_per_s: n as f64 * s.total_steps as f64 / ck.shear_wall_s,
+            stages_s: r.timers,
+            list_builds: r.nl.builds,
+            mean_neighbors: r.nl.mean_neighbors(),
+            threads: rayon::current_num_threads(),
+        },
+    }
+}
+
+pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, Error> {
+    let text = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    serde_json::from_slice(&text).map_err(|e| Error::Format {
+        path: path.display().to_string(),
+        what: e.to_string(),
+    })
+}
+
+/// The series and trajectory files of a run directory.
+struct RunFiles {
+    series: csv::Writer<File>,
+    series_path: PathBuf,
+    traj: Option<(BufWriter<File>, PathBuf)>,
+}
+
+impl RunFiles {
+    fn open(
+        dir: &Path,
+        fresh: bool,
+        series_len: u64,
+        traj_len: u64,
+        cfg: &Config,
+    ) -> Result<Self, Error> {
+        let series_path = dir.join(SERIES);
+        let file = open_at(&series_path, fresh, series_len)?;
+        let mut series = csv::WriterBuilder::new()
+            .has_headers(false)
+            .from_writer(file);
+        if fresh {
+            series
+                .write_record(SERIES_COLUMNS)
+                .map_err(|e| csv_err(&series_path, e))?;
+        }
+        let traj = if cfg.output.trajectory_every > 0.0 {
+            let p = dir.join(TRAJECTORY);
+            Some((BufWriter::new(open_at(&p, fresh, traj_len)?), p))
+        } else {
+            None
+        };
+        Ok(Self {
+            series,
+            series_path,
+            traj,
+        })
+    }
+
+    /// Flush both files and return their lengths.
+    fn flush(&mut self) -> Result<(u64, u64), Error> {
+        self.series
+            .flush()
+            .map_err(|e| Error::io(&self.series_path, e))?;
+        let s = self
+            .series
+            .get_ref()
+            .metadata()
+            .map_err(|e| Error::io(&self.series_path, e))?
+            .len();
+        let t = match &mut self.traj {
+            Some((w, p)) => {
+                w.flush().map_err(|e| Error::io(&*p, e))?;
+                w.get_ref().metadata().map_err(|e| Error::io(&*p, e))?.len()
+            }
+            None => 0,
+        };
+        Ok((s, t))
+    }
+}
+
+/// Open for appending: fresh files are truncated, resumed ones cut back to `len` bytes.
+fn open_at(path: &Path, fresh: bool, len: u64) -> Result<File, Error> {
+    let f = OpenOptions::new()
+        .create(true)
+        .write(true)
+        .truncate(fresh)
+        .open(path)
+        .map_err(|e| Error::io(path, e))?;
+    if !fresh {
+        f.set_len(len).map_err(|e| Error::io(path, e))?;
+    }
+    let mut f = f;
+    std::io::Seek::seek(&mut f, std::io::SeekFrom::End(0)).map_err(|e| Error::io(path, e))?;
+    Ok(f)
+}
+
+fn csv_err(path: &Path, e: csv::Error) -> Error {
+    Error::Format {
+        path: path.display().to_string(),
+        what: e.to_string(),
+    }
+}
+
+impl ShearObserver for RunFiles {
+    fn series(&mut self, o: &Observables) -> Result<(), Error> {
+        let row = [
+            o.strain,
+            o.sigma_el,
+            o.sigma_dis,
+            o.sigma_kin,
+            o.pressure_el,
+            o.pressure_dis,
+            o.pressure_kin,
+            o.energy,
+            o.z,
+            o.max_overlap,
+        ];
+        self.series
+            .write_record(row.iter().map(|v| format!("{v:e}")))
+            .map_err(|e| csv_err(&self.series_path, e))
+    }
+
+    fn frame(&mut self, state: &State, sigma_i: &[f64], z_i: &[u32]) -> Result<(), Error> {
+        if let Some((w, p)) = &mut self.traj {
+            let text = xyz::frame(state, Some(xyz::Extras { sigma_i, z_i }));
+            w.write_all(text.as_bytes())
+                .map_err(|e| Error::io(&*p, e))?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,151 @@
+//! Lees-Edwards simple-shear box (Lees & Edwards, J. Phys. C 5, 1921 (1972)), sliding-brick form.
+//!
+//! Owns the geometry of a cubic box of side `L` sheared along x with gradient along y:
+//! the accumulated strain, the image offset, wrapping and the minimum image (spec §3.3).
+//! It owns no particles; the neighbour list and force loop use it only through
+//! [`LeesEdwardsBox::min_image`], [`LeesEdwardsBox::wrap`] and [`ImageShifts`].
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+/// The sheared periodic box. Flow along +x, gradient along +y, vorticity along z.
+///
+/// `strain` is the accumulated strain gamma, a state variable of its own (spec §13): it is never
+/// recovered from the wrapped offset.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LeesEdwardsBox {
+    /// Box edge L (units of d).
+    pub l: f64,
+    /// Accumulated shear strain gamma.
+    pub strain: f64,
+}
+
+impl LeesEdwardsBox {
+    pub fn new(l: f64) -> Self {
+        Self { l, strain: 0.0 }
+    }
+
+    pub fn volume(&self) -> f64 {
+        self.l * self.l * self.l
+    }
+
+    /// Image offset Delta_x = (gamma L) mod L, in [0, L) (spec §3.3).
+    pub fn offset(&self) -> f64 {
+        rem_unit(self.strain * self.l, self.l)
+    }
+
+    /// Minimum-image separation of d = r_i - r_j: y first, then the offset, then x and z
+    /// (spec §3.3). Exact for |d| components below 1.5 L; used where speed does not matter
+    /// (list builds, brute-force checks). The force loop uses [`ImageShifts`] instead.
+    pub fn min_image(&self, d: DVec3) -> DVec3 {
+        let (ny, nx, nz) = self.image_of(d);
+        d - self.shift(nx, ny, nz, self.offset())
+    }
+
+    /// Image indices (n_y, n_x, n_z) such that d - shift(n) is the minimum image.
+    pub fn image_of(&self, d: DVec3) -> (i32, i32, i32) {
+        let l = self.l;
+        let ny = (d.y / l).round();
+        let dx = d.x - ny * self.offset();
+        let nx = (dx / l).round();
+        let nz = (d.z / l).round();
+        (ny as i32, nx as i32, nz as i32)
+    }
+
+    /// Translation of the image (n_x, n_y, n_z) of the lattice with vectors
+    /// a = (L,0,0), b = (offset, L, 0), c = (0,0,L).
+    pub fn shift(&self, nx: i32, ny: i32, nz: i32, offset: f64) -> DVec3 {
+        let l = self.l;
+        DVec3::new(
+            nx as f64 * l + ny as f64 * offset,
+            ny as f64 * l,
+            nz as f64 * l,
+        )
+    }
+
+    /// Wrap a position into [0, L)^3 with the Lees-Edwards rule: crossing y moves x by the
+    /// offset (spec §3.3). Peculiar velocities need no correction. Idempotent.
+    pub fn wrap(&self, r: DVec3) -> DVec3 {
+        let l = self.l;
+        let ny = (r.y / l).floor();
+        let y = rem_unit(r.y - ny * l, l);
+        let x = rem_unit(r.x - ny * self.offset(), l);
+        let z = rem_unit(r.z, l);
+        DVec3::new(x, y, z)
+    }
+}
+
+/// `a mod l` in [0, l), guarding the round-up of tiny negatives to exactly l.
+fn rem_unit(a: f64, l: f64) -> f64 {
+    let r = a.rem_euclid(l);
+    if r >= l {
+        0.0
+    } else {
+        r
+    }
+}
+
+/// Number of distinct image codes: n_x in -2..=2 (the offset can push the x image one
+/// further), n_y and n_z in -1..=1.
+pub const IMAGE_CODES: usize = 45;
+
+/// Encode image indices into one small code, so the neighbour list stores one byte per pair.
+pub fn image_code(nx: i32, ny: i32, nz: i32) -> u32 {
+    debug_assert!((-2..=2).contains(&nx) && (-1..=1).contains(&ny) && (-1..=1).contains(&nz));
+    ((nx + 2) * 9 + (ny + 1) * 3 + (nz + 1)) as u32
+}
+
+/// Decode an image code.
+pub fn image_indices(code: u32) -> (i32, i32, i32) {
+    let c = code as i32;
+    (c / 9 - 2, (c / 3) % 3 - 1, c % 3 - 1)
+}
+
+/// The 45 image translations at the current strain, for a list built at strain `strain_build`
+/// with offset `offset_build`. Positions are not wrapped between list builds, so the offset
+/// must advance continuously: D = offset_build + (gamma - gamma_build) L. The translation of
+/// code(-n) is the exact negation of that of code(n), which keeps pair forces exactly
+/// antisymmetric in the full-list loop.
+#[derive(Clone, Debug)]
+pub struct ImageShifts {
+    pub shift: [DVec3; IMAGE_CODES],
+}
+
+impl ImageShifts {
+    pub fn new(space: &LeesEdwardsBox, offset_build: f64, strain_build: f64) -> Self {
+        let d = offset_build + (space.strain - strain_build) * space.l;
+        let mut shift = [DVec3::ZERO; IMAGE_CODES];
+        for (code, s) in shift.iter_mut().enumerate() {
+            let (nx, ny, nz) = image_indices(code as u32);
+            *s = space.shift(nx, ny, nz, d);
+        }
+        Self { shift }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn codes_round_trip() {
+        for nx in -2..=2 {
+            for ny in -1..=1 {
+                for nz in -1..=1 {
+                    let c = image_code(nx, ny, nz);
+                    assert!((c as usize) < IMAGE_CODES);
+                    assert_eq!(image_indices(c), (nx, ny, nz));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn offset_follows_strain_modulo_l() {
+        let mut b = LeesEdwardsBox::new(10.0);
+        b.strain = 2.25;
+        assert!((b.offset() - 2.5).abs() < 1e-12);
+        b.strain = -0.25;
+        assert!((b.offset() - 7.5).abs() < 1e-12);
+    }
+}

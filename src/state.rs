@@ -1,0 +1,127 @@
+//! The microstate of one simulation: particle positions, peculiar velocities, forces, radii,
+//! identities, the Lees-Edwards box with its accumulated strain, and the step counter.
+//! Nothing else is state: neighbour lists and per-particle observables are workspace.
+//!
+//! Particles are kept in cell order (re-sorted at each neighbour-list build); `id` maps each
+//! slot back to the particle's original index, and the species follows from it.
+
+use crate::space::LeesEdwardsBox;
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+/// Small diameter d = 1 (the length unit) and large diameter 1.4 d: the O'Hern et al. (2003)
+/// 50:50 mixture used by the paper (spec §1).
+pub const SMALL_DIAMETER: f64 = 1.0;
+pub const LARGE_DIAMETER: f64 = 1.4;
+
+/// Mean particle volume of the 50:50 mixture, (pi/12)(d^3 + (1.4 d)^3) = 0.9801769 d^3
+/// (spec §1), so phi = N * MEAN_PARTICLE_VOLUME / L^3.
+pub const MEAN_PARTICLE_VOLUME: f64 = std::f64::consts::PI / 12.0
+    * (SMALL_DIAMETER * SMALL_DIAMETER * SMALL_DIAMETER
+        + LARGE_DIAMETER * LARGE_DIAMETER * LARGE_DIAMETER);
+
+/// Radius of particle `id`: even ids are small, odd ids large (spec §1, exactly N/2 each).
+pub fn radius_of(id: u32) -> f64 {
+    if id % 2 == 0 {
+        0.5 * SMALL_DIAMETER
+    } else {
+        0.5 * LARGE_DIAMETER
+    }
+}
+
+/// Box edge for N particles of the mixture at volume fraction phi.
+pub fn box_length(n: usize, phi: f64) -> f64 {
+    (n as f64 * MEAN_PARTICLE_VOLUME / phi).cbrt()
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct State {
+    pub space: LeesEdwardsBox,
+    /// Positions; wrapped into the box at each neighbour-list build, free in between.
+    pub pos: Vec<DVec3>,
+    /// Peculiar (non-affine) velocities u_i (spec §3.2).
+    pub vel: Vec<DVec3>,
+    /// Total contact forces from the last force evaluation.
+    pub force: Vec<DVec3>,
+    pub radius: Vec<f64>,
+    pub id: Vec<u32>,
+    /// Time steps taken in the current protocol.
+    pub step: u64,
+}
+
+impl State {
+    /// A state with the given positions at zero velocity, ids 0..N and radii by id.
+    pub fn new(space: LeesEdwardsBox, pos: Vec<DVec3>) -> Self {
+        let n = pos.len();
+        let id: Vec<u32> = (0..n as u32).collect();
+        Self {
+            space,
+            radius: id.iter().map(|&i| radius_of(i)).collect(),
+            vel: vec![DVec3::ZERO; n],
+            force: vec![DVec3::ZERO; n],
+            pos,
+            id,
+            step: 0,
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    /// Volume fraction sum_i (4/3) pi R_i^3 / V.
+    pub fn phi(&self) -> f64 {
+        let v: f64 = self
+            .radius
+            .iter()
+            .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r * r * r)
+            .sum();
+        v / self.space.volume()
+    }
+
+    /// Reorder every per-particle array so that slot k holds what slot `perm[k]` held.
+    pub fn permute(&mut self, perm: &[u32]) {
+        fn apply<T: Copy>(v: &mut Vec<T>, perm: &[u32]) {
+            let old = std::mem::take(v);
+            *v = perm.iter().map(|&p| old[p as usize]).collect();
+        }
+        apply(&mut self.pos, perm);
+        apply(&mut self.vel, perm);
+        apply(&mut self.force, perm);
+        apply(&mut self.radius, perm);
+        apply(&mut self.id, perm);
+    }
+
+    /// Positions wrapped into the box, in original-id order (for output).
+    pub fn wrapped_by_id(&self) -> Vec<(u32, DVec3, DVec3, f64)> {
+        let mut rows: Vec<_> = (0..self.len())
+            .map(|k| {
+                (
+                    self.id[k],
+                    self.space.wrap(self.pos[k]),
+                    self.vel[k],
+                    self.radius[k],
+                )
+            })
+            .collect();
+        rows.sort_by_key(|r| r.0);
+        rows
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn box_length_matches_spec_table() {
+        // spec §1 table: N = 1000 at phi = 0.64 gives L = 11.527, at 0.65 L = 11.467.
+        assert!((box_length(1000, 0.64) - 11.527).abs() < 5e-4);
+        assert!((box_length(1000, 0.65) - 11.467).abs() < 5e-4);
+        assert!((MEAN_PARTICLE_VOLUME - 0.9801769).abs() < 1e-7);
+    }
+}

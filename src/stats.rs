@@ -1,0 +1,240 @@
+//! Steady-state statistics of one run: time averages over the strain window with block
+//! standard errors, and the susceptibilities chi_sigma and chi_z (paper Eq. 2; spec §6.4).
+//!
+//! chi = N (S2 - S1^2) / (Q2 - S1^2) with S1 = mean_t x(t), S2 = mean_t x(t)^2 and
+//! Q2 = mean_t (1/N) sum_i x_i(t)^2: numerator and denominator differ only in the order of the
+//! particle and time averages. Errors: block means for averages, and a delete-one-block
+//! jackknife for chi.
+
+use crate::observe::Observables;
+use serde::{Deserialize, Serialize};
+
+/// Blocks over the window for error bars.
+pub const BLOCKS: usize = 20;
+
+/// Quantities averaged over the window, in this order.
+pub const QUANTITIES: [&str; 8] = [
+    "sigma_el",
+    "sigma_dis",
+    "sigma_kin",
+    "pressure_el",
+    "pressure_dis",
+    "pressure_kin",
+    "energy",
+    "z",
+];
+
+fn values(o: &Observables) -> [f64; 8] {
+    [
+        o.sigma_el,
+        o.sigma_dis,
+        o.sigma_kin,
+        o.pressure_el,
+        o.pressure_dis,
+        o.pressure_kin,
+        o.energy,
+        o.z,
+    ]
+}
+
+/// Sums over the samples of one block.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Block {
+    pub n: u64,
+    pub sum: [f64; 8],
+    pub sum_sq: [f64; 8],
+    /// sum_t (1/N) sum_i sigma_i^2 and the same for z_i.
+    pub local_sigma: f64,
+    pub local_z: f64,
+}
+
+impl Block {
+    fn merge(&mut self, o: &Block) {
+        self.n += o.n;
+        for k in 0..8 {
+            self.sum[k] += o.sum[k];
+            self.sum_sq[k] += o.sum_sq[k];
+        }
+        self.local_sigma += o.local_sigma;
+        self.local_z += o.local_z;
+    }
+
+    fn chi(&self, n_particles: usize, k: usize, local: f64) -> f64 {
+        let t = self.n as f64;
+        susceptibility(n_particles, self.sum[k] / t, self.sum_sq[k] / t, local / t)
+    }
+}
+
+/// chi = N (S2 - S1^2) / (Q2 - S1^2) (paper Eq. 2).
+pub fn susceptibility(n_particles: usize, s1: f64, s2: f64, q2: f64) -> f64 {
+    n_particles as f64 * (s2 - s1 * s1) / (q2 - s1 * s1)
+}
+
+/// chi from a sampled global series x(t) and the particle mean square (1/N) sum_i x_i(t)^2.
+pub fn susceptibility_of_series(n_particles: usize, x: &[f64], local_sq: &[f64]) -> f64 {
+    let t = x.len() as f64;
+    let s1 = x.iter().sum::<f64>() / t;
+    let s2 = x.iter().map(|v| v * v).sum::<f64>() / t;
+    let q2 = local_sq.iter().sum::<f64>() / t;
+    susceptibility(n_particles, s1, s2, q2)
+}
+
+/// A value with its standard error.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Estimate {
+    pub mean: f64,
+    pub se: f64,
+}
+
+/// Accumulates samples inside the window lo < gamma <= hi.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WindowStats {
+    pub lo: f64,
+    pub hi: f64,
+    pub n_particles: usize,
+    pub blocks: Vec<Block>,
+}
+
+/// Summary of a window: means with errors and the two susceptibilities.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WindowSummary {
+    pub samples: u64,
+    pub sigma_el: Estimate,
+    pub sigma_dis: Estimate,
+    pub sigma_kin: Estimate,
+    pub pressure_el: Estimate,
+    pub pressure_dis: Estimate,
+    pub pressure_kin: Estimate,
+    pub energy: Estimate,
+    pub z: Estimate,
+    pub chi_sigma: Estimate,
+    pub chi_z: Estimate,
+}
+
+impl WindowStats {
+    pub fn new(lo: f64, hi: f64, n_particles: usize) -> Self {
+        Self {
+            lo,
+            hi,
+            n_particles,
+            blocks: vec![Block::default(); BLOCKS],
+        }
+    }
+
+    pub fn contains(&self, strain: f64) -> bool {
+        strain > self.lo && strain <= self.hi
+    }
+
+    /// Add a sample if its strain lies in the window.
+    pub fn add(&mut self, o: &Observables) {
+        if !self.contains(o.strain) {
+            return;
+        }
+        let b = (((o.strain - self.lo) / (self.hi - self.lo)) * BLOCKS as f64) as usize;
+        let blk = &mut self.blocks[b.min(BLOCKS - 1)];
+        let v = values(o);
+        blk.n += 1;
+        for ((s, q), x) in blk.sum.iter_mut().zip(blk.sum_sq.iter_mut()).zip(v) {
+            *s += x;
+            *q += x * x;
+        }
+        blk.local_sigma += o.sigma_local_sq;
+        blk.local_z += o.z_local_sq;
+    }
+
+    fn total(&self, skip: Option<usize>) -> Block {
+        let mut t = Block::default();
+        for (b, blk) in self.blocks.iter().enumerate() {
+            if Some(b) != skip {
+                t.merge(blk);
+            }
+        }
+        t
+    }
+
+    pub fn summary(&self) -> WindowSummary {
+        let total = self.total(None);
+        let filled: Vec<usize> = (0..BLOCKS).filter(|&b| self.blocks[b].n > 0).collect();
+        let nb = filled.len() as f64;
+        let mean_of = |k: usize| {
+            let mean = total.sum[k] / total.n as f64;
+            let ms: Vec<f64> = filled
+                .iter()
+                .map(|&b| self.blocks[b].sum[k] / self.blocks[b].n as f64)
+                .collect();
+            let bm = ms.iter().sum::<f64>() / nb;
+            let var = ms.iter().map(|m| (m - bm) * (m - bm)).sum::<f64>() / (nb - 1.0);
+            Estimate {
+                mean,
+                se: (var / nb).sqrt(),
+            }
+        };
+        let chi_of = |k: usize, local: fn(&Block) -> f64| {
+            let n = self.n_particles;
+            let full = total.chi(n, k, local(&total));
+            let jk: Vec<f64> = filled
+                .iter()
+                .map(|&b| {
+                    let t = self.total(Some(b));
+                    t.chi(n, k, local(&t))
+                })
+                .collect();
+            let jm = jk.iter().sum::<f64>() / nb;
+            let var = (nb - 1.0) / nb * jk.iter().map(|c| (c - jm) * (c - jm)).sum::<f64>();
+            Estimate {
+                mean: full,
+                se: var.sqrt(),
+            }
+        };
+        WindowSummary {
+            samples: total.n,
+            sigma_el: mean_of(0),
+            sigma_dis: mean_of(1),
+            sigma_kin: mean_of(2),
+            pressure_el: mean_of(3),
+            pressure_dis: mean_of(4),
+            pressure_kin: mean_of(5),
+            energy: mean_of(6),
+            z: mean_of(7),
+            chi_sigma: chi_of(0, |b| b.local_sigma),
+            chi_z: chi_of(7, |b| b.local_z),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn independent_particles_give_chi_one() {
+        // x_i(t) iid with mean mu and variance s^2: Var_t(x) = s^2 / N and
+        // Q2 - S1^2 = s^2, so chi = 1. Deterministic LCG noise, N = 50, T = 20000.
+        let n = 50;
+        let mut seed = 12345u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let (mut xs, mut qs) = (Vec::new(), Vec::new());
+        for _ in 0..20000 {
+            let xi: Vec<f64> = (0..n).map(|_| 2.0 + next()).collect();
+            xs.push(xi.iter().sum::<f64>() / n as f64);
+            qs.push(xi.iter().map(|v| v * v).sum::<f64>() / n as f64);
+        }
+        let chi = susceptibility_of_series(n, &xs, &qs);
+        assert!((chi - 1.0).abs() < 0.05, "chi = {chi}");
+    }
+
+    #[test]
+    fn coherent_signal_gives_chi_n() {
+        // Every particle carries the same fluctuating value: Var_t(x) = Q2 - S1^2, chi = N.
+        let n = 100;
+        let xs: Vec<f64> = (0..1000).map(|t| 1.0 + (t as f64 * 0.37).sin()).collect();
+        let qs: Vec<f64> = xs.iter().map(|x| x * x).collect();
+        let chi = susceptibility_of_series(n, &xs, &qs);
+        assert!((chi - n as f64).abs() < 1e-9 * n as f64, "chi = {chi}");
+    }
+}

@@ -1,0 +1,36 @@
+//! Shared fixtures for the integration tests.
+#![allow(dead_code)]
+
+use softshear::config::Config;
+use softshear::state::State;
+
+/// A config for a short, cheap run.
+pub fn small_config(n: usize, phi: f64, rate: f64, strain: f64) -> Config {
+    let mut c = Config::default();
+    c.system.n = n;
+    c.system.phi = phi;
+    c.shear.rate = rate;
+    c.shear.strain = strain;
+    c.shear.window = [0.0, strain];
+    c.shear.max_strain_step = rate * 0.1;
+    c.fire.force_tol = 1e-8;
+    c.output.series_every = strain / 20.0;
+    c
+}
+
+/// Brute-force O(N^2) contacts: (i, j, minimum-image separation) for i < j, xi > 0.
+pub fn brute_contacts(s: &State) -> Vec<(usize, usize, glam::DVec3)> {
+    let mut out = Vec::new();
+    for i in 0..s.len() {
+        for j in i + 1..s.len() {
+            let d = s
+                .space
+                .min_image(s.space.wrap(s.pos[i]) - s.space.wrap(s.pos[j]));
+            let c = s.radius[i] + s.radius[j];
+            if d.length_squared() < c * c {
+                out.push((i, j, d));
+            }
+        }
+    }
+    out
+}

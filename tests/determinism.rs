@@ -1,0 +1,109 @@
+//! Determinism contract: the same config and seed give the same bits with any thread count,
+//! and a run stopped at a checkpoint and resumed ends exactly as an uninterrupted one.
+
+mod common;
+
+use common::small_config;
+use softshear::config::Config;
+use softshear::run::{self, Control, Outcome, Summary};
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+
+fn go(cfg: &Config, dir: &Path, halt: Option<u64>) -> Outcome {
+    let stop = AtomicBool::new(false);
+    let mut progress = |_p: run::Progress| {};
+    let mut ctl = Control {
+        stop: &stop,
+        progress: &mut progress,
+        halt_after_steps: halt,
+    };
+    run::run_shear(cfg, dir, &mut ctl).unwrap()
+}
+
+fn summary(dir: &Path) -> Summary {
+    run::read_json(&dir.join(run::SUMMARY)).unwrap()
+}
+
+fn bytes(dir: &Path, f: &str) -> Vec<u8> {
+    std::fs::read(dir.join(f)).unwrap()
+}
+
+#[test]
+fn thread_count_does_not_change_bits() {
+    // N = 4096 is above the parallel threshold, so two threads really split the force loop.
+    let tmp = tempfile::tempdir().unwrap();
+    let mut cfg = small_config(4096, 0.645, 1e-3, 0.04);
+    cfg.fire.force_tol = 1e-5;
+    let mut dirs = Vec::new();
+    for threads in [1, 2] {
+        cfg.run.threads = threads;
+        let d = tmp.path().join(format!("t{threads}"));
+        assert!(matches!(go(&cfg, &d, None), Outcome::Completed(_)));
+        dirs.push(d);
+    }
+    let (a, b) = (summary(&dirs[0]), summary(&dirs[1]));
+    assert_eq!(a.performance.threads, 1);
+    assert_eq!(b.performance.threads, 2);
+    assert_eq!(a.steady_state, b.steady_state);
+    assert_eq!(a.preparation.fire, b.preparation.fire);
+    assert_eq!(bytes(&dirs[0], run::FINAL), bytes(&dirs[1], run::FINAL));
+    assert_eq!(bytes(&dirs[0], run::SERIES), bytes(&dirs[1], run::SERIES));
+}
+
+#[test]
+fn halted_and_resumed_run_matches_uninterrupted_bits() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut cfg = small_config(500, 0.645, 1e-3, 0.6);
+    cfg.output.trajectory_every = 0.1;
+    let whole = tmp.path().join("whole");
+    assert!(matches!(go(&cfg, &whole, None), Outcome::Completed(_)));
+    let parts = tmp.path().join("parts");
+    // Stop twice, at steps that are not multiples of the chunk, the series or the sample
+    // interval, then finish; a rerun of a finished directory does nothing.
+    assert!(matches!(
+        go(&cfg, &parts, Some(1234)),
+        Outcome::Interrupted { step: 1234 }
+    ));
+    assert!(parts.join(run::CHECKPOINT).exists());
+    assert!(!parts.join(run::SUMMARY).exists());
+    assert!(matches!(
+        go(&cfg, &parts, Some(3001)),
+        Outcome::Interrupted { step: 3001 }
+    ));
+    assert!(matches!(go(&cfg, &parts, None), Outcome::Completed(_)));
+    assert!(matches!(go(&cfg, &parts, None), Outcome::AlreadyDone));
+    assert!(!parts.join(run::CHECKPOINT).exists());
+    let (a, b) = (summary(&whole), summary(&parts));
+    assert_eq!(a.steady_state, b.steady_state);
+    for f in [run::FINAL, run::SERIES, run::TRAJECTORY] {
+        assert_eq!(bytes(&whole, f), bytes(&parts, f), "{f} differs");
+    }
+}
+
+#[test]
+fn resume_refuses_a_changed_config() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = small_config(200, 0.64, 1e-3, 0.3);
+    let d = tmp.path().join("r");
+    assert!(matches!(
+        go(&cfg, &d, Some(100)),
+        Outcome::Interrupted { .. }
+    ));
+    let mut other = cfg.clone();
+    other.shear.rate = 2e-3;
+    let stop = AtomicBool::new(false);
+    let mut progress = |_p: run::Progress| {};
+    let mut ctl = Control {
+        stop: &stop,
+        progress: &mut progress,
+        halt_after_steps: None,
+    };
+    let e = run::run_shear(&other, &d, &mut ctl)
+        .err()
+        .expect("must refuse");
+    assert!(e.to_string().contains("different config"), "{e}");
+    // Thread count is not physics: resuming with another one is fine.
+    let mut threads = cfg.clone();
+    threads.run.threads = 2;
+    assert!(matches!(go(&threads, &d, None), Outcome::Completed(_)));
+}

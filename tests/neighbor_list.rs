@@ -1,0 +1,129 @@
+//! The neighbour list never misses a contact: checked against brute force at every step of
+//! sheared runs, through many list rebuilds and many wraps of the Lees-Edwards offset.
+
+mod common;
+
+use common::{brute_contacts, small_config};
+use softshear::forces::{self, PerParticle};
+use softshear::minimize;
+use softshear::neighbor::{unpack, NeighborList};
+use softshear::prepare::random_packing;
+use softshear::protocol::shear::{Discard, ShearRun, ShearSettings};
+use softshear::space::ImageShifts;
+
+fn check_run(n: usize, phi: f64, rate: f64, strain: f64, skin: f64) -> (u64, f64) {
+    let mut cfg = small_config(n, phi, rate, strain);
+    // Large strain steps: the offset wraps strain times, and lists age quickly.
+    cfg.shear.max_strain_step = 2e-3;
+    cfg.neighbor.skin = skin;
+    let mut state = random_packing(n, phi, 5);
+    let mut nl = NeighborList::new(&mut state, skin).unwrap();
+    minimize::fire(&mut state, &mut nl, &cfg.contact, &cfg.fire).unwrap();
+    let settings = ShearSettings::from_config(&cfg, 0.0);
+    let mut run = ShearRun::new(state, nl, settings, cfg.shear.window);
+    let mut per = PerParticle::default();
+    let field = settings.field;
+    while !run.done() {
+        let next = run.state.step + 1;
+        run.advance(next, &mut Discard).unwrap();
+        let s = &run.state;
+        let shifts = ImageShifts::new(&s.space, run.nl.offset_build, run.nl.strain_build);
+        for (i, j, d) in brute_contacts(s) {
+            let hit = run
+                .nl
+                .neighbors(i)
+                .iter()
+                .map(|&e| unpack(e))
+                .find(|&(k, _)| k == j);
+            let (_, code) = hit.unwrap_or_else(|| {
+                panic!("step {}: contact ({i},{j}) missing from the list", s.step)
+            });
+            // The stored image gives the minimum-image separation.
+            let dl = s.pos[i] - s.pos[j] - shifts.shift[code];
+            assert!(
+                (dl - d).length() < 1e-9,
+                "step {}: wrong image for ({i},{j})",
+                s.step
+            );
+            // ... and j lists i with the opposite image.
+            assert!(run.nl.neighbors(j).iter().any(|&e| unpack(e).0 == i));
+        }
+        // Forces from the list equal brute-force forces.
+        let mut s2 = run.state.clone();
+        forces::compute::<false>(&mut s2, &run.nl, &field, &mut per);
+        let mut brute = vec![glam::DVec3::ZERO; s2.len()];
+        for (i, j, d) in brute_contacts(&s2) {
+            let r = d.length();
+            let nrm = d / r;
+            let mut w = s2.vel[i] - s2.vel[j];
+            w.x += rate * d.y;
+            let (fe, fd) = field
+                .law
+                .normal_force(s2.radius[i] + s2.radius[j] - r, w.dot(nrm));
+            brute[i] += nrm * (fe + fd);
+            brute[j] -= nrm * (fe + fd);
+        }
+        for (f, b) in s2.force.iter().zip(&brute) {
+            assert!(
+                (*f - *b).length() < 1e-12,
+                "force mismatch at step {}",
+                s2.step
+            );
+        }
+    }
+    (run.nl.builds, run.state.space.strain)
+}
+
+#[test]
+fn list_matches_brute_force_through_many_wraps_cell_path() {
+    // N = 300 at phi = 0.64: L = 7.7, three or more cells per edge.
+    let (builds, strain) = check_run(300, 0.64, 1e-2, 3.0, 0.3);
+    assert!(builds > 20, "only {builds} rebuilds");
+    assert!(strain >= 3.0 - 1e-9);
+}
+
+#[test]
+fn list_matches_brute_force_small_box_path() {
+    // N = 64: fewer than 3 cells per edge, so the O(N^2) builder is used.
+    let (builds, _) = check_run(64, 0.62, 1e-2, 2.0, 0.2);
+    assert!(builds > 10, "only {builds} rebuilds");
+}
+
+#[test]
+fn list_follows_affine_drift() {
+    // Two particles at rest, outside each other's list range, that the affine flow alone brings
+    // into contact at strain ~2 (dx = -2 + gamma * dy with dy = 1). Without the affine term of
+    // the rebuild criterion nothing would move non-affinely, the list would never be rebuilt,
+    // and the contact would be missed.
+    use glam::DVec3;
+    use softshear::space::LeesEdwardsBox;
+    use softshear::state::State;
+    let mut cfg = small_config(2, 0.1, 1e-2, 2.6);
+    cfg.shear.max_strain_step = 1e-3;
+    let mut state = State::new(
+        LeesEdwardsBox::new(10.0),
+        vec![DVec3::new(5.0, 5.0, 5.0), DVec3::new(3.0, 6.0, 5.0)],
+    );
+    let nl = NeighborList::new(&mut state, 0.3).unwrap();
+    assert!(
+        nl.neighbors(0).is_empty(),
+        "pair must start outside the list"
+    );
+    let settings = ShearSettings::from_config(&cfg, 0.0);
+    let mut run = ShearRun::new(state, nl, settings, cfg.shear.window);
+    let mut touched = false;
+    while !run.done() {
+        let next = run.state.step + 1;
+        run.advance(next, &mut Discard).unwrap();
+        for (i, j, _) in brute_contacts(&run.state) {
+            touched = true;
+            assert!(
+                run.nl.neighbors(i).iter().any(|&e| unpack(e).0 == j),
+                "step {}: affine contact missed",
+                run.state.step
+            );
+        }
+    }
+    assert!(touched, "the flow never brought the pair into contact");
+    assert!(run.nl.builds >= 2);
+}

@@ -1,0 +1,148 @@
+//! Two-body analytic checks (spec §10 T1, T4): a critically damped head-on collision and the
+//! dashpot's relative velocity under pure affine motion.
+
+use glam::DVec3;
+use softshear::contact::SpringDashpot;
+use softshear::forces::{self, ForceField, PerParticle};
+use softshear::integrate::{Dynamics, ShearIntegrator};
+use softshear::neighbor::NeighborList;
+use softshear::space::LeesEdwardsBox;
+use softshear::state::State;
+
+/// A small (R = 0.5) and a large (R = 0.7) sphere just touching along x, approaching at v0.
+fn pair(v0: f64) -> State {
+    let l = 10.0;
+    let mut s = State::new(
+        LeesEdwardsBox::new(l),
+        vec![DVec3::new(4.0, 5.0, 5.0), DVec3::new(5.2, 5.0, 5.0)],
+    );
+    s.vel[0] = DVec3::new(0.5 * v0, 0.0, 0.0);
+    s.vel[1] = DVec3::new(-0.5 * v0, 0.0, 0.0);
+    s
+}
+
+fn overlap(s: &State) -> f64 {
+    let d = s.space.min_image(s.pos[0] - s.pos[1]);
+    s.radius[0] + s.radius[1] - d.length()
+}
+
+#[test]
+fn critically_damped_collision_matches_analytic_overlap() {
+    let v0 = 1e-3;
+    let dt = 0.01;
+    let mut s = pair(v0);
+    let mut nl = NeighborList::new(&mut s, 0.3).unwrap();
+    let field = ForceField {
+        law: SpringDashpot::default(),
+        shear_rate: 0.0,
+        damped: true,
+    };
+    let integ = ShearIntegrator {
+        dt,
+        rate: 0.0,
+        mass: 0.5,
+        dynamics: Dynamics::Paper,
+    };
+    let mut per = PerParticle::default();
+    forces::compute::<false>(&mut s, &nl, &field, &mut per);
+    let ke0: f64 = s.vel.iter().map(|u| 0.25 * u.length_squared()).sum();
+    let (mut xi_max, mut t_max) = (0.0f64, 0.0);
+    let mut worst_path: f64 = 0.0;
+    for step in 1..=3000 {
+        integ.first_half(&mut s, &mut nl, 0.0);
+        nl.update(&mut s).unwrap();
+        forces::compute::<false>(&mut s, &nl, &field, &mut per);
+        integ.second_half(&mut s);
+        let t = step as f64 * dt;
+        let xi = overlap(&s);
+        if xi > xi_max {
+            xi_max = xi;
+            t_max = t;
+        }
+        // xi(t) = v0 t exp(-2t/t0) for the critically damped reduced-mass oscillator.
+        worst_path = worst_path.max((xi - v0 * t * (-2.0 * t).exp()).abs());
+    }
+    let expected = v0 / (2.0 * std::f64::consts::E);
+    assert!(
+        (xi_max / expected - 1.0).abs() < 5e-3,
+        "xi_max = {xi_max:e}, expected {expected:e}"
+    );
+    assert!((xi_max / v0 - 0.18394).abs() < 0.005 * 0.18394);
+    assert!((t_max - 0.5).abs() <= 2.0 * dt, "t_max = {t_max}");
+    assert!(
+        worst_path < 0.01 * expected,
+        "path deviates by {worst_path:e}"
+    );
+    // Zero restitution: after 30 t0 the pair has no finite separation velocity left.
+    let w = (s.vel[0] - s.vel[1]).x;
+    assert!(w.abs() < 1e-6 * v0, "separation velocity {w:e}");
+    let ke: f64 = s.vel.iter().map(|u| 0.25 * u.length_squared()).sum();
+    assert!(ke < 1e-10 * ke0, "kinetic energy kept: {ke:e} of {ke0:e}");
+}
+
+#[test]
+fn wrong_dashpot_sign_would_rebound() {
+    // Sanity of the test above: an undamped pair (eta = 0) rebounds at the approach speed.
+    let v0 = 1e-3;
+    let mut s = pair(v0);
+    let mut nl = NeighborList::new(&mut s, 0.3).unwrap();
+    let law = SpringDashpot {
+        damping: 0.0,
+        ..Default::default()
+    };
+    let field = ForceField {
+        law,
+        shear_rate: 0.0,
+        damped: true,
+    };
+    let integ = ShearIntegrator {
+        dt: 0.01,
+        rate: 0.0,
+        mass: 0.5,
+        dynamics: Dynamics::Paper,
+    };
+    let mut per = PerParticle::default();
+    for _ in 0..1000 {
+        integ.first_half(&mut s, &mut nl, 0.0);
+        nl.update(&mut s).unwrap();
+        forces::compute::<false>(&mut s, &nl, &field, &mut per);
+        integ.second_half(&mut s);
+    }
+    let w = (s.vel[0] - s.vel[1]).x;
+    assert!(
+        (w + v0).abs() < 1e-3 * v0,
+        "elastic rebound expected, got {w:e}"
+    );
+}
+
+#[test]
+fn affine_motion_dashpot_velocity_is_minus_overlap_rate() {
+    // spec §10 T4: one overlapping pair separated along x and y, moved only by the affine shift
+    // (u = 0). Then w . n with w = gammadot dy e_x equals -d(xi)/dt to O(dt).
+    let rate = 1e-2;
+    let dt = 1e-3;
+    let mut space = LeesEdwardsBox::new(10.0);
+    space.strain = 0.3;
+    let mut s = State::new(
+        space,
+        vec![DVec3::new(5.0, 5.0, 5.0), DVec3::new(5.6, 5.8, 5.1)],
+    );
+    let d0 = s.space.min_image(s.pos[0] - s.pos[1]);
+    let n = d0 / d0.length();
+    let wn = rate * d0.y * n.x;
+    let xi0 = overlap(&s);
+    // Affine shift of both particles by dgamma (y - L/2), and the strain.
+    let dg = rate * dt;
+    for p in s.pos.iter_mut() {
+        p.x += dg * (p.y - 5.0);
+    }
+    s.space.strain += dg;
+    let xi1 = overlap(&s);
+    let rate_fd = (xi1 - xi0) / dt;
+    assert!(xi0 > 0.0);
+    assert!(
+        (wn + rate_fd).abs() < 1e-2 * wn.abs(),
+        "w.n = {wn:e}, -dxi/dt = {:e}",
+        -rate_fd
+    );
+}
