@@ -61,10 +61,7 @@ pub fn shear_throughput(case: &Case, base: &Config) -> Result<Timing, Error> {
     cfg.output.sample_every = case.sample_every;
     let mut state = random_packing(case.n, case.phi, cfg.system.seed);
     let mut nl = NeighborList::new(&mut state, cfg.neighbor.skin)?;
-    let fire = minimize::FireParams {
-        force_tol: 1e-6,
-        ..cfg.fire
-    };
+    let fire = minimize::FireParams { force_tol: 1e-6, ..cfg.fire };
     minimize::fire(&mut state, &mut nl, &cfg.contact, &fire)?;
     let settings = ShearSettings::from_config(&cfg, 0.0);
     let mut run = ShearRun::new(state, nl, settings, cfg.shear.window);
@@ -92,14 +89,7 @@ pub fn lammps_throughput(case: &Case, input: &Path, workdir: &Path) -> Result<Ve
         let o = Command::new("lmp")
             .current_dir(workdir)
             .args(["-in", &input.display().to_string(), "-screen", "none"])
-            .args([
-                "-var",
-                "N",
-                &case.n.to_string(),
-                "-var",
-                "phi",
-                &case.phi.to_string(),
-            ])
+            .args(["-var", "N", &case.n.to_string(), "-var", "phi", &case.phi.to_string()])
             .args([
                 "-var",
                 "rate",
@@ -108,14 +98,7 @@ pub fn lammps_throughput(case: &Case, input: &Path, workdir: &Path) -> Result<Ve
                 "nsteps",
                 &case.steps.to_string(),
             ])
-            .args([
-                "-var",
-                "dtfac",
-                &case.dt.to_string(),
-                "-var",
-                "tag",
-                &format!("bench{r}"),
-            ])
+            .args(["-var", "dtfac", &case.dt.to_string(), "-var", "tag", &format!("bench{r}")])
             .args(["-var", "ftol", "1e-6"])
             .args(["-log", "lammps.log"])
             .output()
@@ -123,10 +106,7 @@ pub fn lammps_throughput(case: &Case, input: &Path, workdir: &Path) -> Result<Ve
         if !o.status.success() {
             return Err(Error::Format {
                 path: "lmp".into(),
-                what: format!(
-                    "LAMMPS failed: {}",
-                    String::from_utf8_lossy(&o.stderr).trim()
-                ),
+                what: format!("LAMMPS failed: {}", String::from_utf8_lossy(&o.stderr).trim()),
             });
         }
         let log = std::fs::read_to_string(workdir.join("lammps.log"))

@@ -26,6 +26,72 @@ pub struct Config {
     pub fire: FireParams,
     pub output: OutputConfig,
     pub run: RunConfig,
+    pub aqs: AqsConfig,
+    pub jamming: JammingConfig,
+    pub flow_curve: FlowCurveConfig,
+}
+
+/// Athermal quasistatic shear (spec §4.2): Delta gamma = 5e-5 per step, FIRE to `fire.force_tol`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AqsConfig {
+    pub strain_step: f64,
+    pub strain: f64,
+    /// Steady-state window (lo, hi] for sigma_Y (spec A14).
+    pub window: [f64; 2],
+}
+
+impl Default for AqsConfig {
+    fn default() -> Self {
+        Self { strain_step: 5e-5, strain: 5.0, window: [1.0, 5.0] }
+    }
+}
+
+/// The Kawasaki & Miyazaki (2020) jamming-point protocol of the paper's appendix (spec §4.3).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct JammingConfig {
+    /// Target pressure P_t (k/d).
+    pub pressure: f64,
+    /// Relative pressure tolerance |P - P_t| < tol P_t.
+    pub pressure_tol: f64,
+    /// AQS step under pressure control.
+    pub strain_step: f64,
+    /// Total strain of the pressure-controlled AQS.
+    pub strain: f64,
+    /// phi_J averages phi(gamma) over gamma >= average_from.
+    pub average_from: f64,
+    /// Independent samples (seeds system.seed, system.seed + 1, ...).
+    pub samples: usize,
+}
+
+impl Default for JammingConfig {
+    fn default() -> Self {
+        Self {
+            pressure: 1e-5,
+            pressure_tol: 1e-3,
+            strain_step: 1e-3,
+            strain: 1.0,
+            average_from: 0.5,
+            samples: 60,
+        }
+    }
+}
+
+/// Flow curve at system.phi: one shear run per rate plus AQS, and the Herschel-Bulkley fits
+/// (spec §6.5).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FlowCurveConfig {
+    pub rates: Vec<f64>,
+    /// Also run AQS for sigma_Y (otherwise only the free three-parameter fit is made).
+    pub aqs: bool,
+}
+
+impl Default for FlowCurveConfig {
+    fn default() -> Self {
+        Self { rates: vec![1e-2, 1e-3, 1e-4, 1e-5, 1e-6], aqs: true }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -48,14 +114,7 @@ pub struct SystemConfig {
 
 impl Default for SystemConfig {
     fn default() -> Self {
-        Self {
-            n: 1000,
-            phi: 0.64,
-            seed: 1,
-            mass: DEFAULT_MASS,
-            init_file: None,
-            relax: true,
-        }
+        Self { n: 1000, phi: 0.64, seed: 1, mass: DEFAULT_MASS, init_file: None, relax: true }
     }
 }
 
@@ -135,19 +194,14 @@ pub struct RunConfig {
 impl Config {
     /// Parse a TOML document, apply `key=value` overrides, and validate.
     pub fn from_toml(text: &str, overrides: &[String]) -> Result<Self, Error> {
-        let mut table: toml::Table = text
-            .parse()
-            .map_err(|e: toml::de::Error| Error::Config(one_line(&e.to_string())))?;
+        let mut table: toml::Table =
+            text.parse().map_err(|e: toml::de::Error| Error::Config(one_line(&e.to_string())))?;
         for o in overrides {
             apply_override(&mut table, o)?;
         }
         let cfg: Config = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(
             |e: serde_path_to_error::Error<toml::de::Error>| {
-                Error::Config(format!(
-                    "{}: {}",
-                    e.path(),
-                    one_line(&e.inner().to_string())
-                ))
+                Error::Config(format!("{}: {}", e.path(), one_line(&e.inner().to_string())))
             },
         )?;
         cfg.validate()?;
@@ -168,17 +222,11 @@ impl Config {
     pub fn validate(&self) -> Result<(), Error> {
         let s = &self.system;
         let bad = |field: &str, value: String, allowed: &str| {
-            Err(Error::Config(format!(
-                "{field} = {value}: must be {allowed}"
-            )))
+            Err(Error::Config(format!("{field} = {value}: must be {allowed}")))
         };
         if s.init_file.is_none() {
             if s.n < 2 || s.n % 2 != 0 {
-                return bad(
-                    "system.n",
-                    s.n.to_string(),
-                    "an even number >= 2 (N/2 per species)",
-                );
+                return bad("system.n", s.n.to_string(), "an even number >= 2 (N/2 per species)");
             }
             if !(s.phi > 0.0 && s.phi < PHI_MAX) {
                 return bad("system.phi", s.phi.to_string(), "in (0, 0.74)");
@@ -213,18 +261,10 @@ impl Config {
             return bad("shear.max_dt", sh.max_dt.to_string(), "in (0, 0.5] t0");
         }
         if !(sh.max_strain_step > 0.0 && sh.max_strain_step <= 1e-2) {
-            return bad(
-                "shear.max_strain_step",
-                sh.max_strain_step.to_string(),
-                "in (0, 1e-2]",
-            );
+            return bad("shear.max_strain_step", sh.max_strain_step.to_string(), "in (0, 1e-2]");
         }
         if !(self.neighbor.skin > 0.0 && self.neighbor.skin <= 2.0) {
-            return bad(
-                "neighbor.skin",
-                self.neighbor.skin.to_string(),
-                "in (0, 2] d",
-            );
+            return bad("neighbor.skin", self.neighbor.skin.to_string(), "in (0, 2] d");
         }
         let f = &self.fire;
         if !(f.force_tol > 0.0) {
@@ -245,11 +285,7 @@ impl Config {
             return bad("output.sample_every", "0".into(), ">= 1 step");
         }
         if !(o.series_every > 0.0) {
-            return bad(
-                "output.series_every",
-                o.series_every.to_string(),
-                "> 0 (strain)",
-            );
+            return bad("output.series_every", o.series_every.to_string(), "> 0 (strain)");
         }
         if !(o.trajectory_every >= 0.0) {
             return bad(
@@ -259,11 +295,42 @@ impl Config {
             );
         }
         if !(o.checkpoint_interval > 0.0) {
+            return bad("output.checkpoint_interval", o.checkpoint_interval.to_string(), "> 0 s");
+        }
+        let a = &self.aqs;
+        if !(a.strain_step > 0.0 && a.strain_step <= 0.1) {
+            return bad("aqs.strain_step", a.strain_step.to_string(), "in (0, 0.1]");
+        }
+        let [alo, ahi] = a.window;
+        if !(a.strain > 0.0 && alo >= 0.0 && alo < ahi && ahi <= a.strain) {
             return bad(
-                "output.checkpoint_interval",
-                o.checkpoint_interval.to_string(),
-                "> 0 s",
+                "aqs.window",
+                format!("[{alo}, {ahi}]"),
+                &format!("[lo, hi] with 0 <= lo < hi <= aqs.strain = {}", a.strain),
             );
+        }
+        let j = &self.jamming;
+        if !(j.pressure > 0.0 && j.pressure.is_finite()) {
+            return bad("jamming.pressure", j.pressure.to_string(), "> 0 (k/d)");
+        }
+        if !(j.pressure_tol > 0.0 && j.pressure_tol < 1.0) {
+            return bad("jamming.pressure_tol", j.pressure_tol.to_string(), "in (0, 1)");
+        }
+        if !(j.strain_step > 0.0 && j.strain_step <= 0.1) {
+            return bad("jamming.strain_step", j.strain_step.to_string(), "in (0, 0.1]");
+        }
+        if !(j.strain >= j.strain_step && j.average_from >= 0.0 && j.average_from <= j.strain) {
+            return bad(
+                "jamming.average_from",
+                j.average_from.to_string(),
+                &format!("in [0, jamming.strain = {}]", j.strain),
+            );
+        }
+        if j.samples == 0 {
+            return bad("jamming.samples", "0".into(), ">= 1");
+        }
+        if let Some(r) = self.flow_curve.rates.iter().find(|r| !(**r > 0.0 && r.is_finite())) {
+            return bad("flow_curve.rates", r.to_string(), "a list of rates > 0");
         }
         if s.init_file.is_none() {
             let l = crate::state::box_length(s.n, s.phi);

@@ -78,19 +78,13 @@ mod tests {
     #[test]
     fn defaults_are_critically_damped() {
         assert_eq!(SpringDashpot::default().restitution(DEFAULT_MASS), 0.0);
-        let under = SpringDashpot {
-            damping: 0.5,
-            ..Default::default()
-        };
+        let under = SpringDashpot { damping: 0.5, ..Default::default() };
         assert!(under.restitution(DEFAULT_MASS) > 0.0);
     }
 
     #[test]
     fn clipping_removes_attraction_only() {
-        let c = SpringDashpot {
-            clip_attractive: true,
-            ..Default::default()
-        };
+        let c = SpringDashpot { clip_attractive: true, ..Default::default() };
         let (fe, fd) = c.normal_force(0.01, 0.1);
         assert_eq!(fe + fd, 0.0);
         let (fe, fd) = c.normal_force(0.01, -0.1);

@@ -10,27 +10,15 @@ pub enum Error {
     Config(String),
     /// The dynamics broke down (NaN, exploding overlap); the last checkpoint is kept.
     #[error("simulation failed at step {step} (strain {strain:.6}): {what}")]
-    Blowup {
-        step: u64,
-        strain: f64,
-        what: String,
-    },
+    Blowup { step: u64, strain: f64, what: String },
     /// A minimiser did not reach its tolerance.
     #[error("{what} did not converge: max|F| = {fmax:.3e} after {iterations} iterations (tolerance {tol:.1e})")]
-    NotConverged {
-        what: String,
-        fmax: f64,
-        iterations: u64,
-        tol: f64,
-    },
+    NotConverged { what: String, fmax: f64, iterations: u64, tol: f64 },
     /// A file could not be parsed.
     #[error("{path}: {what}")]
     Format { path: String, what: String },
     #[error("{path}: {source}")]
-    Io {
-        path: String,
-        source: std::io::Error,
-    },
+    Io { path: String, source: std::io::Error },
     /// The run was asked to stop (signal); a checkpoint was written.
     #[error("interrupted at step {step}; checkpoint written, rerun the same command to resume")]
     Interrupted { step: u64 },
@@ -38,10 +26,7 @@ pub enum Error {
 
 impl Error {
     pub fn io(path: impl AsRef<std::path::Path>, source: std::io::Error) -> Self {
-        Error::Io {
-            path: path.as_ref().display().to_string(),
-            source,
-        }
+        Error::Io { path: path.as_ref().display().to_string(), source }
     }
 }
 

@@ -95,11 +95,7 @@ pub fn compute<const OBS: bool>(
         nl,
         shifts: &shifts,
         law: field.law,
-        gd: if field.law.dashpot_affine {
-            field.shear_rate
-        } else {
-            0.0
-        },
+        gd: if field.law.dashpot_affine { field.shear_rate } else { 0.0 },
     };
     let force = &mut state.force;
     let parallel = n >= PARALLEL_MIN_PARTICLES && rayon::current_num_threads() > 1;

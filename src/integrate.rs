@@ -28,11 +28,7 @@ pub enum Dynamics {
 /// Step schedule Delta t = min(max_dt, max_strain_step / rate), Delta gamma = rate Delta t
 /// (spec §3.6, §13).
 pub fn step_schedule(rate: f64, max_dt: f64, max_strain_step: f64) -> (f64, f64) {
-    let dt = if rate > 0.0 {
-        max_dt.min(max_strain_step / rate)
-    } else {
-        max_dt
-    };
+    let dt = if rate > 0.0 { max_dt.min(max_strain_step / rate) } else { max_dt };
     (dt, rate * dt)
 }
 

@@ -28,6 +28,7 @@ pub mod bench;
 pub mod config;
 pub mod contact;
 pub mod error;
+pub mod fit;
 pub mod forces;
 pub mod integrate;
 pub mod io;

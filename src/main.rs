@@ -15,11 +15,7 @@ use std::sync::Arc;
 const EXIT_INTERRUPTED: i32 = 75;
 
 #[derive(Parser)]
-#[command(
-    name = "softshear",
-    version,
-    about = "Sheared dense soft athermal spheres near jamming"
-)]
+#[command(name = "softshear", version, about = "Sheared dense soft athermal spheres near jamming")]
 struct Cli {
     #[command(subcommand)]
     command: Cmd,
@@ -31,6 +27,15 @@ enum Cmd {
     /// Lees-Edwards boundaries, write summary.json, timeseries.csv and final.xyz into DIR.
     /// Rerunning the same command on DIR resumes from its checkpoint or skips a finished run.
     Run(RunArgs),
+    /// Athermal quasistatic shear: AQS steps of aqs.strain_step, each FIRE-minimised at fixed
+    /// volume; writes aqs.csv, drops.csv and summary.json with sigma_Y into DIR.
+    Aqs(RunArgs),
+    /// The jamming point by the pressure-controlled AQS protocol (paper appendix): samples in
+    /// parallel, phi(gamma) per sample, phi_J with its standard error in summary.json.
+    JammingPoint(RunArgs),
+    /// Flow curve at system.phi: a shear run per flow_curve.rates plus AQS, and
+    /// Herschel-Bulkley fits (sigma_Y fixed to AQS, and all free) in summary.json.
+    FlowCurve(RunArgs),
     /// Throughput of the shear loop in particle-steps per second (median of repeats), and
     /// beside it LAMMPS on the same model when `lmp` is on PATH.
     Bench(BenchArgs),
@@ -101,7 +106,10 @@ fn main() {
         .init();
     let cli = Cli::parse();
     let code = match cli.command {
-        Cmd::Run(a) => cmd_run(a),
+        Cmd::Run(a) => cmd_run(a, Protocol::Shear),
+        Cmd::Aqs(a) => cmd_run(a, Protocol::Aqs),
+        Cmd::JammingPoint(a) => cmd_run(a, Protocol::Jamming),
+        Cmd::FlowCurve(a) => cmd_run(a, Protocol::FlowCurve),
         Cmd::Bench(a) => cmd_bench(a).map(|_| 0),
     };
     match code {
@@ -113,7 +121,36 @@ fn main() {
     }
 }
 
-fn cmd_run(a: RunArgs) -> Result<i32> {
+#[derive(Clone, Copy)]
+enum Protocol {
+    Shear,
+    Aqs,
+    Jamming,
+    FlowCurve,
+}
+
+/// Report a finished run in one line and return the exit status.
+fn finish<S>(out: &std::path::Path, outcome: Outcome<S>, line: impl Fn(&S) -> String) -> i32 {
+    match outcome {
+        Outcome::AlreadyDone => {
+            println!("{}: already complete (summary.json present); nothing to do", out.display());
+            0
+        }
+        Outcome::Interrupted { .. } => {
+            eprintln!(
+                "interrupted; checkpoint in {}; rerun the same command to resume",
+                out.display()
+            );
+            EXIT_INTERRUPTED
+        }
+        Outcome::Completed(s) => {
+            println!("{}; outputs in {}", line(&s), out.display());
+            0
+        }
+    }
+}
+
+fn cmd_run(a: RunArgs, protocol: Protocol) -> Result<i32> {
     let mut sets = a.set.clone();
     if let Some(t) = a.threads {
         sets.push(format!("run.threads={t}"));
@@ -138,62 +175,91 @@ fn cmd_run(a: RunArgs) -> Result<i32> {
         if p.phase == "relax" {
             bar.set_message("relaxing (FIRE)");
             bar.tick();
+        } else if p.phase == "samples" {
+            bar.set_length(p.total_steps);
+            bar.set_position(p.step);
+            bar.set_message("samples done");
         } else {
             bar.set_length(p.total_steps);
             bar.set_position(p.step);
             bar.set_message(format!("strain {:.4}", p.strain));
         }
     };
-    let mut ctl = Control {
-        stop: &stop,
-        progress: &mut progress,
-        halt_after_steps: a.halt_after_steps,
+    let mut ctl =
+        Control { stop: &stop, progress: &mut progress, halt_after_steps: a.halt_after_steps };
+    let code = match protocol {
+        Protocol::Shear => {
+            let o = run::run_shear(&cfg, &out, &mut ctl);
+            bar.finish_and_clear();
+            finish(&out, o?, |s| {
+                let ss = &s.steady_state;
+                format!(
+                    "done: N = {}, phi = {:.4}, rate = {:e}: <sigma_el> = {:.4e} ± {:.1e}, \
+                     <z> = {:.4} ± {:.1e}, chi_sigma = {:.3} ± {:.2}, chi_z = {:.3} ± {:.2}; \
+                     {:.3e} particle-steps/s",
+                    s.preparation.n,
+                    s.preparation.phi,
+                    s.schedule.rate,
+                    ss.sigma_el.mean,
+                    ss.sigma_el.se,
+                    ss.z.mean,
+                    ss.z.se,
+                    ss.chi_sigma.mean,
+                    ss.chi_sigma.se,
+                    ss.chi_z.mean,
+                    ss.chi_z.se,
+                    s.performance.particle_steps_per_s
+                )
+            })
+        }
+        Protocol::Aqs => {
+            let o = run::aqs::run_aqs(&cfg, &out, &mut ctl);
+            bar.finish_and_clear();
+            finish(&out, o?, |s| {
+                format!(
+                    "done: AQS N = {}, phi = {:.4}: sigma_Y = {:.4e} ± {:.1e}, mu = {:.3}, \
+                     <z> = {:.4}, {} stress drops, {} FIRE iterations",
+                    s.preparation.n,
+                    s.preparation.phi,
+                    s.sigma_y.mean,
+                    s.sigma_y.se,
+                    s.friction,
+                    s.steady_state.z.mean,
+                    s.drops.count,
+                    s.fire_iterations
+                )
+            })
+        }
+        Protocol::Jamming => {
+            let o = run::jamming::run_jamming_point(&cfg, &out, &mut ctl);
+            bar.finish_and_clear();
+            finish(&out, o?, |s| {
+                format!(
+                    "done: N = {}, {} samples: phi_J = {:.5} ± {:.5} (isotropic {:.5} ± {:.5}), \
+                     z = {:.3}, z_nr = {:.3}, {:.0} s",
+                    s.n,
+                    s.samples.len(),
+                    s.phi_j.mean,
+                    s.phi_j.se,
+                    s.phi_isotropic.mean,
+                    s.phi_isotropic.se,
+                    s.z.mean,
+                    s.z_nr_final.mean,
+                    s.wall_s
+                )
+            })
+        }
+        Protocol::FlowCurve => {
+            let o = run::flow_curve::run_flow_curve(&cfg, &out, &mut ctl);
+            bar.finish_and_clear();
+            finish(&out, o?, |s| s.headline())
+        }
     };
-    let outcome = run::run_shear(&cfg, &out, &mut ctl);
-    bar.finish_and_clear();
-    match outcome? {
-        Outcome::AlreadyDone => {
-            println!(
-                "{}: already complete (summary.json present); nothing to do",
-                out.display()
-            );
-            Ok(0)
-        }
-        Outcome::Interrupted { step } => {
-            eprintln!(
-                "interrupted at step {step}; checkpoint in {}; rerun the same command to resume",
-                out.display()
-            );
-            Ok(EXIT_INTERRUPTED)
-        }
-        Outcome::Completed(s) => {
-            let ss = &s.steady_state;
-            println!(
-                "done: N = {}, phi = {:.4}, rate = {:e}: <sigma_el> = {:.4e} ± {:.1e}, <z> = {:.4} ± {:.1e}, \
-                 chi_sigma = {:.3} ± {:.2}, chi_z = {:.3} ± {:.2}; {:.3e} particle-steps/s; outputs in {}",
-                s.preparation.n,
-                s.preparation.phi,
-                s.schedule.rate,
-                ss.sigma_el.mean,
-                ss.sigma_el.se,
-                ss.z.mean,
-                ss.z.se,
-                ss.chi_sigma.mean,
-                ss.chi_sigma.se,
-                ss.chi_z.mean,
-                ss.chi_z.se,
-                s.performance.particle_steps_per_s,
-                out.display()
-            );
-            Ok(0)
-        }
-    }
+    Ok(code)
 }
 
 fn cmd_bench(a: BenchArgs) -> Result<()> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(a.threads)
-        .build()?;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(a.threads).build()?;
     let base = Config::default();
     let lammps = !a.no_lammps && which("lmp") && a.lammps_input.exists();
     let work = std::env::temp_dir().join(format!("softshear-bench-{}", std::process::id()));

@@ -100,6 +100,18 @@ pub struct FireReport {
     pub fmax: f64,
     /// Potential energy per particle at the end.
     pub energy: f64,
+    /// Elastic pressure at the end.
+    pub pressure: f64,
+}
+
+/// Pressure control for [`fire_at_pressure`]: minimise the enthalpy H = U + P_t V over the
+/// particle positions and epsilon = ln L (spec §4.3 (a)).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PressureTarget {
+    /// P_t (k/d).
+    pub pressure: f64,
+    /// Converged when |P - P_t| < tolerance * P_t (spec §4.3: 1e-3).
+    pub tolerance: f64,
 }
 
 /// Minimise the elastic energy of `state` at fixed box and strain to max|F_i| < force_tol.
@@ -109,11 +121,77 @@ pub fn fire(
     law: &SpringDashpot,
     params: &FireParams,
 ) -> Result<FireReport, Error> {
-    let field = ForceField {
-        law: *law,
-        shear_rate: 0.0,
-        damped: false,
-    };
+    minimise(state, nl, law, params, None)
+}
+
+/// Minimise the enthalpy U + P_t V at fixed strain, the box edge free (isotropic rescaling of
+/// L, positions and the Lees-Edwards offset), to max|F_i| < force_tol together with
+/// |P - P_t| < tolerance P_t.
+///
+/// The box degree of freedom is x_b = c ln L with c = sqrt(V) ([`box_scale`]), whose
+/// generalised force is F_b = -dH/dx_b = 3V (P - P_t) / c (P the elastic virial pressure), so
+/// FIRE's global mixing treats it as one more stiff coordinate (the balance ASE's
+/// ExpCellFilter strikes by scaling the cell degrees of freedom).
+pub fn fire_at_pressure(
+    state: &mut State,
+    nl: &mut NeighborList,
+    law: &SpringDashpot,
+    params: &FireParams,
+    target: &PressureTarget,
+) -> Result<FireReport, Error> {
+    minimise(state, nl, law, params, Some(*target))
+}
+
+/// c in x_b = c ln L. The enthalpy's curvature along x_b is about 9 V phi K / c^2 (K = dP/dphi,
+/// of order 0.5 k/d near jamming), so c = sqrt(V) makes the box mode as stiff as a particle
+/// mode and FIRE's common time step suits both.
+fn box_scale(state: &State) -> f64 {
+    state.space.volume().sqrt()
+}
+
+/// The box degree of freedom of the pressure-controlled minimiser.
+struct BoxDof {
+    target: PressureTarget,
+    v: f64,
+    f: f64,
+    pressure: f64,
+}
+
+impl BoxDof {
+    fn converged(&self) -> bool {
+        (self.pressure - self.target.pressure).abs() < self.target.tolerance * self.target.pressure
+    }
+}
+
+/// Forces (and, under pressure control, the box force) at the current configuration.
+fn evaluate(
+    state: &mut State,
+    nl: &NeighborList,
+    field: &ForceField,
+    per: &mut PerParticle,
+    bx: &mut Option<BoxDof>,
+) {
+    match bx {
+        None => {
+            forces::compute::<false>(state, nl, field, per);
+        }
+        Some(b) => {
+            let sums = forces::compute::<true>(state, nl, field, per);
+            let v = state.space.volume();
+            b.pressure = sums.virial_el / (6.0 * v);
+            b.f = 3.0 * v * (b.pressure - b.target.pressure) / box_scale(state);
+        }
+    }
+}
+
+fn minimise(
+    state: &mut State,
+    nl: &mut NeighborList,
+    law: &SpringDashpot,
+    params: &FireParams,
+    target: Option<PressureTarget>,
+) -> Result<FireReport, Error> {
+    let field = ForceField { law: *law, shear_rate: 0.0, damped: false };
     let mut per = PerParticle::default();
     let c = params.variant.constants();
     let dt_min = c.dt_min_factor * params.dt_start;
@@ -121,17 +199,17 @@ pub fn fire(
     let mut alpha = c.alpha_start;
     let (mut n_pos, mut n_neg) = (0u32, 0u32);
     let tol2 = params.force_tol * params.force_tol;
-    for v in state.vel.iter_mut() {
-        *v = DVec3::ZERO;
-    }
-    forces::compute::<false>(state, nl, &field, &mut per);
+    let mut bx = target.map(|target| BoxDof { target, v: 0.0, f: 0.0, pressure: 0.0 });
+    let what = if bx.is_some() { "pressure-controlled FIRE" } else { "FIRE" };
+    zero(state, &mut bx);
+    evaluate(state, nl, &field, &mut per, &mut bx);
     let mut evals = 1u64;
-    let mut norms = Norms::of(state);
+    let mut norms = Norms::of(state, &bx);
     let mut iter = 0u64;
-    while norms.fmax2 >= tol2 {
+    while !(norms.fmax2 < tol2 && bx.as_ref().is_none_or(|b| b.converged())) {
         if iter >= params.max_iter {
             return Err(Error::NotConverged {
-                what: "FIRE".into(),
+                what: what.into(),
                 fmax: norms.fmax2.sqrt(),
                 iterations: iter,
                 tol: params.force_tol,
@@ -140,14 +218,14 @@ pub fn fire(
         match params.variant {
             FireVariant::Fire => {
                 // Velocity-Verlet MD step, then the FIRE mixing and step control.
-                kick(state, 0.5 * dt);
-                drift(state, nl, dt);
+                kick(state, &mut bx, 0.5 * dt);
+                drift(state, nl, &mut bx, dt);
                 nl.update(state)?;
-                forces::compute::<false>(state, nl, &field, &mut per);
+                evaluate(state, nl, &field, &mut per, &mut bx);
                 evals += 1;
-                kick(state, 0.5 * dt);
-                norms = Norms::of(state);
-                mix(state, alpha, &norms);
+                kick(state, &mut bx, 0.5 * dt);
+                norms = Norms::of(state, &bx);
+                mix(state, &mut bx, alpha, &norms);
                 if norms.power > 0.0 {
                     n_pos += 1;
                     if n_pos > c.n_delay {
@@ -156,7 +234,7 @@ pub fn fire(
                     }
                 } else {
                     dt *= c.f_dec;
-                    zero(state);
+                    zero(state, &mut bx);
                     alpha = c.alpha_start;
                     n_pos = 0;
                 }
@@ -174,7 +252,7 @@ pub fn fire(
                     n_neg += 1;
                     if n_neg > c.max_uphill {
                         return Err(Error::NotConverged {
-                            what: "FIRE 2.0 (too many uphill steps)".into(),
+                            what: format!("{what} 2.0 (too many uphill steps)"),
                             fmax: norms.fmax2.sqrt(),
                             iterations: iter,
                             tol: params.force_tol,
@@ -186,33 +264,34 @@ pub fn fire(
                         }
                         alpha = c.alpha_start;
                     }
-                    drift(state, nl, -0.5 * dt);
-                    zero(state);
+                    drift(state, nl, &mut bx, -0.5 * dt);
+                    zero(state, &mut bx);
                 }
-                kick(state, dt);
-                let n = Norms::of(state);
-                mix(state, alpha, &n);
-                drift(state, nl, dt);
+                kick(state, &mut bx, dt);
+                let n = Norms::of(state, &bx);
+                mix(state, &mut bx, alpha, &n);
+                drift(state, nl, &mut bx, dt);
                 nl.update(state)?;
-                forces::compute::<false>(state, nl, &field, &mut per);
+                evaluate(state, nl, &field, &mut per, &mut bx);
                 evals += 1;
-                norms = Norms::of(state);
+                norms = Norms::of(state, &bx);
             }
         }
         iter += 1;
     }
-    zero(state);
+    zero(state, &mut bx);
     let sums = forces::compute::<true>(state, nl, &field, &mut per);
-    let energy = Observables::from_sums(state, &sums, 1.0).energy;
+    let obs = Observables::from_sums(state, &sums, 1.0);
     Ok(FireReport {
         iterations: iter,
         force_evaluations: evals + 1,
         fmax: norms.fmax2.sqrt(),
-        energy,
+        energy: obs.energy,
+        pressure: obs.pressure_el,
     })
 }
 
-/// max_i |F_i|^2, |F|, |v| and the power F . v over all 3N degrees of freedom.
+/// max_i |F_i|^2, |F|, |v| and the power F . v over all degrees of freedom (the box one too).
 struct Norms {
     fmax2: f64,
     f_norm: f64,
@@ -221,7 +300,7 @@ struct Norms {
 }
 
 impl Norms {
-    fn of(state: &State) -> Self {
+    fn of(state: &State, bx: &Option<BoxDof>) -> Self {
         let (mut fmax2, mut f2, mut v2, mut p) = (0.0f64, 0.0, 0.0, 0.0);
         for (f, v) in state.force.iter().zip(&state.vel) {
             let a = f.length_squared();
@@ -230,22 +309,25 @@ impl Norms {
             v2 += v.length_squared();
             p += f.dot(*v);
         }
-        Self {
-            fmax2,
-            f_norm: f2.sqrt(),
-            v_norm: v2.sqrt(),
-            power: p,
+        if let Some(b) = bx {
+            f2 += b.f * b.f;
+            v2 += b.v * b.v;
+            p += b.f * b.v;
         }
+        Self { fmax2, f_norm: f2.sqrt(), v_norm: v2.sqrt(), power: p }
     }
 }
 
-fn kick(state: &mut State, h: f64) {
+fn kick(state: &mut State, bx: &mut Option<BoxDof>, h: f64) {
     for (v, f) in state.vel.iter_mut().zip(&state.force) {
         *v += *f * h;
     }
+    if let Some(b) = bx {
+        b.v += b.f * h;
+    }
 }
 
-fn drift(state: &mut State, nl: &mut NeighborList, dt: f64) {
+fn drift(state: &mut State, nl: &mut NeighborList, bx: &mut Option<BoxDof>, dt: f64) {
     let mut max2: f64 = 0.0;
     for ((p, v), d) in state.pos.iter_mut().zip(&state.vel).zip(nl.disp.iter_mut()) {
         let s = *v * dt;
@@ -254,10 +336,24 @@ fn drift(state: &mut State, nl: &mut NeighborList, dt: f64) {
         max2 = max2.max(d.length_squared());
     }
     nl.note_displacement(max2.sqrt());
+    if let Some(b) = bx {
+        let d_ln_l = b.v * dt / box_scale(state);
+        rescale(state, nl, d_ln_l.exp());
+    }
+}
+
+/// Isotropic rescaling L -> lambda L, r -> lambda r (and with them the Lees-Edwards offset;
+/// the strain is unchanged), keeping the neighbour list valid (spec §4.3 step 3).
+pub fn rescale(state: &mut State, nl: &mut NeighborList, lambda: f64) {
+    state.space.l *= lambda;
+    for p in state.pos.iter_mut() {
+        *p *= lambda;
+    }
+    nl.note_rescale(lambda);
 }
 
 /// v <- (1 - alpha) v + alpha |v| F/|F|.
-fn mix(state: &mut State, alpha: f64, n: &Norms) {
+fn mix(state: &mut State, bx: &mut Option<BoxDof>, alpha: f64, n: &Norms) {
     if n.f_norm == 0.0 {
         return;
     }
@@ -265,10 +361,16 @@ fn mix(state: &mut State, alpha: f64, n: &Norms) {
     for (v, f) in state.vel.iter_mut().zip(&state.force) {
         *v = *v * (1.0 - alpha) + *f * b;
     }
+    if let Some(x) = bx {
+        x.v = x.v * (1.0 - alpha) + x.f * b;
+    }
 }
 
-fn zero(state: &mut State) {
+fn zero(state: &mut State, bx: &mut Option<BoxDof>) {
     for v in state.vel.iter_mut() {
         *v = DVec3::ZERO;
+    }
+    if let Some(b) = bx {
+        b.v = 0.0;
     }
 }

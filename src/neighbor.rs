@@ -39,10 +39,7 @@ pub const MAX_PARTICLES: usize = 1 << INDEX_BITS;
 /// Split a list entry into (neighbour index, image code).
 #[inline(always)]
 pub fn unpack(entry: u32) -> (usize, usize) {
-    (
-        (entry & INDEX_MASK) as usize,
-        (entry >> INDEX_BITS) as usize,
-    )
+    ((entry & INDEX_MASK) as usize, (entry >> INDEX_BITS) as usize)
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -59,6 +56,8 @@ pub struct NeighborList {
     pub disp: Vec<DVec3>,
     /// Running maximum of max_i |disp_i| since the build.
     pub max_disp: f64,
+    /// Accumulated |ln lambda| of isotropic box rescalings since the build.
+    pub dilation: f64,
     pub builds: u64,
 }
 
@@ -84,6 +83,7 @@ impl NeighborList {
             strain_build: 0.0,
             disp: Vec::new(),
             max_disp: 0.0,
+            dilation: 0.0,
             builds: 0,
         };
         nl.build(state);
@@ -99,18 +99,24 @@ impl NeighborList {
     pub fn needs_rebuild(&self, strain: f64) -> bool {
         let d = self.max_disp;
         let dg = (strain - self.strain_build).abs();
-        !(2.0 * d + dg * (self.contact_max + 4.0 * d) < self.skin)
+        // A rescaling by lambda moves a pair at the cutoff by |lambda - 1| (c_max + skin);
+        // exp(dilation) - 1 bounds that over all rescalings since the build.
+        let scale = self.dilation.exp_m1() * (self.contact_max + self.skin + 2.0 * d);
+        !(2.0 * d + dg * (self.contact_max + 4.0 * d) + scale < self.skin)
+    }
+
+    /// Record an isotropic rescaling of the box by `lambda` (the image offset at the build
+    /// scales with it, so stored images stay exact).
+    pub fn note_rescale(&mut self, lambda: f64) {
+        self.offset_build *= lambda;
+        self.dilation += lambda.ln().abs();
     }
 
     /// Record the largest current displacement (max_i |disp_i|) after a move.
     pub fn note_displacement(&mut self, max_disp: f64) {
         if !(max_disp <= self.max_disp) {
             // NaN lands here too and forces a rebuild, where it is caught.
-            self.max_disp = if max_disp.is_nan() {
-                f64::INFINITY
-            } else {
-                max_disp
-            };
+            self.max_disp = if max_disp.is_nan() { f64::INFINITY } else { max_disp };
         }
     }
 
@@ -150,8 +156,7 @@ impl NeighborList {
                 None => (0..n).for_each(consider),
             }
             row.sort_unstable_by_key(|e| e.0);
-            self.entries
-                .extend(row.iter().map(|&(j, c)| j | (c << INDEX_BITS)));
+            self.entries.extend(row.iter().map(|&(j, c)| j | (c << INDEX_BITS)));
             self.start.push(self.entries.len() as u32);
         }
         self.offset_build = space.offset();
@@ -159,6 +164,7 @@ impl NeighborList {
         self.disp.clear();
         self.disp.resize(n, DVec3::ZERO);
         self.max_disp = 0.0;
+        self.dilation = 0.0;
         self.builds += 1;
     }
 
@@ -217,13 +223,7 @@ impl CellGrid {
         if nc < 3 {
             return None;
         }
-        Some(Self {
-            nc,
-            w: l / nc as f64,
-            cutoff,
-            head: Vec::new(),
-            particles: Vec::new(),
-        })
+        Some(Self { nc, w: l / nc as f64, cutoff, head: Vec::new(), particles: Vec::new() })
     }
 
     fn coord(&self, a: f64) -> usize {

@@ -65,3 +65,48 @@ impl Observables {
         per.s.iter().map(|s| scale * s).collect()
     }
 }
+
+/// Mean contact number without rattlers, z_nr (spec §6.3, diagnostic): particles with fewer
+/// than d + 1 = 4 contacts are removed repeatedly until none is left, then z is taken over the
+/// remaining particles and their remaining contacts. Returns (z_nr, number of rattlers).
+pub fn z_without_rattlers(state: &State, nl: &crate::neighbor::NeighborList) -> (f64, usize) {
+    let shifts = crate::space::ImageShifts::new(&state.space, nl.offset_build, nl.strain_build);
+    let n = state.len();
+    let contacts: Vec<Vec<usize>> = (0..n)
+        .map(|i| {
+            nl.neighbors(i)
+                .iter()
+                .map(|&e| crate::neighbor::unpack(e))
+                .filter(|&(j, code)| {
+                    let d = state.pos[i] - state.pos[j] - shifts.shift[code];
+                    let c = state.radius[i] + state.radius[j];
+                    d.length_squared() < c * c
+                })
+                .map(|(j, _)| j)
+                .collect()
+        })
+        .collect();
+    let mut alive = vec![true; n];
+    let mut degree: Vec<usize> = contacts.iter().map(|c| c.len()).collect();
+    loop {
+        let mut removed = false;
+        for i in 0..n {
+            if alive[i] && degree[i] < 4 {
+                alive[i] = false;
+                removed = true;
+                for &j in &contacts[i] {
+                    if alive[j] {
+                        degree[j] -= 1;
+                    }
+                }
+            }
+        }
+        if !removed {
+            break;
+        }
+    }
+    let kept = alive.iter().filter(|&&a| a).count();
+    let total: usize = (0..n).filter(|&i| alive[i]).map(|i| degree[i]).sum();
+    let z = if kept > 0 { total as f64 / kept as f64 } else { 0.0 };
+    (z, n - kept)
+}

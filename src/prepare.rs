@@ -32,21 +32,12 @@ mod tests {
         assert!((s.phi() - 0.64).abs() < 1e-12);
         let small = s.radius.iter().filter(|&&r| r == 0.5).count();
         assert_eq!(small, 50);
-        assert!(s
-            .pos
-            .iter()
-            .all(|p| p.min_element() >= 0.0 && p.max_element() < s.space.l));
+        assert!(s.pos.iter().all(|p| p.min_element() >= 0.0 && p.max_element() < s.space.l));
     }
 
     #[test]
     fn same_seed_same_packing() {
-        assert_eq!(
-            random_packing(10, 0.6, 3).pos,
-            random_packing(10, 0.6, 3).pos
-        );
-        assert_ne!(
-            random_packing(10, 0.6, 3).pos,
-            random_packing(10, 0.6, 4).pos
-        );
+        assert_eq!(random_packing(10, 0.6, 3).pos, random_packing(10, 0.6, 3).pos);
+        assert_ne!(random_packing(10, 0.6, 3).pos, random_packing(10, 0.6, 4).pos);
     }
 }

@@ -56,11 +56,7 @@ impl LeesEdwardsBox {
     /// a = (L,0,0), b = (offset, L, 0), c = (0,0,L).
     pub fn shift(&self, nx: i32, ny: i32, nz: i32, offset: f64) -> DVec3 {
         let l = self.l;
-        DVec3::new(
-            nx as f64 * l + ny as f64 * offset,
-            ny as f64 * l,
-            nz as f64 * l,
-        )
+        DVec3::new(nx as f64 * l + ny as f64 * offset, ny as f64 * l, nz as f64 * l)
     }
 
     /// Wrap a position into [0, L)^3 with the Lees-Edwards rule: crossing y moves x by the

@@ -75,11 +75,7 @@ impl State {
 
     /// Volume fraction sum_i (4/3) pi R_i^3 / V.
     pub fn phi(&self) -> f64 {
-        let v: f64 = self
-            .radius
-            .iter()
-            .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r * r * r)
-            .sum();
+        let v: f64 = self.radius.iter().map(|r| 4.0 / 3.0 * std::f64::consts::PI * r * r * r).sum();
         v / self.space.volume()
     }
 
@@ -99,14 +95,7 @@ impl State {
     /// Positions wrapped into the box, in original-id order (for output).
     pub fn wrapped_by_id(&self) -> Vec<(u32, DVec3, DVec3, f64)> {
         let mut rows: Vec<_> = (0..self.len())
-            .map(|k| {
-                (
-                    self.id[k],
-                    self.space.wrap(self.pos[k]),
-                    self.vel[k],
-                    self.radius[k],
-                )
-            })
+            .map(|k| (self.id[k], self.space.wrap(self.pos[k]), self.vel[k], self.radius[k]))
             .collect();
         rows.sort_by_key(|r| r.0);
         rows

@@ -113,12 +113,7 @@ pub struct WindowSummary {
 
 impl WindowStats {
     pub fn new(lo: f64, hi: f64, n_particles: usize) -> Self {
-        Self {
-            lo,
-            hi,
-            n_particles,
-            blocks: vec![Block::default(); BLOCKS],
-        }
+        Self { lo, hi, n_particles, blocks: vec![Block::default(); BLOCKS] }
     }
 
     pub fn contains(&self, strain: f64) -> bool {
@@ -158,16 +153,11 @@ impl WindowStats {
         let nb = filled.len() as f64;
         let mean_of = |k: usize| {
             let mean = total.sum[k] / total.n as f64;
-            let ms: Vec<f64> = filled
-                .iter()
-                .map(|&b| self.blocks[b].sum[k] / self.blocks[b].n as f64)
-                .collect();
+            let ms: Vec<f64> =
+                filled.iter().map(|&b| self.blocks[b].sum[k] / self.blocks[b].n as f64).collect();
             let bm = ms.iter().sum::<f64>() / nb;
             let var = ms.iter().map(|m| (m - bm) * (m - bm)).sum::<f64>() / (nb - 1.0);
-            Estimate {
-                mean,
-                se: (var / nb).sqrt(),
-            }
+            Estimate { mean, se: (var / nb).sqrt() }
         };
         let chi_of = |k: usize, local: fn(&Block) -> f64| {
             let n = self.n_particles;
@@ -181,10 +171,7 @@ impl WindowStats {
                 .collect();
             let jm = jk.iter().sum::<f64>() / nb;
             let var = (nb - 1.0) / nb * jk.iter().map(|c| (c - jm) * (c - jm)).sum::<f64>();
-            Estimate {
-                mean: full,
-                se: var.sqrt(),
-            }
+            Estimate { mean: full, se: var.sqrt() }
         };
         WindowSummary {
             samples: total.n,
@@ -213,9 +200,7 @@ mod tests {
         let n = 50;
         let mut seed = 12345u64;
         let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         };
         let (mut xs, mut qs) = (Vec::new(), Vec::new());

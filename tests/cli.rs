@@ -19,18 +19,12 @@ fn stderr(o: &Output) -> String {
 const BAD: &[(&str, &str)] = &[
     ("bad/unknown_key.toml", "system.partcles"),
     ("bad/odd_n.toml", "system.n = 101"),
-    (
-        "bad/phi_too_high.toml",
-        "system.phi = 0.8: must be in (0, 0.74)",
-    ),
+    ("bad/phi_too_high.toml", "system.phi = 0.8: must be in (0, 0.74)"),
     ("bad/phi_zero.toml", "system.phi = 0: must be in (0, 0.74)"),
     ("bad/negative_rate.toml", "shear.rate = -0.001: must be > 0"),
     ("bad/zero_rate.toml", "shear.rate = 0: must be > 0"),
     ("bad/window_past_strain.toml", "shear.window = [1, 5]"),
-    (
-        "bad/box_too_small.toml",
-        "smaller than twice the neighbour-list cutoff",
-    ),
+    ("bad/box_too_small.toml", "smaller than twice the neighbour-list cutoff"),
     ("bad/wrong_type.toml", "shear.rate"),
 ];
 
@@ -39,20 +33,10 @@ fn bad_configs_fail_with_one_line_and_write_nothing() {
     let tmp = tempfile::tempdir().unwrap();
     for (file, needle) in BAD {
         let out = tmp.path().join("out");
-        let o = bin()
-            .arg("run")
-            .arg(fixture(file))
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
+        let o = bin().arg("run").arg(fixture(file)).arg("--out").arg(&out).output().unwrap();
         let err = stderr(&o);
         assert!(!o.status.success(), "{file} was accepted");
-        assert_eq!(
-            err.trim_end().lines().count(),
-            1,
-            "{file}: not one line:\n{err}"
-        );
+        assert_eq!(err.trim_end().lines().count(), 1, "{file}: not one line:\n{err}");
         assert!(err.starts_with("error: config error:"), "{file}: {err}");
         assert!(err.contains(needle), "{file}: {err:?} lacks {needle:?}");
         assert!(!out.exists(), "{file}: output written for a bad config");
@@ -71,11 +55,7 @@ fn bad_override_is_rejected_like_a_bad_file() {
         .output()
         .unwrap();
     assert!(!o.status.success());
-    assert!(
-        stderr(&o).contains("shear.rate = -1: must be > 0"),
-        "{}",
-        stderr(&o)
-    );
+    assert!(stderr(&o).contains("shear.rate = -1: must be > 0"), "{}", stderr(&o));
     assert!(!out.exists());
     let o = bin()
         .args(["run"])
@@ -94,12 +74,7 @@ fn good_config_runs_and_records_config_seed_and_version() {
     let o = bin()
         .args(["run"])
         .arg(fixture("good/minimal.toml"))
-        .args([
-            "--set",
-            "system.seed=7",
-            "--set",
-            "output.trajectory_every=0.1",
-        ])
+        .args(["--set", "system.seed=7", "--set", "output.trajectory_every=0.1"])
         .args(["--set", "output.series_every=0.01", "--out"])
         .arg(&out)
         .output()
@@ -111,22 +86,14 @@ fn good_config_runs_and_records_config_seed_and_version() {
     assert_eq!(s["config"]["system"]["seed"], 7);
     assert_eq!(s["softshear_version"], env!("CARGO_PKG_VERSION"));
     assert_eq!(s["schedule"]["dt"], 0.1);
-    assert!(s["steady_state"]["sigma_el"]["mean"]
-        .as_f64()
-        .unwrap()
-        .is_finite());
+    assert!(s["steady_state"]["sigma_el"]["mean"].as_f64().unwrap().is_finite());
     let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
     let header = csv.lines().next().unwrap();
     assert!(header.starts_with("strain,sigma_el,sigma_dis,sigma_kin,pressure_el"));
     // Strain 0.2 in series steps of 0.01: 21 rows (strain 0 included) plus the header.
     assert_eq!(csv.lines().count(), 22);
-    let last: Vec<f64> = csv
-        .lines()
-        .last()
-        .unwrap()
-        .split(',')
-        .map(|v| v.parse().unwrap())
-        .collect();
+    let last: Vec<f64> =
+        csv.lines().last().unwrap().split(',').map(|v| v.parse().unwrap()).collect();
     assert_eq!(last.len(), 10);
     assert!((last[0] - 0.2).abs() < 1e-9);
     // The final configuration is a valid start for another run.
@@ -135,21 +102,14 @@ fn good_config_runs_and_records_config_seed_and_version() {
         .args(["run"])
         .arg(fixture("good/minimal.toml"))
         .arg("--set")
-        .arg(format!(
-            "system.init_file=\"{}\"",
-            out.join("final.xyz").display()
-        ))
+        .arg(format!("system.init_file=\"{}\"", out.join("final.xyz").display()))
         .args(["--out"])
         .arg(&again)
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     let traj = std::fs::read_to_string(out.join("trajectory.xyz")).unwrap();
-    assert_eq!(
-        traj.matches("Lattice=").count(),
-        3,
-        "frames at strain 0, 0.1, 0.2"
-    );
+    assert_eq!(traj.matches("Lattice=").count(), 3, "frames at strain 0, 0.1, 0.2");
 }
 
 #[test]
@@ -195,10 +155,7 @@ fn sigterm_checkpoints_and_rerun_resumes_to_the_same_result() {
         assert!(t.elapsed().as_secs() < 60, "no checkpoint appeared");
         std::thread::sleep(std::time::Duration::from_millis(5));
     }
-    let ok = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
+    let ok = Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap();
     assert!(ok.success());
     let o = child.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(75), "{}", stderr(&o));

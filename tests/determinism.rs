@@ -12,11 +12,7 @@ use std::sync::atomic::AtomicBool;
 fn go(cfg: &Config, dir: &Path, halt: Option<u64>) -> Outcome {
     let stop = AtomicBool::new(false);
     let mut progress = |_p: run::Progress| {};
-    let mut ctl = Control {
-        stop: &stop,
-        progress: &mut progress,
-        halt_after_steps: halt,
-    };
+    let mut ctl = Control { stop: &stop, progress: &mut progress, halt_after_steps: halt };
     run::run_shear(cfg, dir, &mut ctl).unwrap()
 }
 
@@ -60,16 +56,10 @@ fn halted_and_resumed_run_matches_uninterrupted_bits() {
     let parts = tmp.path().join("parts");
     // Stop twice, at steps that are not multiples of the chunk, the series or the sample
     // interval, then finish; a rerun of a finished directory does nothing.
-    assert!(matches!(
-        go(&cfg, &parts, Some(1234)),
-        Outcome::Interrupted { step: 1234 }
-    ));
+    assert!(matches!(go(&cfg, &parts, Some(1234)), Outcome::Interrupted { step: 1234 }));
     assert!(parts.join(run::CHECKPOINT).exists());
     assert!(!parts.join(run::SUMMARY).exists());
-    assert!(matches!(
-        go(&cfg, &parts, Some(3001)),
-        Outcome::Interrupted { step: 3001 }
-    ));
+    assert!(matches!(go(&cfg, &parts, Some(3001)), Outcome::Interrupted { step: 3001 }));
     assert!(matches!(go(&cfg, &parts, None), Outcome::Completed(_)));
     assert!(matches!(go(&cfg, &parts, None), Outcome::AlreadyDone));
     assert!(!parts.join(run::CHECKPOINT).exists());
@@ -85,22 +75,13 @@ fn resume_refuses_a_changed_config() {
     let tmp = tempfile::tempdir().unwrap();
     let cfg = small_config(200, 0.64, 1e-3, 0.3);
     let d = tmp.path().join("r");
-    assert!(matches!(
-        go(&cfg, &d, Some(100)),
-        Outcome::Interrupted { .. }
-    ));
+    assert!(matches!(go(&cfg, &d, Some(100)), Outcome::Interrupted { .. }));
     let mut other = cfg.clone();
     other.shear.rate = 2e-3;
     let stop = AtomicBool::new(false);
     let mut progress = |_p: run::Progress| {};
-    let mut ctl = Control {
-        stop: &stop,
-        progress: &mut progress,
-        halt_after_steps: None,
-    };
-    let e = run::run_shear(&other, &d, &mut ctl)
-        .err()
-        .expect("must refuse");
+    let mut ctl = Control { stop: &stop, progress: &mut progress, halt_after_steps: None };
+    let e = run::run_shear(&other, &d, &mut ctl).err().expect("must refuse");
     assert!(e.to_string().contains("different config"), "{e}");
     // Thread count is not physics: resuming with another one is fine.
     let mut threads = cfg.clone();

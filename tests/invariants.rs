@@ -36,10 +36,7 @@ fn per_particle_stress_averages_to_global_and_pairs_count_once() {
     let obs = Observables::from_sums(s, &sums, 0.5);
     let sigma_i = Observables::sigma_i(s, &per);
     let mean_i = sigma_i.iter().sum::<f64>() / s.len() as f64;
-    assert!(
-        obs.sigma_el > 0.0,
-        "positive shear must give positive stress"
-    );
+    assert!(obs.sigma_el > 0.0, "positive shear must give positive stress");
     assert!(
         (mean_i - obs.sigma_el).abs() <= 1e-12 * obs.sigma_el.abs(),
         "{mean_i} vs {}",
@@ -79,17 +76,8 @@ fn md(
     mut each: impl FnMut(&State, f64),
 ) {
     let mut nl = NeighborList::new(state, 0.3).unwrap();
-    let field = ForceField {
-        law,
-        shear_rate: rate,
-        damped: true,
-    };
-    let integ = ShearIntegrator {
-        dt: 0.01,
-        rate,
-        mass: 0.5,
-        dynamics: Dynamics::Paper,
-    };
+    let field = ForceField { law, shear_rate: rate, damped: true };
+    let integ = ShearIntegrator { dt: 0.01, rate, mass: 0.5, dynamics: Dynamics::Paper };
     let mut per = PerParticle::default();
     forces::compute::<false>(state, &nl, &field, &mut per);
     for _ in 0..steps {
@@ -97,10 +85,7 @@ fn md(
         nl.update(state).unwrap();
         let sums = forces::compute::<true>(state, &nl, &field, &mut per);
         integ.second_half(state);
-        each(
-            state,
-            Observables::from_sums(state, &sums, 0.5).energy * state.len() as f64,
-        );
+        each(state, Observables::from_sums(state, &sums, 0.5).energy * state.len() as f64);
     }
 }
 
@@ -122,10 +107,7 @@ fn energy_is_conserved_without_damping_or_shear() {
     // velocity Verlet conserves E = K + U up to O(dt^2) fluctuations without drift.
     let mut s = random_packing(400, 0.7, 3);
     random_velocities(&mut s, 0.05, 4);
-    let law = SpringDashpot {
-        damping: 0.0,
-        ..Default::default()
-    };
+    let law = SpringDashpot { damping: 0.0, ..Default::default() };
     let mut energies = Vec::new();
     md(&mut s, law, 0.0, 20000, |st, u| {
         let k: f64 = st.vel.iter().map(|v| 0.25 * v.length_squared()).sum();
@@ -143,19 +125,13 @@ fn momentum_is_conserved_with_and_without_damping_under_shear() {
         let mut s = random_packing(400, 0.68, 8);
         random_velocities(&mut s, 0.01, 9);
         let p0 = total_momentum(&s, 0.5);
-        let law = SpringDashpot {
-            damping,
-            ..Default::default()
-        };
+        let law = SpringDashpot { damping, ..Default::default() };
         let mut worst: f64 = 0.0;
         md(&mut s, law, 1e-2, 3000, |st, _| {
             worst = worst.max((total_momentum(st, 0.5) - p0).length());
         });
         // Pair forces are exactly antisymmetric; what is left is summation round-off.
-        assert!(
-            worst < 1e-13,
-            "eta = {damping}: momentum changed by {worst:e}"
-        );
+        assert!(worst < 1e-13, "eta = {damping}: momentum changed by {worst:e}");
     }
 }
 
@@ -165,18 +141,11 @@ fn fire_relaxes_a_random_dense_packing() {
     for variant in [FireVariant::Fire, FireVariant::Fire2] {
         let mut s = random_packing(1000, 0.65, 21);
         let mut nl = NeighborList::new(&mut s, 0.3).unwrap();
-        let params = FireParams {
-            variant,
-            max_iter: 200_000,
-            ..Default::default()
-        };
+        let params = FireParams { variant, max_iter: 200_000, ..Default::default() };
         let r = minimize::fire(&mut s, &mut nl, &SpringDashpot::default(), &params)
             .unwrap_or_else(|e| panic!("{variant:?}: {e}"));
         assert!(r.fmax < 1e-9, "{variant:?}: fmax {}", r.fmax);
-        assert!(
-            r.energy > 0.0,
-            "phi = 0.65 is above jamming: a jammed packing keeps energy"
-        );
+        assert!(r.energy > 0.0, "phi = 0.65 is above jamming: a jammed packing keeps energy");
         // A small random displacement raises the energy: a local minimum.
         let mut probe = s.clone();
         let mut rng = Stream::new(5);
@@ -184,18 +153,10 @@ fn fire_relaxes_a_random_dense_packing() {
             *p += DVec3::new(rng.symmetric(), rng.symmetric(), rng.symmetric()) * 1e-5;
         }
         let nl2 = NeighborList::new(&mut probe, 0.3).unwrap();
-        let field = ForceField {
-            law: SpringDashpot::default(),
-            shear_rate: 0.0,
-            damped: false,
-        };
+        let field = ForceField { law: SpringDashpot::default(), shear_rate: 0.0, damped: false };
         let sums = forces::compute::<true>(&mut probe, &nl2, &field, &mut PerParticle::default());
         let e = Observables::from_sums(&probe, &sums, 1.0).energy;
-        assert!(
-            e > r.energy,
-            "{variant:?}: perturbed energy {e:e} <= minimum {:e}",
-            r.energy
-        );
+        assert!(e > r.energy, "{variant:?}: perturbed energy {e:e} <= minimum {:e}", r.energy);
     }
 }
 
@@ -203,10 +164,7 @@ fn fire_relaxes_a_random_dense_packing() {
 fn fire_reports_non_convergence() {
     let mut s = random_packing(200, 0.68, 2);
     let mut nl = NeighborList::new(&mut s, 0.3).unwrap();
-    let params = FireParams {
-        max_iter: 50,
-        ..Default::default()
-    };
+    let params = FireParams { max_iter: 50, ..Default::default() };
     let e = minimize::fire(&mut s, &mut nl, &SpringDashpot::default(), &params).unwrap_err();
     assert!(e.to_string().contains("did not converge"), "{e}");
 }

@@ -29,22 +29,13 @@ fn check_run(n: usize, phi: f64, rate: f64, strain: f64, skin: f64) -> (u64, f64
         let s = &run.state;
         let shifts = ImageShifts::new(&s.space, run.nl.offset_build, run.nl.strain_build);
         for (i, j, d) in brute_contacts(s) {
-            let hit = run
-                .nl
-                .neighbors(i)
-                .iter()
-                .map(|&e| unpack(e))
-                .find(|&(k, _)| k == j);
+            let hit = run.nl.neighbors(i).iter().map(|&e| unpack(e)).find(|&(k, _)| k == j);
             let (_, code) = hit.unwrap_or_else(|| {
                 panic!("step {}: contact ({i},{j}) missing from the list", s.step)
             });
             // The stored image gives the minimum-image separation.
             let dl = s.pos[i] - s.pos[j] - shifts.shift[code];
-            assert!(
-                (dl - d).length() < 1e-9,
-                "step {}: wrong image for ({i},{j})",
-                s.step
-            );
+            assert!((dl - d).length() < 1e-9, "step {}: wrong image for ({i},{j})", s.step);
             // ... and j lists i with the opposite image.
             assert!(run.nl.neighbors(j).iter().any(|&e| unpack(e).0 == i));
         }
@@ -57,18 +48,12 @@ fn check_run(n: usize, phi: f64, rate: f64, strain: f64, skin: f64) -> (u64, f64
             let nrm = d / r;
             let mut w = s2.vel[i] - s2.vel[j];
             w.x += rate * d.y;
-            let (fe, fd) = field
-                .law
-                .normal_force(s2.radius[i] + s2.radius[j] - r, w.dot(nrm));
+            let (fe, fd) = field.law.normal_force(s2.radius[i] + s2.radius[j] - r, w.dot(nrm));
             brute[i] += nrm * (fe + fd);
             brute[j] -= nrm * (fe + fd);
         }
         for (f, b) in s2.force.iter().zip(&brute) {
-            assert!(
-                (*f - *b).length() < 1e-12,
-                "force mismatch at step {}",
-                s2.step
-            );
+            assert!((*f - *b).length() < 1e-12, "force mismatch at step {}", s2.step);
         }
     }
     (run.nl.builds, run.state.space.strain)
@@ -105,10 +90,7 @@ fn list_follows_affine_drift() {
         vec![DVec3::new(5.0, 5.0, 5.0), DVec3::new(3.0, 6.0, 5.0)],
     );
     let nl = NeighborList::new(&mut state, 0.3).unwrap();
-    assert!(
-        nl.neighbors(0).is_empty(),
-        "pair must start outside the list"
-    );
+    assert!(nl.neighbors(0).is_empty(), "pair must start outside the list");
     let settings = ShearSettings::from_config(&cfg, 0.0);
     let mut run = ShearRun::new(state, nl, settings, cfg.shear.window);
     let mut touched = false;

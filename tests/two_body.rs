@@ -32,17 +32,8 @@ fn critically_damped_collision_matches_analytic_overlap() {
     let dt = 0.01;
     let mut s = pair(v0);
     let mut nl = NeighborList::new(&mut s, 0.3).unwrap();
-    let field = ForceField {
-        law: SpringDashpot::default(),
-        shear_rate: 0.0,
-        damped: true,
-    };
-    let integ = ShearIntegrator {
-        dt,
-        rate: 0.0,
-        mass: 0.5,
-        dynamics: Dynamics::Paper,
-    };
+    let field = ForceField { law: SpringDashpot::default(), shear_rate: 0.0, damped: true };
+    let integ = ShearIntegrator { dt, rate: 0.0, mass: 0.5, dynamics: Dynamics::Paper };
     let mut per = PerParticle::default();
     forces::compute::<false>(&mut s, &nl, &field, &mut per);
     let ke0: f64 = s.vel.iter().map(|u| 0.25 * u.length_squared()).sum();
@@ -63,16 +54,10 @@ fn critically_damped_collision_matches_analytic_overlap() {
         worst_path = worst_path.max((xi - v0 * t * (-2.0 * t).exp()).abs());
     }
     let expected = v0 / (2.0 * std::f64::consts::E);
-    assert!(
-        (xi_max / expected - 1.0).abs() < 5e-3,
-        "xi_max = {xi_max:e}, expected {expected:e}"
-    );
+    assert!((xi_max / expected - 1.0).abs() < 5e-3, "xi_max = {xi_max:e}, expected {expected:e}");
     assert!((xi_max / v0 - 0.18394).abs() < 0.005 * 0.18394);
     assert!((t_max - 0.5).abs() <= 2.0 * dt, "t_max = {t_max}");
-    assert!(
-        worst_path < 0.01 * expected,
-        "path deviates by {worst_path:e}"
-    );
+    assert!(worst_path < 0.01 * expected, "path deviates by {worst_path:e}");
     // Zero restitution: after 30 t0 the pair has no finite separation velocity left.
     let w = (s.vel[0] - s.vel[1]).x;
     assert!(w.abs() < 1e-6 * v0, "separation velocity {w:e}");
@@ -86,21 +71,9 @@ fn wrong_dashpot_sign_would_rebound() {
     let v0 = 1e-3;
     let mut s = pair(v0);
     let mut nl = NeighborList::new(&mut s, 0.3).unwrap();
-    let law = SpringDashpot {
-        damping: 0.0,
-        ..Default::default()
-    };
-    let field = ForceField {
-        law,
-        shear_rate: 0.0,
-        damped: true,
-    };
-    let integ = ShearIntegrator {
-        dt: 0.01,
-        rate: 0.0,
-        mass: 0.5,
-        dynamics: Dynamics::Paper,
-    };
+    let law = SpringDashpot { damping: 0.0, ..Default::default() };
+    let field = ForceField { law, shear_rate: 0.0, damped: true };
+    let integ = ShearIntegrator { dt: 0.01, rate: 0.0, mass: 0.5, dynamics: Dynamics::Paper };
     let mut per = PerParticle::default();
     for _ in 0..1000 {
         integ.first_half(&mut s, &mut nl, 0.0);
@@ -109,10 +82,7 @@ fn wrong_dashpot_sign_would_rebound() {
         integ.second_half(&mut s);
     }
     let w = (s.vel[0] - s.vel[1]).x;
-    assert!(
-        (w + v0).abs() < 1e-3 * v0,
-        "elastic rebound expected, got {w:e}"
-    );
+    assert!((w + v0).abs() < 1e-3 * v0, "elastic rebound expected, got {w:e}");
 }
 
 #[test]
@@ -123,10 +93,7 @@ fn affine_motion_dashpot_velocity_is_minus_overlap_rate() {
     let dt = 1e-3;
     let mut space = LeesEdwardsBox::new(10.0);
     space.strain = 0.3;
-    let mut s = State::new(
-        space,
-        vec![DVec3::new(5.0, 5.0, 5.0), DVec3::new(5.6, 5.8, 5.1)],
-    );
+    let mut s = State::new(space, vec![DVec3::new(5.0, 5.0, 5.0), DVec3::new(5.6, 5.8, 5.1)]);
     let d0 = s.space.min_image(s.pos[0] - s.pos[1]);
     let n = d0 / d0.length();
     let wn = rate * d0.y * n.x;
@@ -140,9 +107,5 @@ fn affine_motion_dashpot_velocity_is_minus_overlap_rate() {
     let xi1 = overlap(&s);
     let rate_fd = (xi1 - xi0) / dt;
     assert!(xi0 > 0.0);
-    assert!(
-        (wn + rate_fd).abs() < 1e-2 * wn.abs(),
-        "w.n = {wn:e}, -dxi/dt = {:e}",
-        -rate_fd
-    );
+    assert!((wn + rate_fd).abs() < 1e-2 * wn.abs(), "w.n = {wn:e}, -dxi/dt = {:e}", -rate_fd);
 }

@@ -46,16 +46,8 @@ pub fn frame(state: &State, extras: Option<Extras>) -> String {
         let p = sp.wrap(state.pos[k]);
         let u = state.vel[k];
         let r = state.radius[k];
-        let species = if 2.0 * r < 0.5 * (SMALL_DIAMETER + LARGE_DIAMETER) {
-            "S"
-        } else {
-            "L"
-        };
-        let _ = write!(
-            s,
-            "{species} {} {} {} {r} {} {} {}",
-            p.x, p.y, p.z, u.x, u.y, u.z
-        );
+        let species = if 2.0 * r < 0.5 * (SMALL_DIAMETER + LARGE_DIAMETER) { "S" } else { "L" };
+        let _ = write!(s, "{species} {} {} {} {r} {} {} {}", p.x, p.y, p.z, u.x, u.y, u.z);
         if let Some(e) = &extras {
             let _ = write!(s, " {} {}", e.sigma_i[k], e.z_i[k]);
         }
@@ -68,10 +60,7 @@ pub fn frame(state: &State, extras: Option<Extras>) -> String {
 /// `Lattice` whose b vector may carry an x offset, species and pos, optionally radius and velo).
 pub fn read(path: &Path) -> Result<State, Error> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    parse(&text).map_err(|what| Error::Format {
-        path: path.display().to_string(),
-        what,
-    })
+    parse(&text).map_err(|what| Error::Format { path: path.display().to_string(), what })
 }
 
 pub fn parse(text: &str) -> Result<State, String> {
@@ -84,10 +73,7 @@ pub fn parse(text: &str) -> Result<State, String> {
     let lattice: Vec<f64> = quoted(comment, "Lattice")
         .ok_or("line 2: missing Lattice=\"...\"")?
         .split_whitespace()
-        .map(|v| {
-            v.parse::<f64>()
-                .map_err(|_| format!("line 2: bad Lattice number {v}"))
-        })
+        .map(|v| v.parse::<f64>().map_err(|_| format!("line 2: bad Lattice number {v}")))
         .collect::<Result<_, _>>()?;
     if lattice.len() != 9 {
         return Err("line 2: Lattice needs 9 numbers".into());
@@ -102,13 +88,11 @@ pub fn parse(text: &str) -> Result<State, String> {
         && lattice[8] == l;
     if !(cubic && l > 0.0) {
         return Err(
-            "line 2: Lattice must be a cubic box sheared along x: \"L 0 0 D L 0 0 0 L\"".into(),
+            "line 2: Lattice must be a cubic box sheared along x: \"L 0 0 D L 0 0 0 L\"".into()
         );
     }
     let strain = match value(comment, "strain") {
-        Some(v) => v
-            .parse::<f64>()
-            .map_err(|_| "line 2: bad strain".to_string())?,
+        Some(v) => v.parse::<f64>().map_err(|_| "line 2: bad strain".to_string())?,
         None => lattice[3] / l,
     };
     let props = value(comment, "Properties").unwrap_or("species:S:1:pos:R:3");
@@ -124,9 +108,7 @@ pub fn parse(text: &str) -> Result<State, String> {
     let mut vel = Vec::with_capacity(n);
     let mut radius = Vec::with_capacity(n);
     for k in 0..n {
-        let line = lines
-            .next()
-            .ok_or_else(|| format!("expected {n} particles, found {k}"))?;
+        let line = lines.next().ok_or_else(|| format!("expected {n} particles, found {k}"))?;
         let f: Vec<&str> = line.split_whitespace().collect();
         let num = |c: usize| -> Result<f64, String> {
             f.get(c)
@@ -144,10 +126,7 @@ pub fn parse(text: &str) -> Result<State, String> {
                 Some(&"S") => 0.5 * SMALL_DIAMETER,
                 Some(&"L") => 0.5 * LARGE_DIAMETER,
                 other => {
-                    return Err(format!(
-                        "particle line {}: species {other:?} is not S or L",
-                        k + 1
-                    ))
+                    return Err(format!("particle line {}: species {other:?} is not S or L", k + 1))
                 }
             },
             (None, None) => return Err("Properties: need radius or species".into()),
@@ -156,9 +135,7 @@ pub fn parse(text: &str) -> Result<State, String> {
     let mut state = State::new(space, pos);
     state.vel = vel;
     state.radius = radius;
-    state.step = value(comment, "step")
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(0);
+    state.step = value(comment, "step").and_then(|v| v.parse().ok()).unwrap_or(0);
     Ok(state)
 }
 
@@ -166,16 +143,12 @@ pub fn parse(text: &str) -> Result<State, String> {
 fn columns(props: &str) -> Result<Vec<(String, usize)>, String> {
     let parts: Vec<&str> = props.split(':').collect();
     if parts.len() % 3 != 0 {
-        return Err(format!(
-            "Properties={props}: expected name:type:count triples"
-        ));
+        return Err(format!("Properties={props}: expected name:type:count triples"));
     }
     let mut out = Vec::new();
     let mut c = 0;
     for t in parts.chunks(3) {
-        let count: usize = t[2]
-            .parse()
-            .map_err(|_| format!("Properties: bad count {}", t[2]))?;
+        let count: usize = t[2].parse().map_err(|_| format!("Properties: bad count {}", t[2]))?;
         out.push((t[0].to_string(), c));
         c += count;
     }
@@ -189,9 +162,7 @@ fn quoted<'a>(comment: &'a str, key: &str) -> Option<&'a str> {
 }
 
 fn value<'a>(comment: &'a str, key: &str) -> Option<&'a str> {
-    comment
-        .split_whitespace()
-        .find_map(|kv| kv.strip_prefix(&format!("{key}=")))
+    comment.split_whitespace().find_map(|kv| kv.strip_prefix(&format!("{key}=")))
 }
 
 #[cfg(test)]

@@ -65,11 +65,7 @@ impl ShearSettings {
                 mass: cfg.system.mass,
                 dynamics: sh.dynamics,
             },
-            field: ForceField {
-                law: cfg.contact,
-                shear_rate: sh.rate,
-                damped: true,
-            },
+            field: ForceField { law: cfg.contact, shear_rate: sh.rate, damped: true },
             sample_every: cfg.output.sample_every,
             series_interval: steps_for(cfg.output.series_every),
             trajectory_interval: if cfg.output.trajectory_every > 0.0 {
@@ -145,17 +141,8 @@ impl ShearRun {
     pub fn observe_start(&mut self, obs: &mut impl ShearObserver) -> Result<(), Error> {
         obs.series(&self.last)?;
         if self.settings.trajectory_interval > 0 {
-            forces::compute::<true>(
-                &mut self.state,
-                &self.nl,
-                &self.settings.field,
-                &mut self.per,
-            );
-            obs.frame(
-                &self.state,
-                &Observables::sigma_i(&self.state, &self.per),
-                &self.per.z,
-            )?;
+            forces::compute::<true>(&mut self.state, &self.nl, &self.settings.field, &mut self.per);
+            obs.frame(&self.state, &Observables::sigma_i(&self.state, &self.per), &self.per.z)?;
         }
         Ok(())
     }
@@ -166,8 +153,7 @@ impl ShearRun {
         let until = until.min(s.total_steps);
         while self.state.step < until {
             let t0 = Instant::now();
-            s.integrator
-                .first_half(&mut self.state, &mut self.nl, s.strain0);
+            s.integrator.first_half(&mut self.state, &mut self.nl, s.strain0);
             let t1 = Instant::now();
             self.nl.update(&mut self.state)?;
             let t2 = Instant::now();
@@ -177,12 +163,7 @@ impl ShearRun {
             let frame = s.trajectory_interval > 0
                 && (step % s.trajectory_interval == 0 || step == s.total_steps);
             let sums = if sample || series || frame {
-                Some(forces::compute::<true>(
-                    &mut self.state,
-                    &self.nl,
-                    &s.field,
-                    &mut self.per,
-                ))
+                Some(forces::compute::<true>(&mut self.state, &self.nl, &s.field, &mut self.per))
             } else {
                 forces::compute::<false>(&mut self.state, &self.nl, &s.field, &mut self.per);
                 None

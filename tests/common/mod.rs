@@ -23,9 +23,7 @@ pub fn brute_contacts(s: &State) -> Vec<(usize, usize, glam::DVec3)> {
     let mut out = Vec::new();
     for i in 0..s.len() {
         for j in i + 1..s.len() {
-            let d = s
-                .space
-                .min_image(s.space.wrap(s.pos[i]) - s.space.wrap(s.pos[j]));
+            let d = s.space.min_image(s.space.wrap(s.pos[i]) - s.space.wrap(s.pos[j]));
             let c = s.radius[i] + s.radius[j];
             if d.length_squared() < c * c {
                 out.push((i, j, d));

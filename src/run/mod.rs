@@ -67,10 +67,79 @@ pub struct Control<'a> {
     pub halt_after_steps: Option<u64>,
 }
 
-pub enum Outcome {
-    Completed(Box<Summary>),
+pub enum Outcome<S = Summary> {
+    Completed(Box<S>),
     AlreadyDone,
     Interrupted { step: u64 },
+}
+
+/// What a run directory holds when a run starts.
+enum Start<C> {
+    Done,
+    Resume(Box<C>),
+    Fresh,
+}
+
+/// Decide whether `dir` holds a finished run, a checkpoint to resume, or nothing yet (then it
+/// is created with the resolved config). A finished run or checkpoint of another config is
+/// refused.
+fn start<C: serde::de::DeserializeOwned>(
+    cfg: &Config,
+    dir: &Path,
+    config_of: impl Fn(&C) -> &Config,
+) -> Result<Start<C>, Error> {
+    #[derive(Deserialize)]
+    struct ConfigOnly {
+        config: Config,
+    }
+    let summary_path = dir.join(SUMMARY);
+    if summary_path.exists() {
+        let done: ConfigOnly = read_json(&summary_path)?;
+        if same_physics(&done.config, cfg) {
+            return Ok(Start::Done);
+        }
+        return Err(Error::Config(format!(
+            "{} holds a finished run with a different config; choose another --out",
+            dir.display()
+        )));
+    }
+    let ckpt_path = dir.join(CHECKPOINT);
+    if ckpt_path.exists() {
+        let ck: C = read_json(&ckpt_path)?;
+        if !same_physics(config_of(&ck), cfg) {
+            return Err(Error::Config(format!(
+                "{} holds a checkpoint of a different config; choose another --out or delete it",
+                dir.display()
+            )));
+        }
+        return Ok(Start::Resume(Box::new(ck)));
+    }
+    let config_path = dir.join(CONFIG);
+    if config_path.exists() {
+        let text = std::fs::read_to_string(&config_path).map_err(|e| Error::io(&config_path, e))?;
+        let old = Config::from_toml(&text, &[])?;
+        if !same_physics(&old, cfg) {
+            return Err(Error::Config(format!(
+                "{} was started with a different config; choose another --out",
+                dir.display()
+            )));
+        }
+    }
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    io::write_atomic(&config_path, cfg.to_toml().as_bytes())?;
+    Ok(Start::Fresh)
+}
+
+/// Run `f` on a thread pool of `cfg.run.threads` workers.
+pub fn in_pool<T: Send>(
+    cfg: &Config,
+    f: impl FnOnce() -> Result<T, Error> + Send,
+) -> Result<T, Error> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(cfg.run.threads)
+        .build()
+        .map_err(|e| Error::Config(format!("run.threads = {}: {e}", cfg.run.threads)))?
+        .install(f)
 }
 
 /// How the start was prepared.
@@ -131,39 +200,16 @@ struct Checkpoint {
 
 /// Run (or resume, or skip if finished) the shear run of `cfg` in `dir`.
 pub fn run_shear(cfg: &Config, dir: &Path, ctl: &mut Control) -> Result<Outcome, Error> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(cfg.run.threads)
-        .build()
-        .map_err(|e| Error::Config(format!("run.threads = {}: {e}", cfg.run.threads)))?;
-    pool.install(|| run_in_pool(cfg, dir, ctl))
+    in_pool(cfg, || run_in_pool(cfg, dir, ctl))
 }
 
 fn run_in_pool(cfg: &Config, dir: &Path, ctl: &mut Control) -> Result<Outcome, Error> {
     let summary_path = dir.join(SUMMARY);
-    if summary_path.exists() {
-        let done: Summary = read_json(&summary_path)?;
-        if same_physics(&done.config, cfg) {
-            return Ok(Outcome::AlreadyDone);
-        }
-        return Err(Error::Config(format!(
-            "{} holds a finished run with a different config; choose another --out",
-            dir.display()
-        )));
-    }
     let ckpt_path = dir.join(CHECKPOINT);
-    let (mut ck, fresh) = if ckpt_path.exists() {
-        let ck: Checkpoint = read_json(&ckpt_path)?;
-        if !same_physics(&ck.config, cfg) {
-            return Err(Error::Config(format!(
-                "{} holds a checkpoint of a different config; choose another --out or delete it",
-                dir.display()
-            )));
-        }
-        (ck, false)
-    } else {
-        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-        io::write_atomic(&dir.join(CONFIG), cfg.to_toml().as_bytes())?;
-        (prepare(cfg, ctl)?, true)
+    let (mut ck, fresh) = match start::<Checkpoint>(cfg, dir, |c| &c.config)? {
+        Start::Done => return Ok(Outcome::AlreadyDone),
+        Start::Resume(ck) => (*ck, false),
+        Start::Fresh => (prepare(cfg, ctl)?, true),
     };
     let mut out = RunFiles::open(dir, fresh, ck.series_bytes, ck.trajectory_bytes, cfg)?;
     if fresh {
@@ -175,9 +221,7 @@ fn run_in_pool(cfg: &Config, dir: &Path, ctl: &mut Control) -> Result<Outcome, E
     while !ck.run.done() {
         let t = Instant::now();
         let next = ck.run.state.step + CHUNK_STEPS;
-        let next = ctl
-            .halt_after_steps
-            .map_or(next, |h| next.min(h.max(ck.run.state.step)));
+        let next = ctl.halt_after_steps.map_or(next, |h| next.min(h.max(ck.run.state.step)));
         ck.run.advance(next, &mut out)?;
         ck.shear_wall_s += t.elapsed().as_secs_f64();
         (ctl.progress)(Progress {
@@ -189,9 +233,7 @@ fn run_in_pool(cfg: &Config, dir: &Path, ctl: &mut Control) -> Result<Outcome, E
         let halted = ctl.halt_after_steps.is_some_and(|h| ck.run.state.step >= h);
         if !ck.run.done() && (ctl.stop.load(Ordering::SeqCst) || halted) {
             save(&ckpt_path, &mut ck, &mut out)?;
-            return Ok(Outcome::Interrupted {
-                step: ck.run.state.step,
-            });
+            return Ok(Outcome::Interrupted { step: ck.run.state.step });
         }
         if last_ckpt.elapsed().as_secs_f64() >= cfg.output.checkpoint_interval {
             save(&ckpt_path, &mut ck, &mut out)?;
@@ -232,24 +274,14 @@ pub fn initial_state(cfg: &Config) -> Result<(State, String), Error> {
     }
 }
 
-/// Spec §4.1 steps 1–3: place, relax with FIRE, set u = 0, and set up the shear run.
-fn prepare(cfg: &Config, ctl: &mut Control) -> Result<Checkpoint, Error> {
+/// Spec §4.1 steps 1–2: place (or read) the start and relax it with FIRE at fixed volume,
+/// leaving u = 0.
+pub fn relaxed_start(cfg: &Config) -> Result<(State, NeighborList, Preparation), Error> {
     let t = Instant::now();
-    (ctl.progress)(Progress {
-        phase: "relax",
-        step: 0,
-        total_steps: 0,
-        strain: 0.0,
-    });
     let (mut state, source) = initial_state(cfg)?;
     let mut nl = NeighborList::new(&mut state, cfg.neighbor.skin)?;
     let fire = if cfg.system.relax {
-        Some(minimize::fire(
-            &mut state,
-            &mut nl,
-            &cfg.contact,
-            &cfg.fire,
-        )?)
+        Some(minimize::fire(&mut state, &mut nl, &cfg.contact, &cfg.fire)?)
     } else {
         None
     };
@@ -264,6 +296,13 @@ fn prepare(cfg: &Config, ctl: &mut Control) -> Result<Checkpoint, Error> {
         fire,
         wall_s: t.elapsed().as_secs_f64(),
     };
+    Ok((state, nl, preparation))
+}
+
+/// Spec §4.1 steps 1–3: the relaxed start, then the shear run set up at gamma = 0.
+fn prepare(cfg: &Config, ctl: &mut Control) -> Result<Checkpoint, Error> {
+    (ctl.progress)(Progress { phase: "relax", step: 0, total_steps: 0, strain: 0.0 });
+    let (state, nl, preparation) = relaxed_start(cfg)?;
     let settings = ShearSettings::from_config(cfg, state.space.strain);
     let run = ShearRun::new(state, nl, settings, cfg.shear.window);
     Ok(Checkpoint {
@@ -317,16 +356,44 @@ fn summarize(cfg: &Config, ck: &Checkpoint) -> Summary {
 
 pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, Error> {
     let text = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    serde_json::from_slice(&text).map_err(|e| Error::Format {
-        path: path.display().to_string(),
-        what: e.to_string(),
-    })
+    serde_json::from_slice(&text)
+        .map_err(|e| Error::Format { path: path.display().to_string(), what: e.to_string() })
 }
 
-/// The series and trajectory files of a run directory.
+/// An append-only CSV table of numbers that can be cut back to a checkpointed length.
+pub struct Table {
+    w: csv::Writer<File>,
+    path: PathBuf,
+}
+
+impl Table {
+    /// Open `path`: fresh (truncated, header written) or resumed (cut back to `len` bytes).
+    pub fn open(path: PathBuf, columns: &[&str], fresh: bool, len: u64) -> Result<Self, Error> {
+        let file = open_at(&path, fresh, len)?;
+        let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(file);
+        if fresh {
+            w.write_record(columns).map_err(|e| csv_err(&path, e))?;
+        }
+        Ok(Self { w, path })
+    }
+
+    /// One row, numbers in shortest round-trip form.
+    pub fn row(&mut self, values: &[f64]) -> Result<(), Error> {
+        self.w
+            .write_record(values.iter().map(|v| format!("{v:e}")))
+            .map_err(|e| csv_err(&self.path, e))
+    }
+
+    /// Flush and return the file length.
+    pub fn flush(&mut self) -> Result<u64, Error> {
+        self.w.flush().map_err(|e| Error::io(&self.path, e))?;
+        Ok(self.w.get_ref().metadata().map_err(|e| Error::io(&self.path, e))?.len())
+    }
+}
+
+/// The series and trajectory files of a shear run directory.
 struct RunFiles {
-    series: csv::Writer<File>,
-    series_path: PathBuf,
+    series: Table,
     traj: Option<(BufWriter<File>, PathBuf)>,
 }
 
@@ -338,40 +405,19 @@ impl RunFiles {
         traj_len: u64,
         cfg: &Config,
     ) -> Result<Self, Error> {
-        let series_path = dir.join(SERIES);
-        let file = open_at(&series_path, fresh, series_len)?;
-        let mut series = csv::WriterBuilder::new()
-            .has_headers(false)
-            .from_writer(file);
-        if fresh {
-            series
-                .write_record(SERIES_COLUMNS)
-                .map_err(|e| csv_err(&series_path, e))?;
-        }
+        let series = Table::open(dir.join(SERIES), &SERIES_COLUMNS, fresh, series_len)?;
         let traj = if cfg.output.trajectory_every > 0.0 {
             let p = dir.join(TRAJECTORY);
             Some((BufWriter::new(open_at(&p, fresh, traj_len)?), p))
         } else {
             None
         };
-        Ok(Self {
-            series,
-            series_path,
-            traj,
-        })
+        Ok(Self { series, traj })
     }
 
     /// Flush both files and return their lengths.
     fn flush(&mut self) -> Result<(u64, u64), Error> {
-        self.series
-            .flush()
-            .map_err(|e| Error::io(&self.series_path, e))?;
-        let s = self
-            .series
-            .get_ref()
-            .metadata()
-            .map_err(|e| Error::io(&self.series_path, e))?
-            .len();
+        let s = self.series.flush()?;
         let t = match &mut self.traj {
             Some((w, p)) => {
                 w.flush().map_err(|e| Error::io(&*p, e))?;
@@ -385,7 +431,7 @@ impl RunFiles {
 
 /// Open for appending: fresh files are truncated, resumed ones cut back to `len` bytes.
 fn open_at(path: &Path, fresh: bool, len: u64) -> Result<File, Error> {
-    let f = OpenOptions::new()
+    let mut f = OpenOptions::new()
         .create(true)
         .write(true)
         .truncate(fresh)
@@ -394,16 +440,12 @@ fn open_at(path: &Path, fresh: bool, len: u64) -> Result<File, Error> {
     if !fresh {
         f.set_len(len).map_err(|e| Error::io(path, e))?;
     }
-    let mut f = f;
     std::io::Seek::seek(&mut f, std::io::SeekFrom::End(0)).map_err(|e| Error::io(path, e))?;
     Ok(f)
 }
 
 fn csv_err(path: &Path, e: csv::Error) -> Error {
-    Error::Format {
-        path: path.display().to_string(),
-        what: e.to_string(),
-    }
+    Error::Format { path: path.display().to_string(), what: e.to_string() }
 }
 
 impl ShearObserver for RunFiles {
@@ -420,17 +462,18 @@ impl ShearObserver for RunFiles {
             o.z,
             o.max_overlap,
         ];
-        self.series
-            .write_record(row.iter().map(|v| format!("{v:e}")))
-            .map_err(|e| csv_err(&self.series_path, e))
+        self.series.row(&row)
     }
 
     fn frame(&mut self, state: &State, sigma_i: &[f64], z_i: &[u32]) -> Result<(), Error> {
         if let Some((w, p)) = &mut self.traj {
             let text = xyz::frame(state, Some(xyz::Extras { sigma_i, z_i }));
-            w.write_all(text.as_bytes())
-                .map_err(|e| Error::io(&*p, e))?;
+            w.write_all(text.as_bytes()).map_err(|e| Error::io(&*p, e))?;
         }
         Ok(())
     }
 }
+
+pub mod aqs;
+pub mod flow_curve;
+pub mod jamming;

@@ -1,0 +1,190 @@
+//! Athermal quasistatic shear (spec §4.2; Heussinger & Barrat 2009): each step applies the
+//! affine strain Delta gamma to all particles and the Lees-Edwards offset, then FIRE-minimises
+//! the energy, at fixed volume or, for the jamming protocol, at fixed pressure (spec §4.3).
+//!
+//! A step whose minimisation fails ends the run with an error naming the step; nothing
+//! unconverged is kept. Stress drops (plastic events) are recorded with strain and size.
+
+use crate::contact::SpringDashpot;
+use crate::error::Error;
+use crate::forces::{self, ForceField, PerParticle};
+use crate::minimize::{self, FireParams, FireReport, PressureTarget};
+use crate::neighbor::NeighborList;
+use crate::observe::Observables;
+use crate::state::State;
+use crate::stats::WindowStats;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub struct AqsSettings {
+    pub strain_step: f64,
+    pub total_steps: u64,
+    pub law: SpringDashpot,
+    pub fire: FireParams,
+    /// Minimise at this pressure (box free) instead of at fixed volume.
+    pub pressure: Option<PressureTarget>,
+}
+
+/// The state after one minimised step.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub struct AqsRow {
+    pub step: u64,
+    pub strain: f64,
+    pub sigma_el: f64,
+    pub pressure_el: f64,
+    pub energy: f64,
+    pub z: f64,
+    pub phi: f64,
+    pub fire_iterations: u64,
+    pub fmax: f64,
+}
+
+impl AqsRow {
+    pub const COLUMNS: [&'static str; 9] = [
+        "step",
+        "strain",
+        "sigma_el",
+        "pressure_el",
+        "energy",
+        "z",
+        "phi",
+        "fire_iterations",
+        "fmax",
+    ];
+
+    pub fn values(&self) -> [f64; 9] {
+        [
+            self.step as f64,
+            self.strain,
+            self.sigma_el,
+            self.pressure_el,
+            self.energy,
+            self.z,
+            self.phi,
+            self.fire_iterations as f64,
+            self.fmax,
+        ]
+    }
+}
+
+/// A stress drop between consecutive minimised states.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StressDrop {
+    /// Strain of the state after the drop.
+    pub strain: f64,
+    /// sigma before minus sigma after (> 0).
+    pub size: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct AqsRun {
+    pub state: State,
+    pub nl: NeighborList,
+    pub settings: AqsSettings,
+    pub stats: WindowStats,
+    pub last: AqsRow,
+    pub drops: Vec<StressDrop>,
+    pub fire_iterations: u64,
+}
+
+impl AqsRun {
+    /// Start from a minimised state (step 0 is its observation).
+    pub fn new(
+        state: State,
+        nl: NeighborList,
+        settings: AqsSettings,
+        window: [f64; 2],
+        start: &FireReport,
+    ) -> Self {
+        let n = state.len();
+        let mut run = Self {
+            stats: WindowStats::new(window[0], window[1], n),
+            state,
+            nl,
+            settings,
+            last: AqsRow {
+                step: 0,
+                strain: 0.0,
+                sigma_el: 0.0,
+                pressure_el: 0.0,
+                energy: 0.0,
+                z: 0.0,
+                phi: 0.0,
+                fire_iterations: 0,
+                fmax: 0.0,
+            },
+            drops: Vec::new(),
+            fire_iterations: 0,
+        };
+        run.state.step = 0;
+        run.last = run.observe(start);
+        run
+    }
+
+    pub fn done(&self) -> bool {
+        self.state.step >= self.settings.total_steps
+    }
+
+    fn observe(&mut self, rep: &FireReport) -> AqsRow {
+        let field = ForceField { law: self.settings.law, shear_rate: 0.0, damped: false };
+        let mut per = PerParticle::default();
+        let sums = forces::compute::<true>(&mut self.state, &self.nl, &field, &mut per);
+        let mut o = Observables::from_sums(&self.state, &sums, 1.0);
+        o.strain = self.state.step as f64 * self.settings.strain_step;
+        self.stats.add(&o);
+        AqsRow {
+            step: self.state.step,
+            strain: o.strain,
+            sigma_el: o.sigma_el,
+            pressure_el: o.pressure_el,
+            energy: o.energy,
+            z: o.z,
+            phi: self.state.phi(),
+            fire_iterations: rep.iterations,
+            fmax: rep.fmax,
+        }
+    }
+
+    /// Take AQS steps until `until`, passing each minimised state to `sink`.
+    pub fn advance(
+        &mut self,
+        until: u64,
+        sink: &mut impl FnMut(&AqsRow) -> Result<(), Error>,
+    ) -> Result<(), Error> {
+        let s = self.settings;
+        let strain0 = self.state.space.strain - self.state.step as f64 * s.strain_step;
+        while self.state.step < until.min(s.total_steps) {
+            // Affine step of all particles and the offset (spec §4.2), about y = L/2.
+            let y0 = 0.5 * self.state.space.l;
+            for p in self.state.pos.iter_mut() {
+                p.x += s.strain_step * (p.y - y0);
+            }
+            self.state.step += 1;
+            self.state.space.strain = strain0 + self.state.step as f64 * s.strain_step;
+            self.nl.update(&mut self.state)?;
+            let step = self.state.step;
+            let rep = match &s.pressure {
+                None => minimize::fire(&mut self.state, &mut self.nl, &s.law, &s.fire),
+                Some(t) => {
+                    minimize::fire_at_pressure(&mut self.state, &mut self.nl, &s.law, &s.fire, t)
+                }
+            }
+            .map_err(|e| Error::Blowup {
+                step,
+                strain: self.state.space.strain - strain0,
+                what: format!("AQS minimisation failed: {e}"),
+            })?;
+            self.fire_iterations += rep.iterations;
+            let row = self.observe(&rep);
+            if row.sigma_el < self.last.sigma_el {
+                self.drops.push(StressDrop {
+                    strain: row.strain,
+                    size: self.last.sigma_el - row.sigma_el,
+                });
+            }
+            sink(&row)?;
+            self.last = row;
+        }
+        Ok(())
+    }
+}

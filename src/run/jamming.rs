@@ -1,0 +1,201 @@
+//! The jamming point phi_J by the Kawasaki & Miyazaki (2020) protocol of the paper's appendix
+//! (spec §4.3; `softshear jamming-point`): for each sample a random start, enthalpy-FIRE to the
+//! target pressure P_t = 1e-5, then AQS with Delta gamma = 1e-3 to gamma = 1 under the same
+//! pressure control, recording phi(gamma). phi_J is the mean of phi over gamma >= 0.5 and over
+//! samples. The gamma = 0 value (isotropic compression alone) is reported for comparison: it
+//! must come out lower (spec §10).
+//!
+//! Samples run in parallel across cores. Each finished sample writes `samples/NNN.csv`
+//! (phi(gamma) table) and `samples/NNN.json`; a rerun skips finished samples, so a killed
+//! run loses only the samples in flight.
+
+use super::{in_pool, read_json, start, Control, Outcome, Progress, Start, Table, SUMMARY};
+use crate::config::Config;
+use crate::error::Error;
+use crate::io;
+use crate::minimize::{self, PressureTarget};
+use crate::neighbor::NeighborList;
+use crate::observe::z_without_rattlers;
+use crate::prepare::random_packing;
+use crate::protocol::aqs::{AqsRow, AqsRun, AqsSettings};
+use crate::stats::Estimate;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::sync::atomic::Ordering;
+use std::sync::Mutex;
+use std::time::Instant;
+
+pub const TABLE: &str = "phi_gamma.csv";
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct JammingSample {
+    pub sample: usize,
+    pub seed: u64,
+    /// phi after the first pressure-controlled minimisation (no shear).
+    pub phi_isotropic: f64,
+    /// Mean phi over gamma >= average_from.
+    pub phi_j: f64,
+    /// Mean z (rattlers included) and z without rattlers at the end, over the same range.
+    pub z: f64,
+    pub z_nr_final: f64,
+    pub rattlers_final: usize,
+    pub fire_iterations: u64,
+    pub wall_s: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct JammingSummary {
+    pub softshear_version: String,
+    pub protocol: String,
+    pub config: Config,
+    pub n: usize,
+    /// Ensemble mean and standard error over samples.
+    pub phi_j: Estimate,
+    pub phi_isotropic: Estimate,
+    pub z: Estimate,
+    pub z_nr_final: Estimate,
+    pub samples: Vec<JammingSample>,
+    pub wall_s: f64,
+}
+
+pub fn estimate(v: &[f64]) -> Estimate {
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1.0);
+    Estimate { mean, se: (var / n).sqrt() }
+}
+
+pub fn run_jamming_point(
+    cfg: &Config,
+    dir: &Path,
+    ctl: &mut Control,
+) -> Result<Outcome<JammingSummary>, Error> {
+    match start::<JammingSummary>(cfg, dir, |c| &c.config)? {
+        Start::Done => return Ok(Outcome::AlreadyDone),
+        Start::Resume(_) | Start::Fresh => {}
+    }
+    let samples_dir = dir.join("samples");
+    std::fs::create_dir_all(&samples_dir).map_err(|e| Error::io(&samples_dir, e))?;
+    let t = Instant::now();
+    let total = cfg.jamming.samples;
+    let pending: Vec<usize> =
+        (0..total).filter(|k| !samples_dir.join(format!("{k:03}.json")).exists()).collect();
+    let done = Mutex::new(total - pending.len());
+    let stop = ctl.stop;
+    let progress = Mutex::new(&mut *ctl.progress);
+    let results: Vec<Result<(), Error>> = in_pool(cfg, || {
+        Ok(pending
+            .par_iter()
+            .map(|&k| {
+                let r = one_sample(cfg, k, &samples_dir, &|| stop.load(Ordering::SeqCst));
+                let mut d = done.lock().expect("lock");
+                *d += 1;
+                let mut p = progress.lock().expect("lock");
+                (*p)(Progress {
+                    phase: "samples",
+                    step: *d as u64,
+                    total_steps: total as u64,
+                    strain: 0.0,
+                });
+                r
+            })
+            .collect())
+    })?;
+    for r in results {
+        match r {
+            Err(Error::Interrupted { .. }) => return Ok(Outcome::Interrupted { step: 0 }),
+            other => other?,
+        }
+    }
+    let samples: Vec<JammingSample> = (0..total)
+        .map(|k| read_json(&samples_dir.join(format!("{k:03}.json"))))
+        .collect::<Result<_, _>>()?;
+    // The ensemble table: every sample's phi(gamma), concatenated in sample order.
+    let mut table = Table::open(dir.join(TABLE), &with_sample(), true, 0)?;
+    for k in 0..total {
+        let text = std::fs::read_to_string(samples_dir.join(format!("{k:03}.csv")))
+            .map_err(|e| Error::io(&samples_dir, e))?;
+        for line in text.lines().skip(1) {
+            let mut v = vec![k as f64];
+            v.extend(line.split(',').map(|x| x.parse::<f64>().unwrap_or(f64::NAN)));
+            table.row(&v)?;
+        }
+    }
+    table.flush()?;
+    let col = |f: fn(&JammingSample) -> f64| estimate(&samples.iter().map(f).collect::<Vec<_>>());
+    let summary = JammingSummary {
+        softshear_version: env!("CARGO_PKG_VERSION").into(),
+        protocol: "jamming-point".into(),
+        config: cfg.clone(),
+        n: cfg.system.n,
+        phi_j: col(|s| s.phi_j),
+        phi_isotropic: col(|s| s.phi_isotropic),
+        z: col(|s| s.z),
+        z_nr_final: col(|s| s.z_nr_final),
+        wall_s: t.elapsed().as_secs_f64(),
+        samples,
+    };
+    io::write_json(&dir.join(SUMMARY), &summary)?;
+    Ok(Outcome::Completed(Box::new(summary)))
+}
+
+fn with_sample() -> Vec<&'static str> {
+    let mut c = vec!["sample"];
+    c.extend(AqsRow::COLUMNS);
+    c
+}
+
+/// One sample of the protocol; writes its table and result file when complete.
+fn one_sample(
+    cfg: &Config,
+    k: usize,
+    dir: &Path,
+    stop: &(dyn Fn() -> bool + Sync),
+) -> Result<(), Error> {
+    let t = Instant::now();
+    let j = &cfg.jamming;
+    let seed = cfg.system.seed + k as u64;
+    let target = PressureTarget { pressure: j.pressure, tolerance: j.pressure_tol };
+    let mut state = random_packing(cfg.system.n, cfg.system.phi, seed);
+    let mut nl = NeighborList::new(&mut state, cfg.neighbor.skin)?;
+    let rep = minimize::fire_at_pressure(&mut state, &mut nl, &cfg.contact, &cfg.fire, &target)?;
+    let settings = AqsSettings {
+        strain_step: j.strain_step,
+        total_steps: (j.strain / j.strain_step).round() as u64,
+        law: cfg.contact,
+        fire: cfg.fire,
+        pressure: Some(target),
+    };
+    let mut run = AqsRun::new(state, nl, settings, [0.0, j.strain], &rep);
+    let mut rows = vec![run.last];
+    while !run.done() {
+        if stop() {
+            return Err(Error::Interrupted { step: run.state.step });
+        }
+        let next = run.state.step + 10;
+        run.advance(next, &mut |r| {
+            rows.push(*r);
+            Ok(())
+        })?;
+    }
+    let late: Vec<&AqsRow> = rows.iter().filter(|r| r.strain >= j.average_from - 1e-12).collect();
+    let (z_nr, rattlers) = z_without_rattlers(&run.state, &run.nl);
+    let result = JammingSample {
+        sample: k,
+        seed,
+        phi_isotropic: rows[0].phi,
+        phi_j: late.iter().map(|r| r.phi).sum::<f64>() / late.len() as f64,
+        z: late.iter().map(|r| r.z).sum::<f64>() / late.len() as f64,
+        z_nr_final: z_nr,
+        rattlers_final: rattlers,
+        fire_iterations: rep.iterations + run.fire_iterations,
+        wall_s: t.elapsed().as_secs_f64(),
+    };
+    let mut table = Table::open(dir.join(format!("{k:03}.csv")), &AqsRow::COLUMNS, true, 0)?;
+    for r in &rows {
+        table.row(&r.values())?;
+    }
+    table.flush()?;
+    io::write_json(&dir.join(format!("{k:03}.json")), &result)
+}

@@ -1,0 +1,85 @@
+//! Athermal quasistatic shear: every step converged, each state a local energy minimum, stress
+//! drops recorded, and checkpoint/resume exact.
+
+mod common;
+
+use glam::DVec3;
+use softshear::config::Config;
+use softshear::contact::SpringDashpot;
+use softshear::forces::{self, ForceField, PerParticle};
+use softshear::neighbor::NeighborList;
+use softshear::observe::Observables;
+use softshear::rng::Stream;
+use softshear::run::aqs::{run_aqs, AqsSummary};
+use softshear::run::{self, Control, Outcome};
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+
+fn cfg() -> Config {
+    let mut c = Config::default();
+    c.system.n = 128;
+    c.system.phi = 0.66;
+    c.aqs.strain_step = 1e-3;
+    c.aqs.strain = 0.08;
+    c.aqs.window = [0.02, 0.08];
+    c
+}
+
+fn go(c: &Config, dir: &Path, halt: Option<u64>) -> Outcome<AqsSummary> {
+    let stop = AtomicBool::new(false);
+    let mut progress = |_p: run::Progress| {};
+    let mut ctl = Control { stop: &stop, progress: &mut progress, halt_after_steps: halt };
+    run_aqs(c, dir, &mut ctl).unwrap()
+}
+
+fn energy(s: &mut softshear::state::State) -> f64 {
+    let nl = NeighborList::new(s, 0.3).unwrap();
+    let field = ForceField { law: SpringDashpot::default(), shear_rate: 0.0, damped: false };
+    let sums = forces::compute::<true>(s, &nl, &field, &mut PerParticle::default());
+    Observables::from_sums(s, &sums, 1.0).energy
+}
+
+#[test]
+fn aqs_steps_converge_to_local_minima_and_record_drops() {
+    let tmp = tempfile::tempdir().unwrap();
+    let c = cfg();
+    let s = match go(&c, tmp.path(), None) {
+        Outcome::Completed(s) => s,
+        _ => panic!("not completed"),
+    };
+    let text = std::fs::read_to_string(tmp.path().join("aqs.csv")).unwrap();
+    let rows: Vec<Vec<f64>> =
+        text.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    assert_eq!(rows.len(), 81, "step 0 and 80 AQS steps");
+    for r in &rows {
+        assert!(r[8] < 1e-9, "step {} not converged: fmax {}", r[0], r[8]);
+    }
+    // Drops listed are exactly the decreases of sigma between consecutive steps.
+    let drops = rows.windows(2).filter(|w| w[1][2] < w[0][2]).count();
+    assert_eq!(drops, s.drops.count);
+    assert!(s.sigma_y.mean > 0.0 && s.friction > 0.0);
+    // The final state is a local minimum: random small displacements raise the energy.
+    let mut state = softshear::io::xyz::read(&tmp.path().join("final.xyz")).unwrap();
+    let e0 = energy(&mut state);
+    let mut rng = Stream::new(3);
+    for _ in 0..5 {
+        let mut probe = state.clone();
+        for p in probe.pos.iter_mut() {
+            *p += DVec3::new(rng.symmetric(), rng.symmetric(), rng.symmetric()) * 1e-5;
+        }
+        assert!(energy(&mut probe) > e0);
+    }
+}
+
+#[test]
+fn aqs_resume_is_exact() {
+    let tmp = tempfile::tempdir().unwrap();
+    let c = cfg();
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    assert!(matches!(go(&c, &a, None), Outcome::Completed(_)));
+    assert!(matches!(go(&c, &b, Some(33)), Outcome::Interrupted { .. }));
+    assert!(matches!(go(&c, &b, None), Outcome::Completed(_)));
+    for f in ["aqs.csv", "drops.csv", "final.xyz"] {
+        assert_eq!(std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap(), "{f}");
+    }
+}

@@ -1,0 +1,83 @@
+//! Pressure-controlled FIRE (enthalpy minimisation, spec §4.3 (a)) and the jamming-point
+//! protocol on a small system.
+
+use softshear::contact::SpringDashpot;
+use softshear::minimize::{self, FireParams, PressureTarget};
+use softshear::neighbor::NeighborList;
+use softshear::prepare::random_packing;
+
+#[test]
+fn pressure_fire_reaches_target_and_phi_falls_with_pressure() {
+    let mut phis = Vec::new();
+    for p_t in [1e-3, 1e-5] {
+        let mut s = random_packing(256, 0.64, 3);
+        let mut nl = NeighborList::new(&mut s, 0.3).unwrap();
+        let target = PressureTarget { pressure: p_t, tolerance: 1e-3 };
+        let params = FireParams { max_iter: 2_000_000, ..Default::default() };
+        let r = minimize::fire_at_pressure(
+            &mut s,
+            &mut nl,
+            &SpringDashpot::default(),
+            &params,
+            &target,
+        )
+        .unwrap_or_else(|e| panic!("P_t = {p_t}: {e}"));
+        eprintln!("P_t = {p_t}: {r:?} phi = {}", s.phi());
+        assert!(r.fmax < 1e-9);
+        assert!((r.pressure - p_t).abs() < 1e-3 * p_t, "P = {} for P_t = {p_t}", r.pressure);
+        phis.push(s.phi());
+    }
+    assert!(
+        phis[1] < phis[0],
+        "phi(P_t = 1e-5) = {} must be below phi(1e-3) = {}",
+        phis[1],
+        phis[0]
+    );
+    assert!(phis[1] > 0.6 && phis[0] < 0.7);
+}
+
+mod jamming {
+    use softshear::config::Config;
+    use softshear::run::jamming::run_jamming_point;
+    use softshear::run::{Control, Outcome};
+    use std::sync::atomic::AtomicBool;
+
+    #[test]
+    fn jamming_point_small_system_lands_near_paper_and_above_isotropic() {
+        // N = 256, two samples, shortened protocol (gamma to 0.1, average over gamma >= 0.05;
+        // the paper shears to 1 and averages from 0.5). Paper: phi_J = 0.6461 at larger N.
+        let mut cfg = Config::default();
+        cfg.system.n = 256;
+        cfg.system.phi = 0.64;
+        cfg.jamming.samples = 2;
+        cfg.jamming.strain = 0.1;
+        cfg.jamming.average_from = 0.05;
+        cfg.fire.dt_max = 0.3;
+        let tmp = tempfile::tempdir().unwrap();
+        let stop = AtomicBool::new(false);
+        let mut progress = |_p: softshear::run::Progress| {};
+        let mut ctl = Control { stop: &stop, progress: &mut progress, halt_after_steps: None };
+        let s = match run_jamming_point(&cfg, tmp.path(), &mut ctl).unwrap() {
+            Outcome::Completed(s) => s,
+            _ => panic!("not completed"),
+        };
+        assert!((0.63..0.66).contains(&s.phi_j.mean), "phi_J = {:?}", s.phi_j);
+        assert!(
+            s.phi_j.mean > s.phi_isotropic.mean,
+            "sheared {:?} must exceed isotropic {:?}",
+            s.phi_j,
+            s.phi_isotropic
+        );
+        for smp in &s.samples {
+            // Isostatic contact network without rattlers: z_nr ~ 2d = 6 (spec §10: 6.0-6.15).
+            assert!((5.9..6.3).contains(&smp.z_nr_final), "z_nr = {}", smp.z_nr_final);
+        }
+        let table = std::fs::read_to_string(tmp.path().join("phi_gamma.csv")).unwrap();
+        assert_eq!(table.lines().count(), 1 + 2 * 101, "header + 2 samples x 101 states");
+        // A rerun finds the finished run and does nothing.
+        assert!(matches!(
+            run_jamming_point(&cfg, tmp.path(), &mut ctl).unwrap(),
+            Outcome::AlreadyDone
+        ));
+    }
+}
