@@ -298,7 +298,7 @@ fn cmd_bench(a: BenchArgs) -> Result<()> {
                     t.median,
                     lmp_med.map_or("-".into(), |v| format!("{v:.4e}")),
                     lmp_med.map_or("-".into(), |v| format!("{:.2}x", t.median / v)),
-                    t.mean_neighbors / 2.0
+                    t.mean_neighbors
                 );
                 results.push(serde_json::json!({
                     "softshear": t,

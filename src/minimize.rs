@@ -7,7 +7,7 @@
 
 use crate::contact::SpringDashpot;
 use crate::error::Error;
-use crate::forces::{self, ForceField, PerParticle};
+use crate::forces::{self, ForceField, Scratch};
 use crate::neighbor::NeighborList;
 use crate::observe::Observables;
 use crate::state::State;
@@ -168,7 +168,7 @@ fn evaluate(
     state: &mut State,
     nl: &NeighborList,
     field: &ForceField,
-    per: &mut PerParticle,
+    per: &mut Scratch,
     bx: &mut Option<BoxDof>,
 ) {
     match bx {
@@ -178,7 +178,7 @@ fn evaluate(
         Some(b) => {
             let sums = forces::compute::<true>(state, nl, field, per);
             let v = state.space.volume();
-            b.pressure = sums.virial_el / (6.0 * v);
+            b.pressure = sums.virial_el / (3.0 * v);
             b.f = 3.0 * v * (b.pressure - b.target.pressure) / box_scale(state);
         }
     }
@@ -192,7 +192,7 @@ fn minimise(
     target: Option<PressureTarget>,
 ) -> Result<FireReport, Error> {
     let field = ForceField { law: *law, shear_rate: 0.0, damped: false };
-    let mut per = PerParticle::default();
+    let mut per = Scratch::default();
     let c = params.variant.constants();
     let dt_min = c.dt_min_factor * params.dt_start;
     let mut dt = params.dt_start;

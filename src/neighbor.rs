@@ -1,10 +1,12 @@
 //! Verlet neighbour list with a skin, built through a Lees-Edwards-aware cell list
 //! (spec §3.4, sliding-brick variant), and the rebuild criterion that accounts for affine drift.
 //!
-//! The list is *full* (each pair stored from both sides, each particle's neighbours in
-//! ascending index order) and in CSR form: one `u32` per entry holding the neighbour index and
-//! its image code. A full list lets every particle sum its own force without scattered writes,
-//! so the force loop is thread-parallel with results independent of the thread count.
+//! The list is a *half* list in CSR form: row i holds the neighbours j > i, nearest first,
+//! one `u32` per entry with the neighbour index and its image code; an entry's position is the
+//! pair's index. Beside it an *incidence* list gives every particle its pairs with a sign, in a
+//! fixed order, so that the force loop can evaluate each pair once into a pair buffer and then
+//! let every particle gather its own sum: no scattered writes, thread-parallel, and the same
+//! bits for any thread count.
 //!
 //! Positions are wrapped only at a build; in between each pair keeps the image it had at the
 //! build, and the force loop translates it with [`crate::space::ImageShifts`]. Because the box
@@ -18,7 +20,9 @@
 //! contact at separation c <= c_max had |dy_build| <= c_max + 2D. A pair further than c + skin
 //! at the build is therefore still outside contact while
 //!
-//!     2 D + |Delta gamma| (c_max + 4 D) < skin,
+//! ```text
+//! 2 D + |Delta gamma| (c_max + 4 D) < skin
+//! ```
 //!
 //! and the list is rebuilt as soon as that fails.
 
@@ -32,6 +36,8 @@ use serde::{Deserialize, Serialize};
 pub const DEFAULT_SKIN: f64 = 0.3;
 
 const INDEX_BITS: u32 = 26;
+/// Marks an incidence entry whose particle is the pair's second member (force -f).
+pub const SIGN_BIT: u32 = 1 << 31;
 const INDEX_MASK: u32 = (1 << INDEX_BITS) - 1;
 /// Largest N a list entry can index.
 pub const MAX_PARTICLES: usize = 1 << INDEX_BITS;
@@ -49,7 +55,12 @@ pub struct NeighborList {
     pub contact_max: f64,
     /// CSR row starts, N + 1 of them.
     pub start: Vec<u32>,
+    /// Half-list entries (j > i); the position is the pair index.
     pub entries: Vec<u32>,
+    /// CSR starts of the incidence list, N + 1 of them.
+    pub inc_start: Vec<u32>,
+    /// Pair index | SIGN_BIT when the particle is the pair's second member.
+    pub incidence: Vec<u32>,
     pub offset_build: f64,
     pub strain_build: f64,
     /// Non-affine displacement of each particle since the build.
@@ -79,6 +90,8 @@ impl NeighborList {
             contact_max,
             start: Vec::new(),
             entries: Vec::new(),
+            inc_start: Vec::new(),
+            incidence: Vec::new(),
             offset_build: 0.0,
             strain_build: 0.0,
             disp: Vec::new(),
@@ -135,30 +148,34 @@ impl NeighborList {
         self.start.clear();
         self.entries.clear();
         self.start.push(0);
-        let mut row: Vec<(u32, u32)> = Vec::with_capacity(64);
+        let mut row: Vec<(f64, u32, u32)> = Vec::with_capacity(64);
         for i in 0..n {
             row.clear();
             let ri = state.pos[i];
             let mut consider = |j: usize| {
-                if j == i {
+                if j <= i {
                     return;
                 }
                 let d = ri - state.pos[j];
-                let (ny, nx, nz) = space.image_of(d);
+                let (ny, nx, nz) = space.image_of_wrapped(d);
                 let dm = d - space.shift(nx, ny, nz, space.offset());
                 let rc = state.radius[i] + state.radius[j] + self.skin;
                 if dm.length_squared() < rc * rc {
-                    row.push((j as u32, image_code(nx, ny, nz)));
+                    let gap = dm.length() - (rc - self.skin);
+                    row.push((gap, j as u32, image_code(nx, ny, nz)));
                 }
             };
             match &cells {
                 Some(grid) => grid.for_each_candidate(&space, ri, &mut consider),
-                None => (0..n).for_each(consider),
+                None => (i + 1..n).for_each(consider),
             }
-            row.sort_unstable_by_key(|e| e.0);
-            self.entries.extend(row.iter().map(|&(j, c)| j | (c << INDEX_BITS)));
+            // Smallest gap r - R_i - R_j first, ties by index: contacts then
+            // lead each row, so the force loop's contact test is predictable.
+            row.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            self.entries.extend(row.iter().map(|&(_, j, c)| j | (c << INDEX_BITS)));
             self.start.push(self.entries.len() as u32);
         }
+        self.build_incidence(n);
         self.offset_build = space.offset();
         self.strain_build = space.strain;
         self.disp.clear();
@@ -185,11 +202,54 @@ impl NeighborList {
         Ok(true)
     }
 
+    /// For every particle its pairs, first those where it is the second member (in pair
+    /// order), then those where it is the first.
+    fn build_incidence(&mut self, n: usize) {
+        let mut count = vec![0u32; n + 1];
+        for (c, w) in count[1..].iter_mut().zip(self.start.windows(2)) {
+            *c += w[1] - w[0];
+        }
+        for &e in &self.entries {
+            count[unpack(e).0 + 1] += 1;
+        }
+        for p in 0..n {
+            count[p + 1] += count[p];
+        }
+        self.inc_start = count.clone();
+        self.incidence.clear();
+        self.incidence.resize(self.entries.len() * 2, 0);
+        // Second-member entries first: walking pairs in order fills them sorted by first member.
+        for i in 0..n {
+            for k in self.start[i]..self.start[i + 1] {
+                let j = unpack(self.entries[k as usize]).0;
+                self.incidence[count[j] as usize] = k | SIGN_BIT;
+                count[j] += 1;
+            }
+        }
+        for (i, c) in count.iter_mut().enumerate().take(n) {
+            for k in self.start[i]..self.start[i + 1] {
+                self.incidence[*c as usize] = k;
+                *c += 1;
+            }
+        }
+    }
+
+    /// The half-list row of i: neighbours j > i.
     pub fn neighbors(&self, i: usize) -> &[u32] {
         &self.entries[self.start[i] as usize..self.start[i + 1] as usize]
     }
 
-    /// Mean number of list entries per particle (full list: twice the pairs).
+    /// Pairs (i, j, image code) with i < j, in pair-index order.
+    pub fn pairs(&self) -> impl Iterator<Item = (usize, usize, usize)> + '_ {
+        (0..self.start.len() - 1).flat_map(move |i| {
+            self.neighbors(i).iter().map(move |&e| {
+                let (j, c) = unpack(e);
+                (i, j, c)
+            })
+        })
+    }
+
+    /// Mean number of half-list neighbours (pairs) per particle.
     pub fn mean_neighbors(&self) -> f64 {
         self.entries.len() as f64 / (self.start.len() - 1).max(1) as f64
     }

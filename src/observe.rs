@@ -3,7 +3,7 @@
 //! Conventions (spec §13): sigma = -P_xy, positive for flow along +x increasing with +y;
 //! pressure positive for repulsion. Stresses in k/d, energies in k d^2.
 
-use crate::forces::{PairSums, PerParticle};
+use crate::forces::{PairSums, Scratch};
 use crate::state::State;
 use serde::{Deserialize, Serialize};
 
@@ -45,13 +45,13 @@ impl Observables {
         let local = n / (2.0 * v);
         Self {
             strain: state.space.strain,
-            sigma_el: -sums.fxry_el / (2.0 * v),
-            sigma_dis: -sums.fxry_dis / (2.0 * v),
+            sigma_el: -sums.fxry_el / v,
+            sigma_dis: -sums.fxry_dis / v,
             sigma_kin: -mass * kxy / v,
-            pressure_el: sums.virial_el / (6.0 * v),
-            pressure_dis: sums.virial_dis / (6.0 * v),
+            pressure_el: sums.virial_el / (3.0 * v),
+            pressure_dis: sums.virial_dis / (3.0 * v),
             pressure_kin: mass * k2 / (3.0 * v),
-            energy: 0.5 * sums.energy2 / n,
+            energy: sums.energy / n,
             z: sums.contacts as f64 / n,
             sigma_local_sq: local * local * sums.s2 / n,
             z_local_sq: sums.z2 as f64 / n,
@@ -60,7 +60,7 @@ impl Observables {
     }
 
     /// Per-particle stresses sigma_i in slot order.
-    pub fn sigma_i(state: &State, per: &PerParticle) -> Vec<f64> {
+    pub fn sigma_i(state: &State, per: &Scratch) -> Vec<f64> {
         let scale = -(state.len() as f64) / (2.0 * state.space.volume());
         per.s.iter().map(|s| scale * s).collect()
     }
@@ -72,20 +72,15 @@ impl Observables {
 pub fn z_without_rattlers(state: &State, nl: &crate::neighbor::NeighborList) -> (f64, usize) {
     let shifts = crate::space::ImageShifts::new(&state.space, nl.offset_build, nl.strain_build);
     let n = state.len();
-    let contacts: Vec<Vec<usize>> = (0..n)
-        .map(|i| {
-            nl.neighbors(i)
-                .iter()
-                .map(|&e| crate::neighbor::unpack(e))
-                .filter(|&(j, code)| {
-                    let d = state.pos[i] - state.pos[j] - shifts.shift[code];
-                    let c = state.radius[i] + state.radius[j];
-                    d.length_squared() < c * c
-                })
-                .map(|(j, _)| j)
-                .collect()
-        })
-        .collect();
+    let mut contacts: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for (i, j, code) in nl.pairs() {
+        let d = state.pos[i] - state.pos[j] - shifts.shift[code];
+        let c = state.radius[i] + state.radius[j];
+        if d.length_squared() < c * c {
+            contacts[i].push(j);
+            contacts[j].push(i);
+        }
+    }
     let mut alive = vec![true; n];
     let mut degree: Vec<usize> = contacts.iter().map(|c| c.len()).collect();
     loop {

@@ -35,21 +35,30 @@ impl LeesEdwardsBox {
     }
 
     /// Minimum-image separation of d = r_i - r_j: y first, then the offset, then x and z
-    /// (spec §3.3). Exact for |d| components below 1.5 L; used where speed does not matter
-    /// (list builds, brute-force checks). The force loop uses [`ImageShifts`] instead.
+    /// (spec §3.3). Used where speed matters less than in the force loop
+    /// (brute-force checks, diagnostics). The force loop uses [`ImageShifts`] instead.
     pub fn min_image(&self, d: DVec3) -> DVec3 {
         let (ny, nx, nz) = self.image_of(d);
         d - self.shift(nx, ny, nz, self.offset())
     }
 
-    /// Image indices (n_y, n_x, n_z) such that d - shift(n) is the minimum image.
+    /// Image indices (n_y, n_x, n_z) such that d - shift(n) is the minimum image, for any d.
     pub fn image_of(&self, d: DVec3) -> (i32, i32, i32) {
         let l = self.l;
         let ny = (d.y / l).round();
         let dx = d.x - ny * self.offset();
-        let nx = (dx / l).round();
-        let nz = (d.z / l).round();
-        (ny as i32, nx as i32, nz as i32)
+        ((ny) as i32, (dx / l).round() as i32, (d.z / l).round() as i32)
+    }
+
+    /// [`Self::image_of`] for the separation of two wrapped positions (components in
+    /// (-L, L)), by comparisons instead of `round()`: the list build calls it for every
+    /// candidate pair.
+    #[inline(always)]
+    pub fn image_of_wrapped(&self, d: DVec3) -> (i32, i32, i32) {
+        let l = self.l;
+        let ny = nearest(d.y, l);
+        let dx = d.x - ny as f64 * self.offset();
+        (ny, nearest(dx, l), nearest(d.z, l))
     }
 
     /// Translation of the image (n_x, n_y, n_z) of the lattice with vectors
@@ -69,6 +78,15 @@ impl LeesEdwardsBox {
         let z = rem_unit(r.z, l);
         DVec3::new(x, y, z)
     }
+}
+
+/// round(a / l) for |a| < 2.5 l by comparisons: `f64::round` is an out-of-line call on the
+/// default x86-64 target, and this runs for every candidate pair of every list build.
+/// (Exact halves may go either way; both images are then equally near.)
+#[inline(always)]
+fn nearest(a: f64, l: f64) -> i32 {
+    let h = 0.5 * l;
+    (a > h) as i32 + (a > 3.0 * h) as i32 - (a < -h) as i32 - (a < -3.0 * h) as i32
 }
 
 /// `a mod l` in [0, l), guarding the round-up of tiny negatives to exactly l.

@@ -6,7 +6,7 @@ mod common;
 use glam::DVec3;
 use softshear::config::Config;
 use softshear::contact::SpringDashpot;
-use softshear::forces::{self, ForceField, PerParticle};
+use softshear::forces::{self, ForceField, Scratch};
 use softshear::neighbor::NeighborList;
 use softshear::observe::Observables;
 use softshear::rng::Stream;
@@ -35,7 +35,7 @@ fn go(c: &Config, dir: &Path, halt: Option<u64>) -> Outcome<AqsSummary> {
 fn energy(s: &mut softshear::state::State) -> f64 {
     let nl = NeighborList::new(s, 0.3).unwrap();
     let field = ForceField { law: SpringDashpot::default(), shear_rate: 0.0, damped: false };
-    let sums = forces::compute::<true>(s, &nl, &field, &mut PerParticle::default());
+    let sums = forces::compute::<true>(s, &nl, &field, &mut Scratch::default());
     Observables::from_sums(s, &sums, 1.0).energy
 }
 

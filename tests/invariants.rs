@@ -6,7 +6,7 @@ mod common;
 use common::{brute_contacts, small_config};
 use glam::DVec3;
 use softshear::contact::SpringDashpot;
-use softshear::forces::{self, ForceField, PerParticle};
+use softshear::forces::{self, ForceField, Scratch};
 use softshear::integrate::{Dynamics, ShearIntegrator};
 use softshear::minimize::{self, FireParams, FireVariant};
 use softshear::neighbor::NeighborList;
@@ -30,7 +30,7 @@ fn sheared_state() -> (ShearRun, ForceField) {
 #[test]
 fn per_particle_stress_averages_to_global_and_pairs_count_once() {
     let (mut run, field) = sheared_state();
-    let mut per = PerParticle::default();
+    let mut per = Scratch::default();
     let sums = forces::compute::<true>(&mut run.state, &run.nl, &field, &mut per);
     let s = &run.state;
     let obs = Observables::from_sums(s, &sums, 0.5);
@@ -78,7 +78,7 @@ fn md(
     let mut nl = NeighborList::new(state, 0.3).unwrap();
     let field = ForceField { law, shear_rate: rate, damped: true };
     let integ = ShearIntegrator { dt: 0.01, rate, mass: 0.5, dynamics: Dynamics::Paper };
-    let mut per = PerParticle::default();
+    let mut per = Scratch::default();
     forces::compute::<false>(state, &nl, &field, &mut per);
     for _ in 0..steps {
         integ.first_half(state, &mut nl, 0.0);
@@ -154,7 +154,7 @@ fn fire_relaxes_a_random_dense_packing() {
         }
         let nl2 = NeighborList::new(&mut probe, 0.3).unwrap();
         let field = ForceField { law: SpringDashpot::default(), shear_rate: 0.0, damped: false };
-        let sums = forces::compute::<true>(&mut probe, &nl2, &field, &mut PerParticle::default());
+        let sums = forces::compute::<true>(&mut probe, &nl2, &field, &mut Scratch::default());
         let e = Observables::from_sums(&probe, &sums, 1.0).energy;
         assert!(e > r.energy, "{variant:?}: perturbed energy {e:e} <= minimum {:e}", r.energy);
     }

@@ -4,7 +4,7 @@
 mod common;
 
 use common::{brute_contacts, small_config};
-use softshear::forces::{self, PerParticle};
+use softshear::forces::{self, Scratch};
 use softshear::minimize;
 use softshear::neighbor::{unpack, NeighborList};
 use softshear::prepare::random_packing;
@@ -21,7 +21,7 @@ fn check_run(n: usize, phi: f64, rate: f64, strain: f64, skin: f64) -> (u64, f64
     minimize::fire(&mut state, &mut nl, &cfg.contact, &cfg.fire).unwrap();
     let settings = ShearSettings::from_config(&cfg, 0.0);
     let mut run = ShearRun::new(state, nl, settings, cfg.shear.window);
-    let mut per = PerParticle::default();
+    let mut per = Scratch::default();
     let field = settings.field;
     while !run.done() {
         let next = run.state.step + 1;
@@ -36,8 +36,15 @@ fn check_run(n: usize, phi: f64, rate: f64, strain: f64, skin: f64) -> (u64, f64
             // The stored image gives the minimum-image separation.
             let dl = s.pos[i] - s.pos[j] - shifts.shift[code];
             assert!((dl - d).length() < 1e-9, "step {}: wrong image for ({i},{j})", s.step);
-            // ... and j lists i with the opposite image.
-            assert!(run.nl.neighbors(j).iter().any(|&e| unpack(e).0 == i));
+            // ... and both members find the pair in their incidence lists.
+            let k = (run.nl.start[i] as usize
+                + run.nl.neighbors(i).iter().position(|&e| unpack(e).0 == j).unwrap())
+                as u32;
+            let inc = |p: usize| {
+                &run.nl.incidence[run.nl.inc_start[p] as usize..run.nl.inc_start[p + 1] as usize]
+            };
+            assert!(inc(i).contains(&k));
+            assert!(inc(j).contains(&(k | softshear::neighbor::SIGN_BIT)));
         }
         // Forces from the list equal brute-force forces.
         let mut s2 = run.state.clone();

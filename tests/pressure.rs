@@ -6,34 +6,34 @@ use softshear::minimize::{self, FireParams, PressureTarget};
 use softshear::neighbor::NeighborList;
 use softshear::prepare::random_packing;
 
+fn relax(s: &mut softshear::state::State, nl: &mut NeighborList, p_t: f64) -> f64 {
+    let target = PressureTarget { pressure: p_t, tolerance: 1e-3 };
+    let params = FireParams { max_iter: 3_000_000, ..Default::default() };
+    let r = minimize::fire_at_pressure(s, nl, &SpringDashpot::default(), &params, &target)
+        .unwrap_or_else(|e| panic!("P_t = {p_t}: {e}"));
+    assert!(r.fmax < 1e-9);
+    assert!((r.pressure - p_t).abs() < 1e-3 * p_t, "P = {} for P_t = {p_t}", r.pressure);
+    s.phi()
+}
+
 #[test]
-fn pressure_fire_reaches_target_and_phi_falls_with_pressure() {
-    let mut phis = Vec::new();
+fn pressure_fire_reaches_target_from_random_starts() {
     for p_t in [1e-3, 1e-5] {
         let mut s = random_packing(256, 0.64, 3);
         let mut nl = NeighborList::new(&mut s, 0.3).unwrap();
-        let target = PressureTarget { pressure: p_t, tolerance: 1e-3 };
-        let params = FireParams { max_iter: 2_000_000, ..Default::default() };
-        let r = minimize::fire_at_pressure(
-            &mut s,
-            &mut nl,
-            &SpringDashpot::default(),
-            &params,
-            &target,
-        )
-        .unwrap_or_else(|e| panic!("P_t = {p_t}: {e}"));
-        eprintln!("P_t = {p_t}: {r:?} phi = {}", s.phi());
-        assert!(r.fmax < 1e-9);
-        assert!((r.pressure - p_t).abs() < 1e-3 * p_t, "P = {} for P_t = {p_t}", r.pressure);
-        phis.push(s.phi());
+        let phi = relax(&mut s, &mut nl, p_t);
+        assert!((0.62..0.68).contains(&phi), "phi = {phi} at P_t = {p_t}");
     }
-    assert!(
-        phis[1] < phis[0],
-        "phi(P_t = 1e-5) = {} must be below phi(1e-3) = {}",
-        phis[1],
-        phis[0]
-    );
-    assert!(phis[1] > 0.6 && phis[0] < 0.7);
+}
+
+#[test]
+fn phi_falls_as_the_same_packing_is_decompressed() {
+    // Independent random starts land in different basins (phi_J scatters by ~0.003 at this
+    // size), so monotonicity is checked along one packing: 1e-3 -> 1e-4 -> 1e-5.
+    let mut s = random_packing(256, 0.66, 4);
+    let mut nl = NeighborList::new(&mut s, 0.3).unwrap();
+    let phis: Vec<f64> = [1e-3, 1e-4, 1e-5].iter().map(|&p| relax(&mut s, &mut nl, p)).collect();
+    assert!(phis[0] > phis[1] && phis[1] > phis[2], "phi(P) = {phis:?}");
 }
 
 mod jamming {

@@ -3,7 +3,7 @@
 
 use glam::DVec3;
 use softshear::contact::SpringDashpot;
-use softshear::forces::{self, ForceField, PerParticle};
+use softshear::forces::{self, ForceField, Scratch};
 use softshear::integrate::{Dynamics, ShearIntegrator};
 use softshear::neighbor::NeighborList;
 use softshear::space::LeesEdwardsBox;
@@ -34,7 +34,7 @@ fn critically_damped_collision_matches_analytic_overlap() {
     let mut nl = NeighborList::new(&mut s, 0.3).unwrap();
     let field = ForceField { law: SpringDashpot::default(), shear_rate: 0.0, damped: true };
     let integ = ShearIntegrator { dt, rate: 0.0, mass: 0.5, dynamics: Dynamics::Paper };
-    let mut per = PerParticle::default();
+    let mut per = Scratch::default();
     forces::compute::<false>(&mut s, &nl, &field, &mut per);
     let ke0: f64 = s.vel.iter().map(|u| 0.25 * u.length_squared()).sum();
     let (mut xi_max, mut t_max) = (0.0f64, 0.0);
@@ -74,7 +74,7 @@ fn wrong_dashpot_sign_would_rebound() {
     let law = SpringDashpot { damping: 0.0, ..Default::default() };
     let field = ForceField { law, shear_rate: 0.0, damped: true };
     let integ = ShearIntegrator { dt: 0.01, rate: 0.0, mass: 0.5, dynamics: Dynamics::Paper };
-    let mut per = PerParticle::default();
+    let mut per = Scratch::default();
     for _ in 0..1000 {
         integ.first_half(&mut s, &mut nl, 0.0);
         nl.update(&mut s).unwrap();

@@ -7,7 +7,7 @@
 
 use crate::contact::SpringDashpot;
 use crate::error::Error;
-use crate::forces::{self, ForceField, PerParticle};
+use crate::forces::{self, ForceField, Scratch};
 use crate::minimize::{self, FireParams, FireReport, PressureTarget};
 use crate::neighbor::NeighborList;
 use crate::observe::Observables;
@@ -127,7 +127,7 @@ impl AqsRun {
 
     fn observe(&mut self, rep: &FireReport) -> AqsRow {
         let field = ForceField { law: self.settings.law, shear_rate: 0.0, damped: false };
-        let mut per = PerParticle::default();
+        let mut per = Scratch::default();
         let sums = forces::compute::<true>(&mut self.state, &self.nl, &field, &mut per);
         let mut o = Observables::from_sums(&self.state, &sums, 1.0);
         o.strain = self.state.step as f64 * self.settings.strain_step;

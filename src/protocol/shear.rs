@@ -7,7 +7,7 @@
 
 use crate::config::Config;
 use crate::error::Error;
-use crate::forces::{self, ForceField, PerParticle};
+use crate::forces::{self, ForceField, Scratch};
 use crate::integrate::{step_schedule, ShearIntegrator};
 use crate::neighbor::NeighborList;
 use crate::observe::Observables;
@@ -104,7 +104,7 @@ pub struct ShearRun {
     /// The most recent observation.
     pub last: Observables,
     #[serde(skip)]
-    per: PerParticle,
+    per: Scratch,
 }
 
 impl ShearRun {
@@ -116,7 +116,7 @@ impl ShearRun {
         window: [f64; 2],
     ) -> Self {
         state.step = 0;
-        let mut per = PerParticle::default();
+        let mut per = Scratch::default();
         let sums = forces::compute::<true>(&mut state, &nl, &settings.field, &mut per);
         let mut last = Observables::from_sums(&state, &sums, settings.integrator.mass);
         last.strain -= settings.strain0;
