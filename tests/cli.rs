@@ -193,3 +193,25 @@ fn help_explains_every_option() {
     }
     assert!(!h.contains("halt-after-steps"));
 }
+
+#[test]
+fn exploding_run_stops_with_one_line_and_keeps_its_checkpoint() {
+    // Stiff contacts (k = 400, so omega dt ~ 4 at dt = 0.1) from an unrelaxed overlapping
+    // start: velocity Verlet is unstable and overlaps explode within a few steps.
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("boom");
+    let o = bin()
+        .arg("run")
+        .arg(fixture("good/minimal.toml"))
+        .args(["--set", "system.relax=false", "--set", "contact.stiffness=400"])
+        .args(["--set", "contact.damping=0", "--set", "output.sample_every=1", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("simulation failed at step"), "{err}");
+    assert!(out.join("checkpoint.json").exists(), "the last checkpoint must survive");
+    assert!(!out.join("summary.json").exists());
+}
