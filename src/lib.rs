@@ -32,6 +32,7 @@ pub mod fit;
 pub mod forces;
 pub mod integrate;
 pub mod io;
+pub mod ising;
 pub mod minimize;
 pub mod neighbor;
 pub mod observe;
@@ -42,5 +43,7 @@ pub mod run;
 pub mod space;
 pub mod state;
 pub mod stats;
+pub mod sweep;
+pub mod widom;
 
 pub use error::{Error, Result};

@@ -36,9 +36,76 @@ enum Cmd {
     /// Flow curve at system.phi: a shear run per flow_curve.rates plus AQS, and
     /// Herschel-Bulkley fits (sigma_Y fixed to AQS, and all free) in summary.json.
     FlowCurve(RunArgs),
+    /// Ensemble sweeps over phi x rate x seed (and any other key): plan, run locally or on
+    /// Slurm, show status, collect the ensemble tables.
+    #[command(subcommand)]
+    Sweep(SweepCmd),
+    /// Run one task of a planned sweep (what each Slurm array element runs).
+    RunTask {
+        /// Sweep directory (holding tasks.json).
+        dir: PathBuf,
+        /// Task index in tasks.json.
+        #[arg(long)]
+        id: usize,
+        /// Discard a task directory whose config differs from the task's.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Mean-field Ising model of the paper's appendix: m(beta, h), chi(beta, h) and the chi
+    /// peaks; writes ising.csv and ising_peaks.csv.
+    Ising {
+        /// Fields h.
+        #[arg(long, value_delimiter = ',', default_values_t = softshear::ising::DEFAULT_FIELDS)]
+        h: Vec<f64>,
+        /// Output directory.
+        #[arg(long, default_value = "out/ising")]
+        out: PathBuf,
+    },
     /// Throughput of the shear loop in particle-steps per second (median of repeats), and
     /// beside it LAMMPS on the same model when `lmp` is on PATH.
     Bench(BenchArgs),
+}
+
+#[derive(Subcommand)]
+enum SweepCmd {
+    /// Expand SWEEP (a TOML sweep file) into DIR/tasks.json; re-planning an extended sweep
+    /// keeps every finished task (directories are named by parameters).
+    Plan {
+        sweep: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Run every unfinished task of DIR locally, K at a time; rerun to resume after a kill.
+    Run {
+        dir: PathBuf,
+        /// Concurrent tasks (0 = all cores).
+        #[arg(long, default_value_t = 0)]
+        jobs: usize,
+    },
+    /// Write sbatch --array scripts for DIR into DIR/slurm (submit with sbatch).
+    Slurm {
+        dir: PathBuf,
+        /// Largest array the cluster accepts (MaxArraySize - 1).
+        #[arg(long, default_value_t = 1000)]
+        max_array: usize,
+        /// Concurrent elements per array (%M).
+        #[arg(long, default_value_t = 100)]
+        throttle: usize,
+        /// Time limit per element.
+        #[arg(long, default_value = "24:00:00")]
+        time: String,
+        #[arg(long)]
+        partition: Option<String>,
+        #[arg(long, default_value = "1G")]
+        mem: String,
+        /// softshear executable on the nodes [default: this executable].
+        #[arg(long)]
+        exe: Option<String>,
+    },
+    /// Counts of done / partial / failed / pending tasks and the error line of each failure.
+    Status { dir: PathBuf },
+    /// Ensemble tables, stress PDFs and Widom lines from the finished tasks into DIR/collect.
+    Collect { dir: PathBuf },
 }
 
 #[derive(Args)]
@@ -111,6 +178,9 @@ fn main() {
         Cmd::JammingPoint(a) => cmd_run(a, Protocol::Jamming),
         Cmd::FlowCurve(a) => cmd_run(a, Protocol::FlowCurve),
         Cmd::Bench(a) => cmd_bench(a).map(|_| 0),
+        Cmd::Sweep(c) => cmd_sweep(c),
+        Cmd::RunTask { dir, id, force } => cmd_run_task(&dir, id, force),
+        Cmd::Ising { h, out } => cmd_ising(&h, &out).map(|_| 0),
     };
     match code {
         Ok(c) => std::process::exit(c),
@@ -313,6 +383,158 @@ fn cmd_bench(a: BenchArgs) -> Result<()> {
     if let Some(p) = a.json {
         std::fs::write(&p, serde_json::to_string_pretty(&results)?)?;
     }
+    Ok(())
+}
+
+fn stop_flag() -> Result<Arc<AtomicBool>> {
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, Arc::clone(&stop)).context("installing signal handler")?;
+    }
+    Ok(stop)
+}
+
+fn cmd_sweep(c: SweepCmd) -> Result<i32> {
+    use softshear::sweep;
+    match c {
+        SweepCmd::Plan { sweep: file, out } => {
+            let t = sweep::create(&file, &out)?;
+            let done = t
+                .tasks
+                .iter()
+                .filter(|x| sweep::state_of(&out, x) == sweep::TaskState::Done)
+                .count();
+            println!(
+                "{} tasks planned in {} ({} already done)",
+                t.tasks.len(),
+                out.display(),
+                done
+            );
+        }
+        SweepCmd::Run { dir, jobs } => {
+            let stop = stop_flag()?;
+            let bar = ProgressBar::new(0);
+            bar.set_style(
+                ProgressStyle::with_template("[{bar:30}] {pos}/{len} tasks {msg}  ETA {eta}")
+                    .expect("template")
+                    .progress_chars("=> "),
+            );
+            let report = |p: sweep::SweepProgress| {
+                bar.set_length(p.total as u64);
+                bar.set_position(p.done as u64);
+                bar.set_message(format!("running {} failed {}", p.running, p.failed));
+            };
+            let p = sweep::run_local(&dir, jobs, &stop, &report)?;
+            bar.finish_and_clear();
+            println!("{}/{} tasks done, {} failed", p.done, p.total, p.failed);
+            if p.done < p.total && p.failed == 0 {
+                eprintln!("interrupted; rerun the same command to resume");
+                return Ok(EXIT_INTERRUPTED);
+            }
+            return Ok(if p.failed > 0 { 1 } else { 0 });
+        }
+        SweepCmd::Slurm { dir, max_array, throttle, time, partition, mem, exe } => {
+            let table = sweep::load(&dir)?;
+            let exe = match exe {
+                Some(e) => e,
+                None => std::env::current_exe()?.display().to_string(),
+            };
+            let dir = std::fs::canonicalize(&dir)?;
+            let o = sweep::slurm::SlurmOptions { max_array, throttle, time, partition, mem, exe };
+            let sd = dir.join("slurm");
+            std::fs::create_dir_all(sd.join("logs"))?;
+            for (name, text) in sweep::slurm::scripts(&dir, &table, &o) {
+                std::fs::write(sd.join(&name), text)?;
+                println!("sbatch {}", sd.join(name).display());
+            }
+        }
+        SweepCmd::Status { dir } => {
+            let (p, failures) = sweep::status(&dir)?;
+            println!(
+                "{} tasks: {} done, {} partial (checkpointed), {} failed, {} pending",
+                p.total,
+                p.done,
+                p.running,
+                p.failed,
+                p.total - p.done - p.running - p.failed
+            );
+            for (name, err) in failures {
+                println!("failed {name}: {err}");
+            }
+        }
+        SweepCmd::Collect { dir } => {
+            let c = sweep::collect::collect(&dir)?;
+            println!(
+                "collected {}/{} tasks into {} points; tables in {}",
+                c.tasks_done,
+                c.tasks_total,
+                c.ensemble.len(),
+                dir.join(sweep::collect::OUT).display()
+            );
+            for w in &c.widom {
+                println!(
+                    "rate {:e} {}: peak at phi = {} (90 % range {}..{}), chi = {:.3}{}",
+                    w.rate,
+                    w.observable,
+                    w.point.phi_max,
+                    w.point.phi_lo,
+                    w.point.phi_hi,
+                    w.point.chi_max,
+                    if w.point.at_edge { " [on the grid edge: no interior peak]" } else { "" }
+                );
+            }
+        }
+    }
+    Ok(0)
+}
+
+fn cmd_run_task(dir: &std::path::Path, id: usize, force: bool) -> Result<i32> {
+    let table = softshear::sweep::load(dir)?;
+    let t = table.tasks.get(id).with_context(|| {
+        format!("--id {id}: the sweep has tasks 0..{}", table.tasks.len().saturating_sub(1))
+    })?;
+    let stop = stop_flag()?;
+    Ok(finish(
+        &softshear::sweep::task_dir(dir, t),
+        softshear::sweep::run_task(dir, t, &stop, force)?,
+        |s| {
+            format!(
+                "done: task {id} ({}), <sigma_el> = {:.4e}",
+                t.name, s.steady_state.sigma_el.mean
+            )
+        },
+    ))
+}
+
+fn cmd_ising(h: &[f64], out: &std::path::Path) -> Result<()> {
+    use softshear::ising;
+    std::fs::create_dir_all(out)?;
+    let mut w = csv::Writer::from_path(out.join("ising.csv"))?;
+    w.write_record(["h", "beta", "m", "chi"])?;
+    for &hh in h {
+        for k in 0..=3500 {
+            let b = 0.05 + 1e-4 * k as f64;
+            w.write_record(
+                [hh, b, ising::magnetization(b, hh), ising::susceptibility(b, hh)]
+                    .map(|v| format!("{v:e}")),
+            )?;
+        }
+    }
+    w.flush()?;
+    let mut w = csv::Writer::from_path(out.join("ising_peaks.csv"))?;
+    w.write_record(["h", "beta_max", "chi_max", "m_at_max", "m_at_beta_c"])?;
+    for &hh in h {
+        let p = ising::peak(hh, 0.05, 0.4, 1e-5);
+        println!(
+            "h = {hh:e}: chi max {:.4} at beta = {:.5} (m = {:.4}); m(beta_c) = {:.4}",
+            p.chi_max, p.beta_max, p.m_at_max, p.m_at_beta_c
+        );
+        w.write_record(
+            [p.h, p.beta_max, p.chi_max, p.m_at_max, p.m_at_beta_c].map(|v| format!("{v:e}")),
+        )?;
+    }
+    w.flush()?;
+    println!("tables in {}", out.display());
     Ok(())
 }
 

@@ -59,6 +59,16 @@ impl Block {
         self.local_z += o.local_z;
     }
 
+    /// Merge another block's sums into this one.
+    pub fn absorb(&mut self, o: &Block) {
+        self.merge(o);
+    }
+
+    /// chi_sigma and chi_z of the samples summed here.
+    pub fn chis(&self, n_particles: usize) -> (f64, f64) {
+        (self.chi(n_particles, 0, self.local_sigma), self.chi(n_particles, 7, self.local_z))
+    }
+
     fn chi(&self, n_particles: usize, k: usize, local: f64) -> f64 {
         let t = self.n as f64;
         susceptibility(n_particles, self.sum[k] / t, self.sum_sq[k] / t, local / t)
@@ -135,6 +145,11 @@ impl WindowStats {
         }
         blk.local_sigma += o.sigma_local_sq;
         blk.local_z += o.z_local_sq;
+    }
+
+    /// All blocks merged: the window's raw moments (for pooling over samples).
+    pub fn totals(&self) -> Block {
+        self.total(None)
     }
 
     fn total(&self, skip: Option<usize>) -> Block {

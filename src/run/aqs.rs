@@ -63,7 +63,8 @@ pub fn run_aqs(cfg: &Config, dir: &Path, ctl: &mut Control) -> Result<Outcome<Aq
 
 fn run_in_pool(cfg: &Config, dir: &Path, ctl: &mut Control) -> Result<Outcome<AqsSummary>, Error> {
     let ckpt_path = dir.join(CHECKPOINT);
-    let (mut ck, fresh) = match start::<Checkpoint>(cfg, dir, |c| &c.config)? {
+    let (mut ck, fresh) = match start::<Checkpoint>(super::Protocol::Aqs, cfg, dir, |c| &c.config)?
+    {
         Start::Done => return Ok(Outcome::AlreadyDone),
         Start::Resume(ck) => (*ck, false),
         Start::Fresh => {

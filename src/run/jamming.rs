@@ -71,7 +71,7 @@ pub fn run_jamming_point(
     dir: &Path,
     ctl: &mut Control,
 ) -> Result<Outcome<JammingSummary>, Error> {
-    match start::<JammingSummary>(cfg, dir, |c| &c.config)? {
+    match start::<JammingSummary>(super::Protocol::Jamming, cfg, dir, |c| &c.config)? {
         Start::Done => return Ok(Outcome::AlreadyDone),
         Start::Resume(_) | Start::Fresh => {}
     }

@@ -84,6 +84,7 @@ enum Start<C> {
 /// is created with the resolved config). A finished run or checkpoint of another config is
 /// refused.
 fn start<C: serde::de::DeserializeOwned>(
+    protocol: Protocol,
     cfg: &Config,
     dir: &Path,
     config_of: impl Fn(&C) -> &Config,
@@ -95,7 +96,7 @@ fn start<C: serde::de::DeserializeOwned>(
     let summary_path = dir.join(SUMMARY);
     if summary_path.exists() {
         let done: ConfigOnly = read_json(&summary_path)?;
-        if same_physics(&done.config, cfg) {
+        if same_physics(protocol, &done.config, cfg) {
             return Ok(Start::Done);
         }
         return Err(Error::Config(format!(
@@ -106,7 +107,7 @@ fn start<C: serde::de::DeserializeOwned>(
     let ckpt_path = dir.join(CHECKPOINT);
     if ckpt_path.exists() {
         let ck: C = read_json(&ckpt_path)?;
-        if !same_physics(config_of(&ck), cfg) {
+        if !same_physics(protocol, config_of(&ck), cfg) {
             return Err(Error::Config(format!(
                 "{} holds a checkpoint of a different config; choose another --out or delete it",
                 dir.display()
@@ -118,7 +119,7 @@ fn start<C: serde::de::DeserializeOwned>(
     if config_path.exists() {
         let text = std::fs::read_to_string(&config_path).map_err(|e| Error::io(&config_path, e))?;
         let old = Config::from_toml(&text, &[])?;
-        if !same_physics(&old, cfg) {
+        if !same_physics(protocol, &old, cfg) {
             return Err(Error::Config(format!(
                 "{} was started with a different config; choose another --out",
                 dir.display()
@@ -184,6 +185,9 @@ pub struct Summary {
     pub preparation: Preparation,
     pub schedule: Schedule,
     pub steady_state: WindowSummary,
+    /// Raw window moments (sample count, sums, sums of squares, local mean squares), so that
+    /// ensembles can pool samples.
+    pub window_totals: crate::stats::Block,
     pub performance: Performance,
 }
 
@@ -206,7 +210,7 @@ pub fn run_shear(cfg: &Config, dir: &Path, ctl: &mut Control) -> Result<Outcome,
 fn run_in_pool(cfg: &Config, dir: &Path, ctl: &mut Control) -> Result<Outcome, Error> {
     let summary_path = dir.join(SUMMARY);
     let ckpt_path = dir.join(CHECKPOINT);
-    let (mut ck, fresh) = match start::<Checkpoint>(cfg, dir, |c| &c.config)? {
+    let (mut ck, fresh) = match start::<Checkpoint>(Protocol::Shear, cfg, dir, |c| &c.config)? {
         Start::Done => return Ok(Outcome::AlreadyDone),
         Start::Resume(ck) => (*ck, false),
         Start::Fresh => (prepare(cfg, ctl)?, true),
@@ -248,13 +252,33 @@ fn run_in_pool(cfg: &Config, dir: &Path, ctl: &mut Control) -> Result<Outcome, E
     Ok(Outcome::Completed(Box::new(summary)))
 }
 
-/// Two configs describe the same run if they differ at most in thread count and checkpoint
-/// interval (neither changes the bits).
-fn same_physics(a: &Config, b: &Config) -> bool {
+/// Which protocol a run directory holds: it decides which config sections matter.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Protocol {
+    Shear,
+    Aqs,
+    Jamming,
+}
+
+/// Two configs describe the same run if they differ at most in thread count, checkpoint
+/// interval (neither changes the bits) and sections the protocol does not read (a shear run
+/// does not read `[aqs]`, so a flow curve can change its AQS settings without orphaning its
+/// finished rates).
+fn same_physics(protocol: Protocol, a: &Config, b: &Config) -> bool {
     let norm = |c: &Config| {
         let mut c = c.clone();
         c.run.threads = 0;
         c.output.checkpoint_interval = 0.0;
+        c.flow_curve = Default::default();
+        if protocol != Protocol::Aqs {
+            c.aqs = Default::default();
+        }
+        if protocol != Protocol::Jamming {
+            c.jamming = Default::default();
+        }
+        if protocol != Protocol::Shear {
+            c.shear = Default::default();
+        }
         c
     };
     norm(a) == norm(b)
@@ -343,6 +367,7 @@ fn summarize(cfg: &Config, ck: &Checkpoint) -> Summary {
             window: cfg.shear.window,
         },
         steady_state: r.stats.summary(),
+        window_totals: r.stats.totals(),
         performance: Performance {
             shear_wall_s: ck.shear_wall_s,
             particle_steps_per_s: n as f64 * s.total_steps as f64 / ck.shear_wall_s,

@@ -1,0 +1,327 @@
+//! Ensemble analysis of a finished (or partly finished) sweep (spec §6.4, §6.5):
+//!
+//! - `ensemble.csv`/`.json`: per parameter point (all parameters but the seed) the means over
+//!   samples of <sigma_el>, <z>, chi_sigma and chi_z (per-sample chi, then the mean, as the
+//!   paper does) with standard errors and 95 % bootstrap intervals over samples, and the pooled
+//!   chi from all samples' moments together (a diagnostic: it adds between-sample variance).
+//! - `pdf.csv`: P(sigma_el) of the steady-state series pooled over samples, linear and log bins.
+//! - `widom.csv`/`.json`: for each rate (and any other parameter), the peak of chi_sigma and
+//!   chi_z over phi with the 90 % range and the edge flag ([`crate::widom`]).
+//!
+//! Output order is fixed (sorted parameters) and the bootstrap is seeded, so the tables are
+//! identical whichever machine or scheduler ran the tasks.
+
+use super::{load, state_of, task_dir, Task, TaskState};
+use crate::error::Error;
+use crate::io;
+use crate::rng::Stream;
+use crate::run::{read_json, Summary, Table, SERIES};
+use crate::stats::Block;
+use crate::widom::{widom_point, WidomPoint};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+pub const OUT: &str = "collect";
+/// Bootstrap resamples and the seed of their stream.
+pub const BOOTSTRAP: usize = 1000;
+const BOOTSTRAP_SEED: u64 = 0x5eed;
+/// Bins of each PDF.
+pub const PDF_BINS: usize = 40;
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Stat {
+    pub mean: f64,
+    pub se: f64,
+    pub ci_lo: f64,
+    pub ci_hi: f64,
+}
+
+/// Mean, standard error and 95 % bootstrap interval of the mean of `v`.
+pub fn stat(v: &[f64], rng: &mut Stream) -> Stat {
+    let n = v.len();
+    let mean = v.iter().sum::<f64>() / n as f64;
+    let se = if n > 1 {
+        (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n as f64 - 1.0) / n as f64).sqrt()
+    } else {
+        f64::NAN
+    };
+    let mut means: Vec<f64> = (0..BOOTSTRAP)
+        .map(|_| (0..n).map(|_| v[(rng.next_u64() % n as u64) as usize]).sum::<f64>() / n as f64)
+        .collect();
+    means.sort_by(|a, b| a.total_cmp(b));
+    let q = |f: f64| means[((f * BOOTSTRAP as f64) as usize).min(BOOTSTRAP - 1)];
+    Stat { mean, se, ci_lo: q(0.025), ci_hi: q(0.975) }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EnsembleRow {
+    /// The parameters of the point (without the seed), as "key=value" pairs.
+    pub point: String,
+    pub n: usize,
+    pub phi: f64,
+    pub rate: f64,
+    pub samples: usize,
+    pub sigma_el: Stat,
+    pub z: Stat,
+    pub chi_sigma: Stat,
+    pub chi_z: Stat,
+    pub chi_sigma_pooled: f64,
+    pub chi_z_pooled: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WidomRow {
+    /// The curve: all parameters but phi and the seed.
+    pub curve: String,
+    pub rate: f64,
+    pub observable: String,
+    pub point: WidomPoint,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Collected {
+    pub tasks_done: usize,
+    pub tasks_total: usize,
+    pub ensemble: Vec<EnsembleRow>,
+    pub widom: Vec<WidomRow>,
+}
+
+fn point_key(t: &Task, skip: &[&str]) -> String {
+    t.params
+        .iter()
+        .filter(|(k, _)| !skip.contains(&k.as_str()))
+        .map(|(k, v)| format!("{k}={v}"))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// Analyse the finished tasks of the sweep in `dir` and write the tables into `dir/collect`.
+pub fn collect(dir: &Path) -> Result<Collected, Error> {
+    let table = load(dir)?;
+    let out = dir.join(OUT);
+    std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
+    let mut groups: BTreeMap<String, Vec<(&Task, Summary)>> = BTreeMap::new();
+    let mut done = 0;
+    for t in &table.tasks {
+        if state_of(dir, t) != TaskState::Done {
+            continue;
+        }
+        done += 1;
+        let s: Summary = read_json(&task_dir(dir, t).join(crate::run::SUMMARY))?;
+        groups.entry(point_key(t, &["system.seed"])).or_default().push((t, s));
+    }
+    let mut rng = Stream::new(BOOTSTRAP_SEED);
+    let mut rows = Vec::new();
+    let mut pdf = Table::open(
+        out.join("pdf.csv"),
+        &["phi", "rate", "log_bins", "sigma_lo", "sigma_hi", "density", "count"],
+        true,
+        0,
+    )?;
+    for (point, members) in &groups {
+        let cfg = &members[0].1.config;
+        let n = members[0].1.preparation.n;
+        let col = |f: fn(&Summary) -> f64| members.iter().map(|(_, s)| f(s)).collect::<Vec<f64>>();
+        let mut pooled = Block::default();
+        for (_, s) in members {
+            pooled.absorb(&s.window_totals);
+        }
+        let (cs, cz) = pooled.chis(n);
+        rows.push(EnsembleRow {
+            point: point.clone(),
+            n,
+            phi: cfg.system.phi,
+            rate: cfg.shear.rate,
+            samples: members.len(),
+            sigma_el: stat(&col(|s| s.steady_state.sigma_el.mean), &mut rng),
+            z: stat(&col(|s| s.steady_state.z.mean), &mut rng),
+            chi_sigma: stat(&col(|s| s.steady_state.chi_sigma.mean), &mut rng),
+            chi_z: stat(&col(|s| s.steady_state.chi_z.mean), &mut rng),
+            chi_sigma_pooled: cs,
+            chi_z_pooled: cz,
+        });
+        // Steady-state sigma_el series of all samples of this point.
+        let mut sig = Vec::new();
+        for (t, s) in members {
+            let [lo, hi] = s.config.shear.window;
+            let text = std::fs::read_to_string(task_dir(dir, t).join(SERIES))
+                .map_err(|e| Error::io(task_dir(dir, t).join(SERIES), e))?;
+            for line in text.lines().skip(1) {
+                let mut it = line.split(',').map(|v| v.parse::<f64>().unwrap_or(f64::NAN));
+                let (g, sg) = (it.next().unwrap_or(f64::NAN), it.next().unwrap_or(f64::NAN));
+                if g > lo && g <= hi && sg.is_finite() {
+                    sig.push(sg);
+                }
+            }
+        }
+        for (log, bins) in [(false, histogram(&sig, false)), (true, histogram(&sig, true))] {
+            for (a, b, d, c) in bins {
+                pdf.row(&[cfg.system.phi, cfg.shear.rate, log as u8 as f64, a, b, d, c as f64])?;
+            }
+        }
+    }
+    pdf.flush()?;
+    // Widom lines: one curve per everything-but-phi.
+    let mut curves: BTreeMap<String, Vec<&EnsembleRow>> = BTreeMap::new();
+    for (r, (_, members)) in rows.iter().zip(&groups) {
+        curves.entry(point_key(members[0].0, &["system.seed", "system.phi"])).or_default().push(r);
+    }
+    let mut widom = Vec::new();
+    for (curve, pts) in &curves {
+        let phi: Vec<f64> = pts.iter().map(|r| r.phi).collect();
+        for (name, chi) in [
+            ("chi_sigma", pts.iter().map(|r| r.chi_sigma.mean).collect::<Vec<_>>()),
+            ("chi_z", pts.iter().map(|r| r.chi_z.mean).collect::<Vec<_>>()),
+        ] {
+            if let Some(point) = widom_point(&phi, &chi) {
+                widom.push(WidomRow {
+                    curve: curve.clone(),
+                    rate: pts[0].rate,
+                    observable: name.into(),
+                    point,
+                });
+            }
+        }
+    }
+    write_tables(&out, &rows, &widom)?;
+    let c = Collected { tasks_done: done, tasks_total: table.tasks.len(), ensemble: rows, widom };
+    io::write_json(&out.join("ensemble.json"), &c)?;
+    Ok(c)
+}
+
+fn write_tables(out: &Path, rows: &[EnsembleRow], widom: &[WidomRow]) -> Result<(), Error> {
+    let mut w = csv::Writer::from_path(out.join("ensemble.csv")).map_err(|e| csv_err(out, e))?;
+    w.write_record([
+        "point",
+        "n",
+        "phi",
+        "rate",
+        "samples",
+        "sigma_el",
+        "sigma_el_se",
+        "sigma_el_lo",
+        "sigma_el_hi",
+        "z",
+        "z_se",
+        "z_lo",
+        "z_hi",
+        "chi_sigma",
+        "chi_sigma_se",
+        "chi_sigma_lo",
+        "chi_sigma_hi",
+        "chi_z",
+        "chi_z_se",
+        "chi_z_lo",
+        "chi_z_hi",
+        "chi_sigma_pooled",
+        "chi_z_pooled",
+    ])
+    .map_err(|e| csv_err(out, e))?;
+    for r in rows {
+        let mut rec = vec![
+            r.point.clone(),
+            r.n.to_string(),
+            format!("{:e}", r.phi),
+            format!("{:e}", r.rate),
+            r.samples.to_string(),
+        ];
+        for s in [r.sigma_el, r.z, r.chi_sigma, r.chi_z] {
+            rec.extend([s.mean, s.se, s.ci_lo, s.ci_hi].iter().map(|v| format!("{v:e}")));
+        }
+        rec.push(format!("{:e}", r.chi_sigma_pooled));
+        rec.push(format!("{:e}", r.chi_z_pooled));
+        w.write_record(&rec).map_err(|e| csv_err(out, e))?;
+    }
+    w.flush().map_err(|e| Error::io(out, e))?;
+    let mut w = csv::Writer::from_path(out.join("widom.csv")).map_err(|e| csv_err(out, e))?;
+    w.write_record([
+        "curve",
+        "rate",
+        "observable",
+        "phi_max",
+        "chi_max",
+        "phi_lo90",
+        "phi_hi90",
+        "at_edge",
+        "flat",
+    ])
+    .map_err(|e| csv_err(out, e))?;
+    for r in widom {
+        let p = r.point;
+        w.write_record([
+            r.curve.clone(),
+            format!("{:e}", r.rate),
+            r.observable.clone(),
+            format!("{:e}", p.phi_max),
+            format!("{:e}", p.chi_max),
+            format!("{:e}", p.phi_lo),
+            format!("{:e}", p.phi_hi),
+            p.at_edge.to_string(),
+            p.flat.to_string(),
+        ])
+        .map_err(|e| csv_err(out, e))?;
+    }
+    w.flush().map_err(|e| Error::io(out, e))
+}
+
+fn csv_err(p: &Path, e: csv::Error) -> Error {
+    Error::Format { path: p.display().to_string(), what: e.to_string() }
+}
+
+/// (lo, hi, density, count) over PDF_BINS bins spanning the data; log bins use the positive
+/// values only. Density is count / (total * width), so it integrates to the fraction covered.
+pub fn histogram(v: &[f64], log: bool) -> Vec<(f64, f64, f64, usize)> {
+    let data: Vec<f64> =
+        if log { v.iter().cloned().filter(|x| *x > 0.0).collect() } else { v.to_vec() };
+    if data.is_empty() {
+        return Vec::new();
+    }
+    let (mut lo, mut hi) =
+        data.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+    if hi <= lo {
+        hi = lo + lo.abs().max(1e-300);
+    }
+    let map = |x: f64| if log { x.ln() } else { x };
+    let (a, b) = (map(lo), map(hi));
+    let width = (b - a) / PDF_BINS as f64;
+    let mut counts = vec![0usize; PDF_BINS];
+    for &x in &data {
+        let k = (((map(x) - a) / width) as usize).min(PDF_BINS - 1);
+        counts[k] += 1;
+    }
+    let total = v.len() as f64;
+    lo = a;
+    (0..PDF_BINS)
+        .map(|k| {
+            let (e0, e1) = (lo + k as f64 * width, lo + (k + 1) as f64 * width);
+            let (x0, x1) = if log { (e0.exp(), e1.exp()) } else { (e0, e1) };
+            (x0, x1, counts[k] as f64 / (total * (x1 - x0)), counts[k])
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn histogram_integrates_to_one() {
+        let v: Vec<f64> = (1..=1000).map(|k| k as f64 * 1e-3).collect();
+        for log in [false, true] {
+            let h = histogram(&v, log);
+            let area: f64 = h.iter().map(|(a, b, d, _)| d * (b - a)).sum();
+            assert!((area - 1.0).abs() < 1e-9, "log = {log}: {area}");
+            assert_eq!(h.iter().map(|x| x.3).sum::<usize>(), 1000);
+        }
+    }
+
+    #[test]
+    fn bootstrap_interval_brackets_the_mean() {
+        let v = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+        let s = stat(&v, &mut Stream::new(1));
+        assert_eq!(s.mean, 3.5);
+        assert!(s.ci_lo < 3.5 && s.ci_hi > 3.5 && s.ci_lo >= 1.0 && s.ci_hi <= 6.0);
+        assert!((s.se - (17.5f64 / 5.0 / 6.0).sqrt()).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,94 @@
+//! Sweeps: stable task tables, the local executor with kill-and-resume, the collected tables,
+//! and the generated Slurm scripts.
+
+use softshear::sweep::{self, collect, slurm, SweepProgress};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+fn fixture(p: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests").join(p)
+}
+
+#[test]
+fn task_table_is_stable_under_reordering_and_names_are_unique() {
+    let a = sweep::plan(&fixture("sweeps/tiny.toml")).unwrap();
+    let b = sweep::plan(&fixture("sweeps/tiny_reordered.toml")).unwrap();
+    assert_eq!(a.tasks, b.tasks);
+    assert_eq!(a.tasks.len(), 8);
+    let mut names: Vec<_> = a.tasks.iter().map(|t| t.name.clone()).collect();
+    names.sort();
+    names.dedup();
+    assert_eq!(names.len(), 8);
+    assert_eq!(a.tasks[0].name, "rate=0.003_phi=0.6_seed=1");
+    assert_eq!(a.tasks[0].config.system.n, 64);
+    assert_eq!(a.tasks[7].config.shear.rate, 1e-2);
+}
+
+fn read(dir: &Path, f: &str) -> Vec<u8> {
+    std::fs::read(dir.join("collect").join(f)).unwrap()
+}
+
+#[test]
+fn local_sweep_killed_and_resumed_collects_identical_tables() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (whole, parts) = (tmp.path().join("whole"), tmp.path().join("parts"));
+    let none = AtomicBool::new(false);
+    for d in [&whole, &parts] {
+        sweep::create(&fixture("sweeps/tiny.toml"), d).unwrap();
+    }
+    let p = sweep::run_local(&whole, 2, &none, &|_| {}).unwrap();
+    assert_eq!((p.done, p.failed), (8, 0));
+    // Stop as soon as three tasks are done: running ones checkpoint, the rest never start.
+    let stop = AtomicBool::new(false);
+    let p = sweep::run_local(&parts, 2, &stop, &|p: SweepProgress| {
+        if p.done >= 3 {
+            stop.store(true, Ordering::SeqCst);
+        }
+    })
+    .unwrap();
+    assert!(p.done >= 3 && p.done < 8, "{p:?}");
+    let p = sweep::run_local(&parts, 2, &none, &|_| {}).unwrap();
+    assert_eq!((p.done, p.failed), (8, 0));
+    let (a, b) = (collect::collect(&whole).unwrap(), collect::collect(&parts).unwrap());
+    assert_eq!(a, b);
+    for f in ["ensemble.csv", "pdf.csv", "widom.csv", "ensemble.json"] {
+        assert_eq!(read(&whole, f), read(&parts, f), "{f}");
+    }
+    // 2 phi x 2 rates, 2 samples each; a Widom point per rate and observable.
+    assert_eq!(a.ensemble.len(), 4);
+    assert!(a.ensemble.iter().all(|r| r.samples == 2));
+    assert_eq!(a.widom.len(), 4);
+    // Denser packings are more stressed at the same rate.
+    let at = |phi: f64, rate: f64| {
+        a.ensemble.iter().find(|r| r.phi == phi && r.rate == rate).unwrap().sigma_el.mean
+    };
+    assert!(at(0.66, 1e-2) > at(0.60, 1e-2));
+    // Re-planning an extended sweep keeps the finished tasks.
+    let t = sweep::create(&fixture("sweeps/tiny.toml"), &whole).unwrap();
+    assert!(t.tasks.iter().all(|x| sweep::state_of(&whole, x) == sweep::TaskState::Done));
+}
+
+#[test]
+fn sbatch_scripts_match_the_snapshot() {
+    let table = sweep::plan(&fixture("sweeps/tiny.toml")).unwrap();
+    let o = slurm::SlurmOptions {
+        max_array: 5,
+        throttle: 3,
+        time: "02:00:00".into(),
+        partition: Some("short".into()),
+        mem: "1G".into(),
+        exe: "/opt/softshear/bin/softshear".into(),
+    };
+    let s = slurm::scripts(Path::new("/scratch/sweep"), &table, &o);
+    assert_eq!(s.len(), 2, "8 tasks in arrays of at most 5");
+    let text = s.iter().map(|(n, t)| format!("==> {n}\n{t}")).collect::<String>();
+    let snap = fixture("snapshots/sbatch.txt");
+    if std::env::var_os("UPDATE_SNAPSHOTS").is_some() {
+        std::fs::write(&snap, &text).unwrap();
+    }
+    assert_eq!(
+        text,
+        std::fs::read_to_string(&snap).unwrap(),
+        "rerun with UPDATE_SNAPSHOTS=1 after a deliberate change"
+    );
+}
