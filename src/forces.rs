@@ -10,7 +10,7 @@
 //! once.
 
 use crate::contact::SpringDashpot;
-use crate::neighbor::{unpack, NeighborList, SIGN_BIT};
+use crate::neighbor::{unpack, NeighborList};
 use crate::space::ImageShifts;
 use crate::state::State;
 use glam::DVec3;
@@ -300,18 +300,21 @@ impl Gather<'_> {
         let mut sums = PairSums::default();
         for (k, f_out) in force.iter_mut().enumerate() {
             let p = first + k;
-            let inc = &self.nl.incidence
-                [self.nl.inc_start[p] as usize..self.nl.inc_start[p + 1] as usize];
             let mut f = DVec3::ZERO;
             let mut s = 0.0;
             let mut z = 0u32;
-            for &e in inc {
-                let pair = (e & !SIGN_BIT) as usize;
-                if e & SIGN_BIT == 0 {
-                    f += self.pair_f[pair];
-                } else {
-                    f -= self.pair_f[pair];
+            // Pairs (i, p) with i < p contribute -f, then p's own row (p, j) +f: two
+            // branch-free runs in a fixed order.
+            for &pair in self.nl.incident(p) {
+                let pair = pair as usize;
+                f -= self.pair_f[pair];
+                if OBS {
+                    s += self.pair_s[pair];
+                    z += self.pair_c[pair] as u32;
                 }
+            }
+            for pair in self.nl.start[p] as usize..self.nl.start[p + 1] as usize {
+                f += self.pair_f[pair];
                 if OBS {
                     s += self.pair_s[pair];
                     z += self.pair_c[pair] as u32;

@@ -61,9 +61,40 @@ enum Cmd {
         #[arg(long, default_value = "out/ising")]
         out: PathBuf,
     },
+    /// The paper end to end: sweep, AQS, jamming point, Ising, every figure and a report
+    /// (DIR/report.html, DIR/report.md). Reruns reuse finished work.
+    Reproduce {
+        /// quick (about 15 minutes on 2 cores) or paper (the full grid; days of CPU).
+        #[arg(long, value_enum, default_value = "quick")]
+        preset: PresetArg,
+        #[arg(long, default_value = "out/reproduce")]
+        out: PathBuf,
+        /// Concurrent tasks (0 = all cores).
+        #[arg(long, default_value_t = 0)]
+        jobs: usize,
+        /// Plan the sweep and write Slurm scripts instead of running it locally.
+        #[arg(long)]
+        slurm: bool,
+        /// Only (re)build figures and report from the finished stages in --out.
+        #[arg(long)]
+        collect: bool,
+    },
+    /// Redraw every figure and the report of a reproduction from its collected data.
+    Plot {
+        /// The reproduction's output directory.
+        dir: PathBuf,
+    },
     /// Throughput of the shear loop in particle-steps per second (median of repeats), and
     /// beside it LAMMPS on the same model when `lmp` is on PATH.
     Bench(BenchArgs),
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum PresetArg {
+    Quick,
+    Paper,
+    #[value(hide = true)]
+    Tiny,
 }
 
 #[derive(Subcommand)]
@@ -179,6 +210,12 @@ fn main() {
         Cmd::FlowCurve(a) => cmd_run(a, Protocol::FlowCurve),
         Cmd::Bench(a) => cmd_bench(a).map(|_| 0),
         Cmd::Sweep(c) => cmd_sweep(c),
+        Cmd::Reproduce { preset, out, jobs, slurm, collect } => {
+            cmd_reproduce(preset, &out, jobs, slurm, collect)
+        }
+        Cmd::Plot { dir } => {
+            softshear::reproduce::figures_and_report(&dir).map(|_| 0).map_err(Into::into)
+        }
         Cmd::RunTask { dir, id, force } => cmd_run_task(&dir, id, force),
         Cmd::Ising { h, out } => cmd_ising(&h, &out).map(|_| 0),
     };
@@ -486,6 +523,116 @@ fn cmd_sweep(c: SweepCmd) -> Result<i32> {
         }
     }
     Ok(0)
+}
+
+fn cmd_reproduce(
+    preset: PresetArg,
+    out: &std::path::Path,
+    jobs: usize,
+    slurm: bool,
+    collect: bool,
+) -> Result<i32> {
+    use softshear::reproduce::{self, Preset};
+    let t0 = std::time::Instant::now();
+    if collect {
+        let h = reproduce::figures_and_report(out)?;
+        print_headline(out, &h);
+        return Ok(0);
+    }
+    let preset = match preset {
+        PresetArg::Quick => Preset::Quick,
+        PresetArg::Paper => Preset::Paper,
+        PresetArg::Tiny => Preset::Tiny,
+    };
+    let plan = reproduce::plan(preset);
+    if preset == Preset::Paper || slurm {
+        // Cost estimate from a short measured benchmark.
+        let case = bench::Case {
+            n: 1000,
+            phi: 0.64,
+            rate: 1e-4,
+            dt: 0.1,
+            steps: 2000,
+            repeats: 3,
+            sample_every: 5,
+        };
+        let t = bench::shear_throughput(&case, &Config::default())?;
+        std::fs::create_dir_all(out)?;
+        let f = out.join("sweep_input.toml");
+        std::fs::write(&f, &plan.sweep_toml)?;
+        let table = softshear::sweep::plan(&f)?;
+        let steps: f64 = table
+            .tasks
+            .iter()
+            .map(|x| {
+                let s = softshear::protocol::shear::ShearSettings::from_config(&x.config, 0.0);
+                s.total_steps as f64 * x.config.system.n as f64
+            })
+            .sum();
+        println!(
+            "estimated cost of the sweep: {} tasks, {:.3e} particle-steps at {:.3e} particle-steps/s per core = {:.0} core-hours (plus AQS and the jamming protocol)",
+            table.tasks.len(),
+            steps,
+            t.median,
+            steps / t.median / 3600.0
+        );
+    }
+    if slurm {
+        std::fs::create_dir_all(out)?;
+        let f = out.join("sweep_input.toml");
+        std::fs::write(&f, &plan.sweep_toml)?;
+        softshear::io::write_json(&out.join("plan.json"), &plan)?;
+        let sdir = out.join("sweep");
+        let table = softshear::sweep::create(&f, &sdir)?;
+        println!("planned {} tasks in {}; next:", table.tasks.len(), sdir.display());
+        println!("  softshear sweep slurm {}   # then sbatch each script", sdir.display());
+        println!("  softshear aqs / jamming-point with the configs in {}/plan.json, into {0}/aqs and {0}/jamming", out.display());
+        println!("  softshear reproduce --collect --out {}", out.display());
+        return Ok(0);
+    }
+    let stop = stop_flag()?;
+    let bar = ProgressBar::new_spinner();
+    let progress = |m: &str| {
+        bar.set_message(m.to_string());
+        bar.tick();
+    };
+    let st = reproduce::Stages { jobs, stop: &stop, progress: &progress };
+    let r = reproduce::reproduce(&plan, out, &st)?;
+    bar.finish_and_clear();
+    match r {
+        reproduce::Done::Interrupted => {
+            eprintln!("interrupted; rerun the same command to resume");
+            Ok(EXIT_INTERRUPTED)
+        }
+        reproduce::Done::Finished(h) => {
+            print_headline(out, &h);
+            println!("wall time {:.0} s", t0.elapsed().as_secs_f64());
+            Ok(0)
+        }
+    }
+}
+
+fn print_headline(out: &std::path::Path, h: &softshear::reproduce::Headline) {
+    let e = |x: &Option<softshear::stats::Estimate>| {
+        x.map_or("n/a".into(), |e| format!("{:.4} ± {:.4}", e.mean, e.se))
+    };
+    println!("phi_J = {} (paper 0.6461; isotropic {})", e(&h.phi_j), e(&h.phi_j_isotropic));
+    if let Some(f) = &h.hb_fixed {
+        println!(
+            "Herschel-Bulkley n = {:.3} ± {:.3} with sigma_Y = {:.3e} from AQS (paper 0.62)",
+            f.n, f.n_err, f.sigma_y
+        );
+    }
+    for w in &h.peaks {
+        println!(
+            "rate {:e} {}: peak at phi = {}{}",
+            w.rate,
+            w.observable,
+            w.point.phi_max,
+            if w.point.at_edge { " (grid edge: no interior peak)" } else { "" }
+        );
+    }
+    println!("report: {}", out.join("report.html").display());
 }
 
 fn cmd_run_task(dir: &std::path::Path, id: usize, force: bool) -> Result<i32> {

@@ -3,10 +3,10 @@
 //!
 //! The list is a *half* list in CSR form: row i holds the neighbours j > i, nearest first,
 //! one `u32` per entry with the neighbour index and its image code; an entry's position is the
-//! pair's index. Beside it an *incidence* list gives every particle its pairs with a sign, in a
-//! fixed order, so that the force loop can evaluate each pair once into a pair buffer and then
-//! let every particle gather its own sum: no scattered writes, thread-parallel, and the same
-//! bits for any thread count.
+//! pair's index. Beside it an *incidence* list gives every particle the pairs in which it is the
+//! second member, in pair order (those where it is the first are its own row), so that the
+//! force loop can evaluate each pair once into a pair buffer and then let every particle gather
+//! its own sum: no scattered writes, thread-parallel, and the same bits for any thread count.
 //!
 //! Positions are wrapped only at a build; in between each pair keeps the image it had at the
 //! build, and the force loop translates it with [`crate::space::ImageShifts`]. Because the box
@@ -36,8 +36,6 @@ use serde::{Deserialize, Serialize};
 pub const DEFAULT_SKIN: f64 = 0.3;
 
 const INDEX_BITS: u32 = 26;
-/// Marks an incidence entry whose particle is the pair's second member (force -f).
-pub const SIGN_BIT: u32 = 1 << 31;
 const INDEX_MASK: u32 = (1 << INDEX_BITS) - 1;
 /// Largest N a list entry can index.
 pub const MAX_PARTICLES: usize = 1 << INDEX_BITS;
@@ -59,7 +57,7 @@ pub struct NeighborList {
     pub entries: Vec<u32>,
     /// CSR starts of the incidence list, N + 1 of them.
     pub inc_start: Vec<u32>,
-    /// Pair index | SIGN_BIT when the particle is the pair's second member.
+    /// Indices of the pairs whose second member is the particle, in pair order.
     pub incidence: Vec<u32>,
     pub offset_build: f64,
     pub strain_build: f64,
@@ -202,13 +200,9 @@ impl NeighborList {
         Ok(true)
     }
 
-    /// For every particle its pairs, first those where it is the second member (in pair
-    /// order), then those where it is the first.
+    /// For every particle the pairs in which it is the second member, in pair order.
     fn build_incidence(&mut self, n: usize) {
         let mut count = vec![0u32; n + 1];
-        for (c, w) in count[1..].iter_mut().zip(self.start.windows(2)) {
-            *c += w[1] - w[0];
-        }
         for &e in &self.entries {
             count[unpack(e).0 + 1] += 1;
         }
@@ -217,21 +211,17 @@ impl NeighborList {
         }
         self.inc_start = count.clone();
         self.incidence.clear();
-        self.incidence.resize(self.entries.len() * 2, 0);
-        // Second-member entries first: walking pairs in order fills them sorted by first member.
-        for i in 0..n {
-            for k in self.start[i]..self.start[i + 1] {
-                let j = unpack(self.entries[k as usize]).0;
-                self.incidence[count[j] as usize] = k | SIGN_BIT;
-                count[j] += 1;
-            }
+        self.incidence.resize(self.entries.len(), 0);
+        for (k, &e) in self.entries.iter().enumerate() {
+            let j = unpack(e).0;
+            self.incidence[count[j] as usize] = k as u32;
+            count[j] += 1;
         }
-        for (i, c) in count.iter_mut().enumerate().take(n) {
-            for k in self.start[i]..self.start[i + 1] {
-                self.incidence[*c as usize] = k;
-                *c += 1;
-            }
-        }
+    }
+
+    /// Pairs in which `p` is the second member.
+    pub fn incident(&self, p: usize) -> &[u32] {
+        &self.incidence[self.inc_start[p] as usize..self.inc_start[p + 1] as usize]
     }
 
     /// The half-list row of i: neighbours j > i.

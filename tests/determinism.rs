@@ -88,3 +88,33 @@ fn resume_refuses_a_changed_config() {
     threads.run.threads = 2;
     assert!(matches!(go(&threads, &d, None), Outcome::Completed(_)));
 }
+
+#[test]
+fn a_busy_directory_and_a_foreign_checkpoint_are_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = small_config(100, 0.64, 1e-3, 0.3);
+    let d = tmp.path().join("r");
+    assert!(matches!(go(&cfg, &d, Some(50)), Outcome::Interrupted { .. }));
+    let stop = AtomicBool::new(false);
+    let mut progress = |_p: run::Progress| {};
+    let mut ctl = Control { stop: &stop, progress: &mut progress, halt_after_steps: None };
+    // Another live process holds the directory.
+    let mut other = std::process::Command::new("sleep").arg("30").spawn().unwrap();
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap();
+    std::fs::write(d.join("run.lock"), format!("{} {}", host.trim(), other.id())).unwrap();
+    let e = run::run_shear(&cfg, &d, &mut ctl).err().expect("must refuse a busy directory");
+    assert!(e.to_string().contains("in use by process"), "{e}");
+    other.kill().unwrap();
+    other.wait().unwrap();
+    // A lock left by a dead process is taken over; a checkpoint of another layout is refused.
+    let ck = d.join(run::CHECKPOINT);
+    let text = std::fs::read_to_string(&ck).unwrap();
+    let key = format!("\"format\":{}", run::CHECKPOINT_FORMAT);
+    assert!(text.contains(&key));
+    std::fs::write(&ck, text.replace(&key, "\"format\":1")).unwrap();
+    let e = run::run_shear(&cfg, &d, &mut ctl).err().expect("must refuse a foreign layout");
+    assert!(e.to_string().contains("layout"), "{e}");
+    std::fs::write(&ck, text).unwrap();
+    assert!(matches!(go(&cfg, &d, None), Outcome::Completed(_)));
+    assert!(!d.join("run.lock").exists(), "the lock is released at the end");
+}

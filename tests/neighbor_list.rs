@@ -36,15 +36,11 @@ fn check_run(n: usize, phi: f64, rate: f64, strain: f64, skin: f64) -> (u64, f64
             // The stored image gives the minimum-image separation.
             let dl = s.pos[i] - s.pos[j] - shifts.shift[code];
             assert!((dl - d).length() < 1e-9, "step {}: wrong image for ({i},{j})", s.step);
-            // ... and both members find the pair in their incidence lists.
+            // ... and the second member finds the pair in its incidence list.
             let k = (run.nl.start[i] as usize
                 + run.nl.neighbors(i).iter().position(|&e| unpack(e).0 == j).unwrap())
                 as u32;
-            let inc = |p: usize| {
-                &run.nl.incidence[run.nl.inc_start[p] as usize..run.nl.inc_start[p + 1] as usize]
-            };
-            assert!(inc(i).contains(&k));
-            assert!(inc(j).contains(&(k | softshear::neighbor::SIGN_BIT)));
+            assert!(run.nl.incident(j).contains(&k));
         }
         // Forces from the list equal brute-force forces.
         let mut s2 = run.state.clone();

@@ -50,6 +50,7 @@ pub struct AqsSummary {
 
 #[derive(Serialize, Deserialize)]
 struct Checkpoint {
+    format: u32,
     config: Config,
     preparation: Preparation,
     run: AqsRun,
@@ -63,8 +64,8 @@ pub fn run_aqs(cfg: &Config, dir: &Path, ctl: &mut Control) -> Result<Outcome<Aq
 
 fn run_in_pool(cfg: &Config, dir: &Path, ctl: &mut Control) -> Result<Outcome<AqsSummary>, Error> {
     let ckpt_path = dir.join(CHECKPOINT);
-    let (mut ck, fresh) = match start::<Checkpoint>(super::Protocol::Aqs, cfg, dir, |c| &c.config)?
-    {
+    let (start, _lock) = start::<Checkpoint>(super::Protocol::Aqs, cfg, dir, |c| &c.config)?;
+    let (mut ck, fresh) = match start {
         Start::Done => return Ok(Outcome::AlreadyDone),
         Start::Resume(ck) => (*ck, false),
         Start::Fresh => {
@@ -86,7 +87,14 @@ fn run_in_pool(cfg: &Config, dir: &Path, ctl: &mut Control) -> Result<Outcome<Aq
             });
             let run = AqsRun::new(state, nl, settings, cfg.aqs.window, &rep);
             (
-                Checkpoint { config: cfg.clone(), preparation, run, table_bytes: 0, wall_s: 0.0 },
+                Checkpoint {
+                    format: super::CHECKPOINT_FORMAT,
+                    config: cfg.clone(),
+                    preparation,
+                    run,
+                    table_bytes: 0,
+                    wall_s: 0.0,
+                },
                 true,
             )
         }

@@ -71,7 +71,9 @@ pub fn run_jamming_point(
     dir: &Path,
     ctl: &mut Control,
 ) -> Result<Outcome<JammingSummary>, Error> {
-    match start::<JammingSummary>(super::Protocol::Jamming, cfg, dir, |c| &c.config)? {
+    let (start, _lock) =
+        start::<JammingSummary>(super::Protocol::Jamming, cfg, dir, |c| &c.config)?;
+    match start {
         Start::Done => return Ok(Outcome::AlreadyDone),
         Start::Resume(_) | Start::Fresh => {}
     }

@@ -80,40 +80,80 @@ enum Start<C> {
     Fresh,
 }
 
+/// Version of the checkpoint layout; a checkpoint of another layout is refused with a clear
+/// message rather than misread. Bump it whenever a serialised state type changes meaning.
+pub const CHECKPOINT_FORMAT: u32 = 2;
+
+/// Exclusive use of a run directory by one process (`run.lock` holding host and pid), so two
+/// processes never write the same files. A lock left by a dead process on this host is taken
+/// over; one from another host must be removed by hand.
+pub struct RunLock(PathBuf);
+
+impl RunLock {
+    pub fn acquire(dir: &Path) -> Result<Self, Error> {
+        let p = dir.join("run.lock");
+        let host = std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap_or_default();
+        let me = format!("{} {}", host.trim(), std::process::id());
+        for _ in 0..3 {
+            match OpenOptions::new().write(true).create_new(true).open(&p) {
+                Ok(mut f) => {
+                    f.write_all(me.as_bytes()).map_err(|e| Error::io(&p, e))?;
+                    return Ok(Self(p));
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let held = std::fs::read_to_string(&p).unwrap_or_default();
+                    let mut it = held.split_whitespace();
+                    let (h, pid) = (it.next().unwrap_or(""), it.next().unwrap_or(""));
+                    let alive = Path::new("/proc").join(pid).exists() && !pid.is_empty();
+                    if h != host.trim() || (alive && pid != std::process::id().to_string()) {
+                        return Err(Error::Config(format!(
+                            "{} is in use by process {pid} on {h} (remove {} if that process is gone)",
+                            dir.display(),
+                            p.display()
+                        )));
+                    }
+                    let _ = std::fs::remove_file(&p);
+                }
+                Err(e) => return Err(Error::io(&p, e)),
+            }
+        }
+        Err(Error::Config(format!("{}: could not take run.lock", dir.display())))
+    }
+}
+
+impl Drop for RunLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
 /// Decide whether `dir` holds a finished run, a checkpoint to resume, or nothing yet (then it
-/// is created with the resolved config). A finished run or checkpoint of another config is
-/// refused.
+/// is created with the resolved config), and lock it for this process. A finished run or
+/// checkpoint of another config, or a checkpoint of another layout, is refused.
 fn start<C: serde::de::DeserializeOwned>(
     protocol: Protocol,
     cfg: &Config,
     dir: &Path,
     config_of: impl Fn(&C) -> &Config,
-) -> Result<Start<C>, Error> {
+) -> Result<(Start<C>, Option<RunLock>), Error> {
     #[derive(Deserialize)]
     struct ConfigOnly {
         config: Config,
+    }
+    #[derive(Deserialize)]
+    struct Format {
+        format: Option<u32>,
     }
     let summary_path = dir.join(SUMMARY);
     if summary_path.exists() {
         let done: ConfigOnly = read_json(&summary_path)?;
         if same_physics(protocol, &done.config, cfg) {
-            return Ok(Start::Done);
+            return Ok((Start::Done, None));
         }
         return Err(Error::Config(format!(
             "{} holds a finished run with a different config; choose another --out",
             dir.display()
         )));
-    }
-    let ckpt_path = dir.join(CHECKPOINT);
-    if ckpt_path.exists() {
-        let ck: C = read_json(&ckpt_path)?;
-        if !same_physics(protocol, config_of(&ck), cfg) {
-            return Err(Error::Config(format!(
-                "{} holds a checkpoint of a different config; choose another --out or delete it",
-                dir.display()
-            )));
-        }
-        return Ok(Start::Resume(Box::new(ck)));
     }
     let config_path = dir.join(CONFIG);
     if config_path.exists() {
@@ -127,8 +167,29 @@ fn start<C: serde::de::DeserializeOwned>(
         }
     }
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let lock = RunLock::acquire(dir)?;
+    let ckpt_path = dir.join(CHECKPOINT);
+    if ckpt_path.exists() {
+        let f: Format = read_json(&ckpt_path)?;
+        if f.format != Some(CHECKPOINT_FORMAT) {
+            return Err(Error::Config(format!(
+                "{} holds a checkpoint of layout {:?} from another softshear build (this one reads \
+                 layout {CHECKPOINT_FORMAT}); finish it with that build or delete the directory",
+                dir.display(),
+                f.format
+            )));
+        }
+        let ck: C = read_json(&ckpt_path)?;
+        if !same_physics(protocol, config_of(&ck), cfg) {
+            return Err(Error::Config(format!(
+                "{} holds a checkpoint of a different config; choose another --out or delete it",
+                dir.display()
+            )));
+        }
+        return Ok((Start::Resume(Box::new(ck)), Some(lock)));
+    }
     io::write_atomic(&config_path, cfg.to_toml().as_bytes())?;
-    Ok(Start::Fresh)
+    Ok((Start::Fresh, Some(lock)))
 }
 
 /// Run `f` on a thread pool of `cfg.run.threads` workers.
@@ -193,6 +254,7 @@ pub struct Summary {
 
 #[derive(Serialize, Deserialize)]
 struct Checkpoint {
+    format: u32,
     softshear_version: String,
     config: Config,
     preparation: Preparation,
@@ -210,7 +272,8 @@ pub fn run_shear(cfg: &Config, dir: &Path, ctl: &mut Control) -> Result<Outcome,
 fn run_in_pool(cfg: &Config, dir: &Path, ctl: &mut Control) -> Result<Outcome, Error> {
     let summary_path = dir.join(SUMMARY);
     let ckpt_path = dir.join(CHECKPOINT);
-    let (mut ck, fresh) = match start::<Checkpoint>(Protocol::Shear, cfg, dir, |c| &c.config)? {
+    let (start, _lock) = start::<Checkpoint>(Protocol::Shear, cfg, dir, |c| &c.config)?;
+    let (mut ck, fresh) = match start {
         Start::Done => return Ok(Outcome::AlreadyDone),
         Start::Resume(ck) => (*ck, false),
         Start::Fresh => (prepare(cfg, ctl)?, true),
@@ -330,6 +393,7 @@ fn prepare(cfg: &Config, ctl: &mut Control) -> Result<Checkpoint, Error> {
     let settings = ShearSettings::from_config(cfg, state.space.strain);
     let run = ShearRun::new(state, nl, settings, cfg.shear.window);
     Ok(Checkpoint {
+        format: CHECKPOINT_FORMAT,
         softshear_version: env!("CARGO_PKG_VERSION").into(),
         config: cfg.clone(),
         preparation,

@@ -1,0 +1,71 @@
+//! The whole chain on the tiny preset: sweep, AQS, jamming point, Ising, every figure (PNG of
+//! the expected size and SVG) and the report, in seconds.
+
+use softshear::reproduce::{self, Done, Preset, Stages};
+use std::sync::atomic::AtomicBool;
+
+const FIGURES: [&str; 9] = [
+    "fig1a_sigma",
+    "fig1b_chi_sigma",
+    "fig3_widom",
+    "fig4a_z",
+    "fig4b_chi_z",
+    "figA1_flow_curve",
+    "figA2_jamming",
+    "figA5a_ising_m",
+    "figA5b_ising_chi",
+];
+
+#[test]
+fn tiny_reproduction_draws_every_figure_and_reports() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path();
+    let stop = AtomicBool::new(false);
+    let st = Stages { jobs: 2, stop: &stop, progress: &|_m: &str| {} };
+    let plan = reproduce::plan(Preset::Tiny);
+    let h = match reproduce::reproduce(&plan, out, &st).unwrap() {
+        Done::Finished(h) => h,
+        Done::Interrupted => panic!("interrupted"),
+    };
+    let figs = out.join("figures");
+    let mut names: Vec<String> = FIGURES.iter().map(|s| s.to_string()).collect();
+    for rate in ["1e-3", "1e-2"] {
+        for f in ["fig2_stress_strain_rate_", "figA3_stress_strain_linear_rate_", "figA4_pdf_rate_"]
+        {
+            names.push(format!("{f}{rate}"));
+        }
+    }
+    for n in &names {
+        let png = std::fs::read(figs.join(format!("{n}.png")))
+            .unwrap_or_else(|_| panic!("{n}.png missing"));
+        let w = u32::from_be_bytes(png[16..20].try_into().unwrap());
+        let hgt = u32::from_be_bytes(png[20..24].try_into().unwrap());
+        assert_eq!((w, hgt), (softshear::plot::WIDTH, softshear::plot::HEIGHT), "{n}");
+        assert!(figs.join(format!("{n}.svg")).exists(), "{n}.svg missing");
+    }
+    // The tables behind the figures: 3 phi x 2 rates, a Widom point per rate and observable.
+    let ens = std::fs::read_to_string(out.join("sweep/collect/ensemble.csv")).unwrap();
+    let header: Vec<&str> = ens.lines().next().unwrap().split(',').collect();
+    for c in [
+        "phi",
+        "rate",
+        "samples",
+        "sigma_el",
+        "sigma_el_se",
+        "chi_sigma",
+        "chi_z",
+        "chi_sigma_pooled",
+    ] {
+        assert!(header.contains(&c), "ensemble.csv lacks {c}");
+    }
+    assert_eq!(ens.lines().count(), 1 + 6);
+    assert_eq!(h.peaks.len(), 4);
+    assert!(h.phi_j.is_some() && h.sigma_y.is_some());
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("Headline numbers") && report.contains("figures/fig3_widom.png"));
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert_eq!(html.matches("data:image/png;base64,").count(), names.len());
+    // Redrawing from the collected data alone works and gives the same headline.
+    let again = reproduce::figures_and_report(out).unwrap();
+    assert_eq!(serde_json::to_string(&again).unwrap(), serde_json::to_string(&*h).unwrap());
+}
