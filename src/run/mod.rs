@@ -247,7 +247,8 @@ pub struct Summary {
     pub schedule: Schedule,
     pub steady_state: WindowSummary,
     /// Raw window moments (sample count, sums, sums of squares, local mean squares), so that
-    /// ensembles can pool samples.
+    /// ensembles can pool samples (empty in summaries of builds that did not record them).
+    #[serde(default)]
     pub window_totals: crate::stats::Block,
     pub performance: Performance,
 }
