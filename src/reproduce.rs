@@ -435,8 +435,13 @@ pub fn figures_and_report(out: &Path) -> Result<Headline, Error> {
             },
         )?;
     }
-    // Fig. A1: flow curve at the highest phi with the AQS line and Herschel-Bulkley fits.
-    let top = *phis.last().unwrap();
+    // Fig. A1: flow curve at the AQS volume fraction (paper: 0.65) with the AQS line and the
+    // Herschel-Bulkley fits.
+    let top = phis
+        .iter()
+        .cloned()
+        .min_by(|a, b| (a - plan.aqs.system.phi).abs().total_cmp(&(b - plan.aqs.system.phi).abs()))
+        .unwrap();
     let flow: Vec<&collect::EnsembleRow> = {
         let mut v: Vec<_> = col.ensemble.iter().filter(|r| r.phi == top).collect();
         v.sort_by(|a, b| a.rate.total_cmp(&b.rate));
@@ -468,7 +473,7 @@ pub fn figures_and_report(out: &Path) -> Result<Headline, Error> {
         .unwrap_or_default();
     draw(
         "figA1_flow_curve",
-        "Fig. A1: flow curve at the highest phi with the AQS yield stress and the HB fit",
+        "Fig. A1: flow curve at the AQS phi with the AQS yield stress and the HB fit",
         Chart {
             title: format!("Fig. A1 flow curve, phi {top}"),
             xlabel: "shear rate (1/t0)".into(),

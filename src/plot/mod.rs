@@ -153,40 +153,23 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, c: &Chart) -> Result<(
             }
         }
     }
+    // Reference lines, dotted: every other of 40 pieces of the segment from a to b.
     let dotted = ShapeStyle::from(&BLACK.mix(0.6)).stroke_width(1);
-    for (v, label) in &c.vlines {
-        if let Some(x) = tx(*v, c.xlog) {
-            let segs: Vec<_> = (0..40)
-                .step_by(2)
-                .map(|k| {
-                    let (a, b) =
-                        (y0 + (y1 - y0) * k as f64 / 40.0, y0 + (y1 - y0) * (k + 1) as f64 / 40.0);
-                    PathElement::new(vec![(x, a), (x, b)], dotted)
-                })
-                .collect();
-            chart
-                .draw_series(segs)
-                .map_err(|e| e.to_string())?
-                .label(label.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], dotted));
-        }
-    }
-    for (v, label) in &c.hlines {
-        if let Some(y) = tx(*v, c.ylog) {
-            let segs: Vec<_> = (0..60)
-                .step_by(2)
-                .map(|k| {
-                    let (a, b) =
-                        (x0 + (x1 - x0) * k as f64 / 60.0, x0 + (x1 - x0) * (k + 1) as f64 / 60.0);
-                    PathElement::new(vec![(a, y), (b, y)], dotted)
-                })
-                .collect();
-            chart
-                .draw_series(segs)
-                .map_err(|e| e.to_string())?
-                .label(label.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], dotted));
-        }
+    let refs =
+        c.vlines.iter().filter_map(|(v, l)| tx(*v, c.xlog).map(|x| ((x, y0), (x, y1), l))).chain(
+            c.hlines.iter().filter_map(|(v, l)| tx(*v, c.ylog).map(|y| ((x0, y), (x1, y), l))),
+        );
+    for (a, b, label) in refs {
+        let at = |t: f64| (a.0 + (b.0 - a.0) * t, a.1 + (b.1 - a.1) * t);
+        let segs: Vec<_> = (0..40)
+            .step_by(2)
+            .map(|k| PathElement::new(vec![at(k as f64 / 40.0), at((k + 1) as f64 / 40.0)], dotted))
+            .collect();
+        chart
+            .draw_series(segs)
+            .map_err(|e| e.to_string())?
+            .label(label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], dotted));
     }
     chart
         .configure_series_labels()

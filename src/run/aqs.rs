@@ -13,7 +13,6 @@ use crate::protocol::aqs::{AqsRow, AqsRun, AqsSettings};
 use crate::stats::{Estimate, WindowSummary};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 pub const TABLE: &str = "aqs.csv";
@@ -109,9 +108,9 @@ fn run_in_pool(cfg: &Config, dir: &Path, ctl: &mut Control) -> Result<Outcome<Aq
     let total = ck.run.settings.total_steps;
     while !ck.run.done() {
         let t = Instant::now();
-        let next = ck.run.state.step + CHUNK_STEPS;
-        let next = ctl.halt_after_steps.map_or(next, |h| next.min(h.max(ck.run.state.step)));
-        ck.run.advance(next, &mut |row| table.row(&row.values()))?;
+        ck.run.advance(ctl.chunk_end(ck.run.state.step, CHUNK_STEPS), &mut |row| {
+            table.row(&row.values())
+        })?;
         ck.wall_s += t.elapsed().as_secs_f64();
         (ctl.progress)(Progress {
             phase: "aqs",
@@ -119,8 +118,7 @@ fn run_in_pool(cfg: &Config, dir: &Path, ctl: &mut Control) -> Result<Outcome<Aq
             total_steps: total,
             strain: ck.run.last.strain,
         });
-        let halted = ctl.halt_after_steps.is_some_and(|h| ck.run.state.step >= h);
-        let stop = ctl.stop.load(Ordering::SeqCst) || halted;
+        let stop = ctl.should_stop(ck.run.state.step);
         if (!ck.run.done() && stop)
             || last_ckpt.elapsed().as_secs_f64() >= cfg.output.checkpoint_interval
         {

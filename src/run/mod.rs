@@ -67,6 +67,20 @@ pub struct Control<'a> {
     pub halt_after_steps: Option<u64>,
 }
 
+impl Control<'_> {
+    /// The step at which the next chunk of `chunk` steps from `step` ends (earlier if the
+    /// testing halt falls inside it).
+    pub fn chunk_end(&self, step: u64, chunk: u64) -> u64 {
+        let next = step + chunk;
+        self.halt_after_steps.map_or(next, |h| next.min(h.max(step)))
+    }
+
+    /// Whether a run at `step` has been asked to stop (signal, or the testing halt).
+    pub fn should_stop(&self, step: u64) -> bool {
+        self.stop.load(Ordering::SeqCst) || self.halt_after_steps.is_some_and(|h| step >= h)
+    }
+}
+
 pub enum Outcome<S = Summary> {
     Completed(Box<S>),
     AlreadyDone,
@@ -288,9 +302,7 @@ fn run_in_pool(cfg: &Config, dir: &Path, ctl: &mut Control) -> Result<Outcome, E
     let mut last_ckpt = Instant::now();
     while !ck.run.done() {
         let t = Instant::now();
-        let next = ck.run.state.step + CHUNK_STEPS;
-        let next = ctl.halt_after_steps.map_or(next, |h| next.min(h.max(ck.run.state.step)));
-        ck.run.advance(next, &mut out)?;
+        ck.run.advance(ctl.chunk_end(ck.run.state.step, CHUNK_STEPS), &mut out)?;
         ck.shear_wall_s += t.elapsed().as_secs_f64();
         (ctl.progress)(Progress {
             phase: "shear",
@@ -298,8 +310,7 @@ fn run_in_pool(cfg: &Config, dir: &Path, ctl: &mut Control) -> Result<Outcome, E
             total_steps: total,
             strain: ck.run.last.strain,
         });
-        let halted = ctl.halt_after_steps.is_some_and(|h| ck.run.state.step >= h);
-        if !ck.run.done() && (ctl.stop.load(Ordering::SeqCst) || halted) {
+        if !ck.run.done() && ctl.should_stop(ck.run.state.step) {
             save(&ckpt_path, &mut ck, &mut out)?;
             return Ok(Outcome::Interrupted { step: ck.run.state.step });
         }
