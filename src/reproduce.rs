@@ -15,7 +15,7 @@ use crate::sweep::{self, collect};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
 /// The paper's jamming point (for comparison and for the dotted lines before ours exists).
@@ -677,9 +677,4 @@ fn write_report(
     }
     html.push_str("</body></html>");
     crate::io::write_atomic(&out.join("report.html"), html.as_bytes())
-}
-
-/// Where a reproduction's figures go.
-pub fn figures_dir(out: &Path) -> PathBuf {
-    out.join("figures")
 }

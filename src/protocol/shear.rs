@@ -111,7 +111,7 @@ impl ShearRun {
     /// Start shearing `state` (relaxed, u = 0 by the protocol of spec §4.1) at step 0.
     pub fn new(
         mut state: State,
-        mut nl: NeighborList,
+        nl: NeighborList,
         settings: ShearSettings,
         window: [f64; 2],
     ) -> Self {
@@ -120,7 +120,6 @@ impl ShearRun {
         let sums = forces::compute::<true>(&mut state, &nl, &settings.field, &mut per);
         let mut last = Observables::from_sums(&state, &sums, settings.integrator.mass);
         last.strain -= settings.strain0;
-        nl.max_disp = nl.max_disp.max(0.0);
         let n = state.len();
         Self {
             state,
