@@ -19,6 +19,9 @@ pub enum Error {
     Format { path: String, what: String },
     #[error("{path}: {source}")]
     Io { path: String, source: std::io::Error },
+    /// Another live process holds the run directory.
+    #[error("{0}")]
+    Busy(String),
     /// The run was asked to stop (signal); a checkpoint was written.
     #[error("interrupted at step {step}; checkpoint written, rerun the same command to resume")]
     Interrupted { step: u64 },

@@ -92,3 +92,27 @@ fn sbatch_scripts_match_the_snapshot() {
         "rerun with UPDATE_SNAPSHOTS=1 after a deliberate change"
     );
 }
+
+#[test]
+fn a_task_held_by_another_process_is_skipped_not_failed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("s");
+    let table = sweep::create(&fixture("sweeps/tiny.toml"), &dir).unwrap();
+    let t = &table.tasks[0];
+    let td = sweep::task_dir(&dir, t);
+    std::fs::create_dir_all(&td).unwrap();
+    let mut other = std::process::Command::new("sleep").arg("30").spawn().unwrap();
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap();
+    std::fs::write(td.join("run.lock"), format!("{} {}", host.trim(), other.id())).unwrap();
+    let stop = AtomicBool::new(false);
+    let r = sweep::run_task(&dir, t, &stop, false).unwrap();
+    assert!(matches!(r, softshear::run::Outcome::Interrupted { .. }));
+    assert_eq!(sweep::state_of(&dir, t), sweep::TaskState::Pending, "no error recorded");
+    other.kill().unwrap();
+    other.wait().unwrap();
+    // Once the holder is gone the task runs.
+    assert!(matches!(
+        sweep::run_task(&dir, t, &stop, false).unwrap(),
+        softshear::run::Outcome::Completed(_)
+    ));
+}

@@ -120,7 +120,7 @@ impl RunLock {
                     let (h, pid) = (it.next().unwrap_or(""), it.next().unwrap_or(""));
                     let alive = Path::new("/proc").join(pid).exists() && !pid.is_empty();
                     if h != host.trim() || (alive && pid != std::process::id().to_string()) {
-                        return Err(Error::Config(format!(
+                        return Err(Error::Busy(format!(
                             "{} is in use by process {pid} on {h} (remove {} if that process is gone)",
                             dir.display(),
                             p.display()

@@ -210,7 +210,8 @@ pub fn state_of(dir: &Path, t: &Task) -> TaskState {
 }
 
 /// Run one task (what a Slurm array element runs). `force` discards a directory whose config
-/// differs from the task's.
+/// differs from the task's. A task another process is running is left alone (reported as
+/// interrupted, no error recorded).
 pub fn run_task(dir: &Path, t: &Task, stop: &AtomicBool, force: bool) -> Result<Outcome, Error> {
     let d = task_dir(dir, t);
     let _ = std::fs::remove_file(d.join(ERROR));
@@ -225,6 +226,10 @@ pub fn run_task(dir: &Path, t: &Task, stop: &AtomicBool, force: bool) -> Result<
         }
         other => other,
     };
+    if let Err(Error::Busy(_)) = &r {
+        // Another executor is running this task: not a failure, and not ours to record.
+        return Ok(Outcome::Interrupted { step: 0 });
+    }
     if let Err(e) = &r {
         std::fs::create_dir_all(&d).map_err(|e| Error::io(&d, e))?;
         io::write_atomic(&d.join(ERROR), format!("{e}\n").as_bytes())?;
