@@ -12,18 +12,8 @@ use serde::{Deserialize, Serialize};
 /// Blocks over the window for error bars.
 pub const BLOCKS: usize = 20;
 
-/// Quantities averaged over the window, in this order.
-pub const QUANTITIES: [&str; 8] = [
-    "sigma_el",
-    "sigma_dis",
-    "sigma_kin",
-    "pressure_el",
-    "pressure_dis",
-    "pressure_kin",
-    "energy",
-    "z",
-];
-
+/// The quantities averaged over the window, in the order of the [`Block`] arrays: sigma_el,
+/// sigma_dis, sigma_kin, pressure_el, pressure_dis, pressure_kin, energy, z.
 fn values(o: &Observables) -> [f64; 8] {
     [
         o.sigma_el,
@@ -94,6 +84,16 @@ pub fn susceptibility_of_series(n_particles: usize, x: &[f64], local_sq: &[f64])
 pub struct Estimate {
     pub mean: f64,
     pub se: f64,
+}
+
+impl Estimate {
+    /// Mean over independent samples and its standard error sd / sqrt(n) (NaN for one sample).
+    pub fn of_samples(v: &[f64]) -> Self {
+        let n = v.len() as f64;
+        let mean = v.iter().sum::<f64>() / n;
+        let var = v.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1.0);
+        Estimate { mean, se: (var / n).sqrt() }
+    }
 }
 
 /// Accumulates samples inside the window lo < gamma <= hi.

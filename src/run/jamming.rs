@@ -59,13 +59,6 @@ pub struct JammingSummary {
     pub wall_s: f64,
 }
 
-pub fn estimate(v: &[f64]) -> Estimate {
-    let n = v.len() as f64;
-    let mean = v.iter().sum::<f64>() / n;
-    let var = v.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1.0);
-    Estimate { mean, se: (var / n).sqrt() }
-}
-
 pub fn run_jamming_point(
     cfg: &Config,
     dir: &Path,
@@ -125,7 +118,9 @@ pub fn run_jamming_point(
         }
     }
     table.flush()?;
-    let col = |f: fn(&JammingSample) -> f64| estimate(&samples.iter().map(f).collect::<Vec<_>>());
+    let col = |f: fn(&JammingSample) -> f64| {
+        Estimate::of_samples(&samples.iter().map(f).collect::<Vec<_>>())
+    };
     let summary = JammingSummary {
         softshear_version: env!("CARGO_PKG_VERSION").into(),
         protocol: "jamming-point".into(),

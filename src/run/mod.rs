@@ -545,7 +545,7 @@ fn open_at(path: &Path, fresh: bool, len: u64) -> Result<File, Error> {
     Ok(f)
 }
 
-fn csv_err(path: &Path, e: csv::Error) -> Error {
+pub(crate) fn csv_err(path: &Path, e: csv::Error) -> Error {
     Error::Format { path: path.display().to_string(), what: e.to_string() }
 }
 

@@ -15,8 +15,8 @@ use super::{load, state_of, task_dir, Task, TaskState};
 use crate::error::Error;
 use crate::io;
 use crate::rng::Stream;
-use crate::run::{read_json, Summary, Table, SERIES};
-use crate::stats::Block;
+use crate::run::{csv_err, read_json, Summary, Table, SERIES};
+use crate::stats::{Block, Estimate};
 use crate::widom::{widom_point, WidomPoint};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -40,12 +40,7 @@ pub struct Stat {
 /// Mean, standard error and 95 % bootstrap interval of the mean of `v`.
 pub fn stat(v: &[f64], rng: &mut Stream) -> Stat {
     let n = v.len();
-    let mean = v.iter().sum::<f64>() / n as f64;
-    let se = if n > 1 {
-        (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n as f64 - 1.0) / n as f64).sqrt()
-    } else {
-        f64::NAN
-    };
+    let Estimate { mean, se } = Estimate::of_samples(v);
     let mut means: Vec<f64> = (0..BOOTSTRAP)
         .map(|_| (0..n).map(|_| v[(rng.next_u64() % n as u64) as usize]).sum::<f64>() / n as f64)
         .collect();
@@ -263,10 +258,6 @@ fn write_tables(out: &Path, rows: &[EnsembleRow], widom: &[WidomRow]) -> Result<
         .map_err(|e| csv_err(out, e))?;
     }
     w.flush().map_err(|e| Error::io(out, e))
-}
-
-fn csv_err(p: &Path, e: csv::Error) -> Error {
-    Error::Format { path: p.display().to_string(), what: e.to_string() }
 }
 
 /// (lo, hi, density, count) over PDF_BINS bins spanning the data; log bins use the positive
