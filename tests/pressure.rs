@@ -80,4 +80,42 @@ mod jamming {
             Outcome::AlreadyDone
         ));
     }
+
+    #[test]
+    fn an_interrupted_sample_resumes_from_its_checkpoint_with_the_same_bits() {
+        let mut cfg = Config::default();
+        cfg.system.n = 128;
+        cfg.system.phi = 0.64;
+        cfg.jamming.samples = 2;
+        cfg.jamming.strain = 0.02;
+        cfg.jamming.average_from = 0.01;
+        cfg.fire.dt_max = 0.3;
+        let stop = AtomicBool::new(false);
+        let mut progress = |_p: softshear::run::Progress| {};
+        let straight = tempfile::tempdir().unwrap();
+        let mut ctl = Control { stop: &stop, progress: &mut progress, halt_after_steps: None };
+        assert!(matches!(
+            run_jamming_point(&cfg, straight.path(), &mut ctl).unwrap(),
+            Outcome::Completed(_)
+        ));
+        let broken = tempfile::tempdir().unwrap();
+        let mut ctl = Control { stop: &stop, progress: &mut progress, halt_after_steps: Some(10) };
+        assert!(matches!(
+            run_jamming_point(&cfg, broken.path(), &mut ctl).unwrap(),
+            Outcome::Interrupted { .. }
+        ));
+        for k in 0..2 {
+            let ck = broken.path().join(format!("samples/{k:03}.ckpt.json"));
+            assert!(ck.exists(), "sample {k} left no checkpoint");
+            assert!(!broken.path().join(format!("samples/{k:03}.json")).exists());
+        }
+        let mut ctl = Control { stop: &stop, progress: &mut progress, halt_after_steps: None };
+        assert!(matches!(
+            run_jamming_point(&cfg, broken.path(), &mut ctl).unwrap(),
+            Outcome::Completed(_)
+        ));
+        assert!(!broken.path().join("samples/000.ckpt.json").exists(), "checkpoint kept");
+        let table = |d: &std::path::Path| std::fs::read(d.join("phi_gamma.csv")).unwrap();
+        assert_eq!(table(straight.path()), table(broken.path()));
+    }
 }

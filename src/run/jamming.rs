@@ -6,8 +6,10 @@
 //! must come out lower (spec §10).
 //!
 //! Samples run in parallel across cores. Each finished sample writes `samples/NNN.csv`
-//! (phi(gamma) table) and `samples/NNN.json`; a rerun skips finished samples, so a killed
-//! run loses only the samples in flight.
+//! (phi(gamma) table) and `samples/NNN.json`; a sample in flight checkpoints to
+//! `samples/NNN.ckpt.json` every `output.checkpoint_interval` seconds and when stopped, so a
+//! killed run loses at most one interval per sample, and a resumed sample gives the same bits
+//! as an uninterrupted one (an N = 1000 sample is hours of FIRE).
 
 use super::{in_pool, read_json, start, Control, Outcome, Progress, Start, Table, SUMMARY};
 use crate::config::Config;
@@ -78,12 +80,15 @@ pub fn run_jamming_point(
         (0..total).filter(|k| !samples_dir.join(format!("{k:03}.json")).exists()).collect();
     let done = Mutex::new(total - pending.len());
     let stop = ctl.stop;
+    let halt = ctl.halt_after_steps;
     let progress = Mutex::new(&mut *ctl.progress);
     let results: Vec<Result<(), Error>> = in_pool(cfg, || {
         Ok(pending
             .par_iter()
             .map(|&k| {
-                let r = one_sample(cfg, k, &samples_dir, &|| stop.load(Ordering::SeqCst));
+                let should_stop =
+                    |step: u64| stop.load(Ordering::SeqCst) || halt.is_some_and(|h| step >= h);
+                let r = one_sample(cfg, k, &samples_dir, &should_stop);
                 let mut d = done.lock().expect("lock");
                 *d += 1;
                 let mut p = progress.lock().expect("lock");
@@ -143,41 +148,92 @@ fn with_sample() -> Vec<&'static str> {
     c
 }
 
-/// One sample of the protocol; writes its table and result file when complete.
+/// A sample in flight (`samples/NNN.ckpt.json`).
+#[derive(Serialize, Deserialize)]
+struct SampleCheckpoint {
+    format: u32,
+    run: AqsRun,
+    rows: Vec<AqsRow>,
+    /// FIRE iterations of the initial (isotropic) minimisation.
+    start_iterations: u64,
+    wall_s: f64,
+}
+
+/// AQS steps between stop and checkpoint checks.
+const CHUNK_STEPS: u64 = 10;
+
+/// One sample of the protocol; checkpoints while in flight, writes its table and result file
+/// when complete. `stop(step)` says whether to stop after AQS step `step`.
 fn one_sample(
     cfg: &Config,
     k: usize,
     dir: &Path,
-    stop: &(dyn Fn() -> bool + Sync),
+    stop: &(dyn Fn(u64) -> bool + Sync),
 ) -> Result<(), Error> {
-    let t = Instant::now();
     let j = &cfg.jamming;
     let seed = cfg.system.seed + k as u64;
-    let target = PressureTarget { pressure: j.pressure, tolerance: j.pressure_tol };
-    let mut state = random_packing(cfg.system.n, cfg.system.phi, seed);
-    let mut nl = NeighborList::new(&mut state, cfg.neighbor.skin)?;
-    let rep = minimize::fire_at_pressure(&mut state, &mut nl, &cfg.contact, &cfg.fire, &target)?;
-    let settings = AqsSettings {
-        strain_step: j.strain_step,
-        total_steps: (j.strain / j.strain_step).round() as u64,
-        law: cfg.contact,
-        fire: cfg.fire,
-        pressure: Some(target),
-    };
-    let mut run = AqsRun::new(state, nl, settings, [0.0, j.strain], &rep);
-    let mut rows = vec![run.last];
-    while !run.done() {
-        if stop() {
-            return Err(Error::Interrupted { step: run.state.step });
+    let ckpt_path = dir.join(format!("{k:03}.ckpt.json"));
+    let mut ck = if ckpt_path.exists() {
+        let ck: SampleCheckpoint = read_json(&ckpt_path)?;
+        if ck.format != super::CHECKPOINT_FORMAT {
+            return Err(Error::Format {
+                path: ckpt_path.display().to_string(),
+                what: format!(
+                    "checkpoint layout {} (this build reads {}); delete it to restart the sample",
+                    ck.format,
+                    super::CHECKPOINT_FORMAT
+                ),
+            });
         }
-        let next = run.state.step + 10;
-        run.advance(next, &mut |r| {
+        ck
+    } else {
+        let t = Instant::now();
+        let target = PressureTarget { pressure: j.pressure, tolerance: j.pressure_tol };
+        let mut state = random_packing(cfg.system.n, cfg.system.phi, seed);
+        let mut nl = NeighborList::new(&mut state, cfg.neighbor.skin)?;
+        let rep =
+            minimize::fire_at_pressure(&mut state, &mut nl, &cfg.contact, &cfg.fire, &target)?;
+        let settings = AqsSettings {
+            strain_step: j.strain_step,
+            total_steps: (j.strain / j.strain_step).round() as u64,
+            law: cfg.contact,
+            fire: cfg.fire,
+            pressure: Some(target),
+        };
+        let run = AqsRun::new(state, nl, settings, [0.0, j.strain], &rep);
+        SampleCheckpoint {
+            format: super::CHECKPOINT_FORMAT,
+            rows: vec![run.last],
+            run,
+            start_iterations: rep.iterations,
+            wall_s: t.elapsed().as_secs_f64(),
+        }
+    };
+    let save = |ck: &SampleCheckpoint| {
+        io::write_atomic(&ckpt_path, &serde_json::to_vec(ck).expect("serialisable"))
+    };
+    let mut last_ckpt = Instant::now();
+    while !ck.run.done() {
+        if stop(ck.run.state.step) {
+            save(&ck)?;
+            return Err(Error::Interrupted { step: ck.run.state.step });
+        }
+        let t = Instant::now();
+        let next = ck.run.state.step + CHUNK_STEPS;
+        let rows = &mut ck.rows;
+        ck.run.advance(next, &mut |r| {
             rows.push(*r);
             Ok(())
         })?;
+        ck.wall_s += t.elapsed().as_secs_f64();
+        if last_ckpt.elapsed().as_secs_f64() >= cfg.output.checkpoint_interval {
+            save(&ck)?;
+            last_ckpt = Instant::now();
+        }
     }
+    let rows = &ck.rows;
     let late: Vec<&AqsRow> = rows.iter().filter(|r| r.strain >= j.average_from - 1e-12).collect();
-    let (z_nr, rattlers) = z_without_rattlers(&run.state, &run.nl);
+    let (z_nr, rattlers) = z_without_rattlers(&ck.run.state, &ck.run.nl);
     let result = JammingSample {
         sample: k,
         seed,
@@ -186,13 +242,17 @@ fn one_sample(
         z: late.iter().map(|r| r.z).sum::<f64>() / late.len() as f64,
         z_nr_final: z_nr,
         rattlers_final: rattlers,
-        fire_iterations: rep.iterations + run.fire_iterations,
-        wall_s: t.elapsed().as_secs_f64(),
+        fire_iterations: ck.start_iterations + ck.run.fire_iterations,
+        wall_s: ck.wall_s,
     };
     let mut table = Table::open(dir.join(format!("{k:03}.csv")), &AqsRow::COLUMNS, true, 0)?;
-    for r in &rows {
+    for r in rows {
         table.row(&r.values())?;
     }
     table.flush()?;
-    io::write_json(&dir.join(format!("{k:03}.json")), &result)
+    io::write_json(&dir.join(format!("{k:03}.json")), &result)?;
+    if ckpt_path.exists() {
+        std::fs::remove_file(&ckpt_path).map_err(|e| Error::io(&ckpt_path, e))?;
+    }
+    Ok(())
 }
