@@ -1,13 +1,20 @@
 //! The one pair loop: contact forces from the neighbour list, fused with the per-particle and
 //! global contact observables when they are wanted (HOOMD-style: the contact law is a small
-//! evaluator inlined here).
+//! evaluator inlined here). Each pair's sqrt and division are done once.
 //!
-//! Two passes. (1) Each pair of the half list is evaluated once into a pair buffer (force and,
-//! when observing, its stress term and contact flag). (2) Each particle gathers its pairs from
-//! the incidence list in a fixed order. Global sums are reduced over fixed chunks in a fixed
-//! order. Nothing depends on how work is split among threads, so results have the same bits
-//! for any thread count (the determinism contract), and each pair's sqrt and division are done
-//! once.
+//! Each pair of the half list adds its force to i and subtracts it from j (Newton's third
+//! law, as LAMMPS with `newton on`), row after row. Particle p so receives its terms in one
+//! canonical order: the rows before p ascending, then its own row.
+//!
+//! On several threads the particles are cut into contiguous blocks (cell order, so each is a
+//! compact slab), one task each. A block first gives each of its particles the terms of its
+//! *cross* pairs, those with the first member in an earlier block, in pair (= row) order,
+//! evaluating them itself; then it scatters its own rows, re-evaluating (not writing) the pairs
+//! that reach into later blocks. The rows of earlier blocks all precede the block's own rows,
+//! so every particle still receives its terms in the canonical order, and the global sums are
+//! reduced per row chunk in row order: the result has the same bits for any number of blocks,
+//! hence for any thread count (the determinism contract). Cross pairs, a few per cent of all,
+//! are evaluated twice; nothing is buffered.
 
 use crate::contact::SpringDashpot;
 use crate::neighbor::{unpack, NeighborList};
@@ -16,7 +23,8 @@ use crate::state::State;
 use glam::DVec3;
 use rayon::prelude::*;
 
-/// Particles per reduction chunk; fixed so that sums do not depend on the thread count.
+/// Rows per reduction chunk; fixed so that sums do not depend on the thread count. Blocks
+/// start at multiples of it.
 pub const CHUNK: usize = 256;
 /// Below this N the loop runs on the calling thread (same bits, no scheduling overhead).
 pub const PARALLEL_MIN_PARTICLES: usize = 4096;
@@ -58,17 +66,13 @@ impl PairSums {
     }
 }
 
-/// Workspace of the force loop: per-pair buffers and the per-particle observables written by
-/// an observing evaluation.
+/// The per-particle observables written by an observing evaluation.
 #[derive(Clone, Debug, Default)]
 pub struct Scratch {
     /// s_i = sum_j f^el_{ij,x} r_{ij,y}; sigma_i = -(N / 2V) s_i (paper, per-particle stress).
     pub s: Vec<f64>,
     /// Contact number z_i.
     pub z: Vec<u32>,
-    pair_f: Vec<DVec3>,
-    pair_s: Vec<f64>,
-    pair_c: Vec<u8>,
 }
 
 /// What a force evaluation needs besides positions: the law and the current shear rate
@@ -81,43 +85,77 @@ pub struct ForceField {
     pub damped: bool,
 }
 
-/// A chunk's share of the pair buffers (force, stress term, contact flag), and of the
-/// per-particle outputs (force, s_i, z_i).
-type PairChunk<'a> = (usize, ((&'a mut [DVec3], &'a mut [f64]), &'a mut [u8]));
-type ParticleChunk<'a> = (usize, ((&'a mut [DVec3], &'a mut [f64]), &'a mut [u32]));
+/// A contact's observable terms.
+#[derive(Clone, Copy, Debug, Default)]
+struct Terms {
+    /// f^el_x r_y.
+    fxry_el: f64,
+    fxry_dis: f64,
+    /// f^el . r and f^dis . r.
+    virial_el: f64,
+    virial_dis: f64,
+    energy: f64,
+    xi: f64,
+}
 
-/// Split `buf` into consecutive slices at the pair offsets of each particle chunk.
-fn split_chunks<'a, T>(mut buf: &'a mut [T], nl: &NeighborList, n: usize) -> Vec<&'a mut [T]> {
-    let mut out = Vec::with_capacity(n.div_ceil(CHUNK));
-    let mut first = 0usize;
-    for c in (0..n).step_by(CHUNK) {
-        let end = nl.start[(c + CHUNK).min(n)] as usize;
-        let (a, b) = buf.split_at_mut(end - first);
-        out.push(a);
-        buf = b;
-        first = end;
+impl PairSums {
+    #[inline(always)]
+    fn absorb(&mut self, t: &Terms) {
+        self.fxry_el += t.fxry_el;
+        self.fxry_dis += t.fxry_dis;
+        self.virial_el += t.virial_el;
+        self.virial_dis += t.virial_dis;
+        self.energy += t.energy;
+        self.max_overlap = self.max_overlap.max(t.xi);
     }
-    out
 }
 
 /// Compute forces into `state.force`. With `OBS`, also fill `scratch.s`, `scratch.z` and return
-/// the pair sums.
+/// the pair sums. Runs in as many blocks as the thread pool has threads (one below
+/// [`PARALLEL_MIN_PARTICLES`]); the bits do not depend on it.
 pub fn compute<const OBS: bool>(
     state: &mut State,
     nl: &NeighborList,
     field: &ForceField,
     scratch: &mut Scratch,
 ) -> PairSums {
-    let n = state.len();
-    let npairs = nl.entries.len();
-    scratch.pair_f.resize(npairs, DVec3::ZERO);
-    if OBS {
-        scratch.s.resize(n, 0.0);
-        scratch.z.resize(n, 0);
-        scratch.pair_s.resize(npairs, 0.0);
-        scratch.pair_c.resize(npairs, 0);
+    compute_in_blocks::<OBS>(state, nl, field, scratch, parallel_blocks(state.len()))
+}
+
+/// How many blocks per-particle work is cut into: one per thread from
+/// [`PARALLEL_MIN_PARTICLES`] on, else one.
+pub fn parallel_blocks(n: usize) -> usize {
+    if n >= PARALLEL_MIN_PARTICLES {
+        rayon::current_num_threads()
+    } else {
+        1
     }
+}
+
+/// The first particle of each of (at most) `blocks` blocks, and N: multiples of CHUNK, as
+/// even as that allows.
+pub fn block_bounds(n: usize, blocks: usize) -> Vec<usize> {
+    let chunks = n.div_ceil(CHUNK).max(1);
+    let blocks = blocks.clamp(1, chunks);
+    (0..=blocks).map(|b| (b * chunks / blocks * CHUNK).min(n)).collect()
+}
+
+/// [`compute`] with an explicit number of blocks (public so that tests can vary it).
+#[doc(hidden)]
+pub fn compute_in_blocks<const OBS: bool>(
+    state: &mut State,
+    nl: &NeighborList,
+    field: &ForceField,
+    scratch: &mut Scratch,
+    blocks: usize,
+) -> PairSums {
+    let n = state.len();
+    let bounds = block_bounds(n, blocks);
+    // Written only by observing evaluations; sized always so that every block has its share.
+    scratch.s.resize(n, 0.0);
+    scratch.z.resize(n, 0);
     let shifts = ImageShifts::new(&state.space, nl.offset_build, nl.strain_build);
+    let mut force = std::mem::take(&mut state.force);
     let ctx = Pairs {
         pos: &state.pos,
         vel: &state.vel,
@@ -127,69 +165,29 @@ pub fn compute<const OBS: bool>(
         law: field.law,
         gd: if field.law.dashpot_affine { field.shear_rate } else { 0.0 },
     };
-    let parallel = n >= PARALLEL_MIN_PARTICLES && rayon::current_num_threads() > 1;
-    let nchunks = n.div_ceil(CHUNK);
-
-    // Pass 1: every pair once.
-    let pf = split_chunks(&mut scratch.pair_f, nl, n);
-    let pair_sums: Vec<PairSums> = if OBS {
-        let ps = split_chunks(&mut scratch.pair_s, nl, n);
-        let pc = split_chunks(&mut scratch.pair_c, nl, n);
-        let work = pf.into_iter().zip(ps).zip(pc).enumerate();
-        let one =
-            |(c, ((f, s), k)): PairChunk| ctx.dispatch::<true>(c * CHUNK, f, s, k, field.damped);
-        if parallel {
-            work.collect::<Vec<_>>().into_par_iter().map(one).collect()
-        } else {
-            work.map(one).collect()
-        }
+    let sums = if field.damped {
+        ctx.run::<OBS, true>(&bounds, &mut force, scratch)
     } else {
-        let one = |(c, f): (usize, &mut [DVec3])| {
-            ctx.dispatch::<false>(c * CHUNK, f, &mut [], &mut [], field.damped)
-        };
-        if parallel {
-            pf.into_iter().enumerate().collect::<Vec<_>>().into_par_iter().for_each(|w| {
-                one(w);
-            });
-        } else {
-            pf.into_iter().enumerate().for_each(|w| {
-                one(w);
-            });
-        }
-        Vec::new()
+        ctx.run::<OBS, false>(&bounds, &mut force, scratch)
     };
-
-    // Pass 2: every particle gathers its pairs.
-    let gather =
-        Gather { nl, pair_f: &scratch.pair_f, pair_s: &scratch.pair_s, pair_c: &scratch.pair_c };
-    let force = &mut state.force;
-    let particle_sums: Vec<PairSums> = if OBS {
-        let work = force
-            .chunks_mut(CHUNK)
-            .zip(scratch.s.chunks_mut(CHUNK))
-            .zip(scratch.z.chunks_mut(CHUNK));
-        let one = |(c, ((f, s), z)): ParticleChunk| gather.chunk::<true>(c * CHUNK, f, s, z);
-        if parallel {
-            work.enumerate().collect::<Vec<_>>().into_par_iter().map(one).collect()
-        } else {
-            work.enumerate().map(one).collect()
-        }
-    } else {
-        let one = |(c, f): (usize, &mut [DVec3])| {
-            gather.chunk::<false>(c * CHUNK, f, &mut [], &mut []);
-        };
-        if parallel {
-            force.par_chunks_mut(CHUNK).enumerate().for_each(one);
-        } else {
-            force.chunks_mut(CHUNK).enumerate().for_each(one);
-        }
-        Vec::new()
-    };
-    debug_assert!(!OBS || (pair_sums.len() == nchunks && particle_sums.len() == nchunks));
-    pair_sums.iter().chain(&particle_sums).fold(PairSums::default(), |a, p| a.add(p))
+    state.force = force;
+    sums
 }
 
-/// Pass 1: the pair evaluator over a chunk of particles' half-list rows.
+/// Split `buf` at the given cut points (ascending, the first 0 and the last the length).
+pub fn split_at<T>(mut buf: &mut [T], cuts: impl Iterator<Item = usize>) -> Vec<&mut [T]> {
+    let mut out = Vec::new();
+    let mut first = 0usize;
+    for end in cuts.skip(1) {
+        let (a, b) = buf.split_at_mut(end - first);
+        out.push(a);
+        buf = b;
+        first = end;
+    }
+    out
+}
+
+/// The pair evaluator.
 struct Pairs<'a> {
     pos: &'a [DVec3],
     vel: &'a [DVec3],
@@ -200,135 +198,167 @@ struct Pairs<'a> {
     gd: f64,
 }
 
+/// One block's share of the outputs: its particles' forces, s_i and z_i.
+type BlockOut<'a> = ((&'a mut [DVec3], &'a mut [f64]), &'a mut [u32]);
+
 impl Pairs<'_> {
-    /// Dispatch to the kernel monomorphised for the dashpot on or off.
+    /// One pair (i, entry e): the force on i and, with `OBS`, its observable terms; None
+    /// when the spheres do not touch.
     #[inline(always)]
-    fn dispatch<const OBS: bool>(
+    fn eval<const OBS: bool, const DAMP: bool>(
         &self,
-        first: usize,
-        f: &mut [DVec3],
-        s: &mut [f64],
-        c: &mut [u8],
-        damped: bool,
-    ) -> PairSums {
-        if damped {
-            self.chunk::<OBS, true>(first, f, s, c)
+        ri: DVec3,
+        ui: DVec3,
+        rad_i: f64,
+        e: u32,
+    ) -> Option<(DVec3, Terms)> {
+        let (j, code) = unpack(e);
+        let d = ri - self.pos[j] - self.shifts.shift[code];
+        let r2 = d.length_squared();
+        let c = rad_i + self.radius[j];
+        // Strict contact (spec §2: xi > 0); coincident centres carry no defined normal.
+        if !(r2 < c * c && r2 > 0.0) {
+            return None;
+        }
+        let r = r2.sqrt();
+        let inv = 1.0 / r;
+        let nrm = d * inv;
+        let xi = c - r;
+        let (f_el, f_dis) = if DAMP {
+            let mut w = ui - self.vel[j];
+            w.x += self.gd * d.y;
+            self.law.normal_force(xi, w.dot(nrm))
         } else {
-            self.chunk::<OBS, false>(first, f, s, c)
+            (self.law.stiffness * xi, 0.0)
+        };
+        let mut t = Terms::default();
+        if OBS {
+            let ry_over_r = d.y * inv;
+            t = Terms {
+                fxry_el: f_el * d.x * ry_over_r,
+                fxry_dis: f_dis * d.x * ry_over_r,
+                virial_el: f_el * r,
+                virial_dis: f_dis * r,
+                energy: self.law.energy(xi),
+                xi,
+            };
         }
+        Some((nrm * (f_el + f_dis), t))
     }
 
-    /// Rows first .. first + CHUNK; the output slices start at the first row's first pair.
-    #[inline(always)]
-    fn chunk<const OBS: bool, const DAMP: bool>(
+    /// All blocks `bounds` (one block: a plain serial scatter).
+    fn run<const OBS: bool, const DAMP: bool>(
         &self,
-        first: usize,
-        f_out: &mut [DVec3],
-        s_out: &mut [f64],
-        c_out: &mut [u8],
-    ) -> PairSums {
-        let mut sums = PairSums::default();
-        let n = self.pos.len();
-        let base = self.nl.start[first] as usize;
-        for i in first..(first + CHUNK).min(n) {
-            let ri = self.pos[i];
-            let ui = self.vel[i];
-            let rad_i = self.radius[i];
-            let lo = self.nl.start[i] as usize;
-            for (k, &e) in self.nl.neighbors(i).iter().enumerate() {
-                let slot = lo + k - base;
-                let (j, code) = unpack(e);
-                let d = ri - self.pos[j] - self.shifts.shift[code];
-                let r2 = d.length_squared();
-                let c = rad_i + self.radius[j];
-                // Strict contact (spec §2: xi > 0); coincident centres carry no defined normal.
-                if !(r2 < c * c && r2 > 0.0) {
-                    f_out[slot] = DVec3::ZERO;
-                    if OBS {
-                        s_out[slot] = 0.0;
-                        c_out[slot] = 0;
-                    }
-                    continue;
-                }
-                let r = r2.sqrt();
-                let inv = 1.0 / r;
-                let nrm = d * inv;
-                let xi = c - r;
-                let (f_el, f_dis) = if DAMP {
-                    let mut w = ui - self.vel[j];
-                    w.x += self.gd * d.y;
-                    self.law.normal_force(xi, w.dot(nrm))
-                } else {
-                    (self.law.stiffness * xi, 0.0)
-                };
-                f_out[slot] = nrm * (f_el + f_dis);
-                if OBS {
-                    let ry_over_r = d.y * inv;
-                    let fxry_el = f_el * d.x * ry_over_r;
-                    s_out[slot] = fxry_el;
-                    c_out[slot] = 1;
-                    sums.fxry_el += fxry_el;
-                    sums.fxry_dis += f_dis * d.x * ry_over_r;
-                    sums.virial_el += f_el * r;
-                    sums.virial_dis += f_dis * r;
-                    sums.energy += self.law.energy(xi);
-                    sums.max_overlap = sums.max_overlap.max(xi);
-                }
-            }
-        }
-        sums
-    }
-}
-
-/// Pass 2: each particle sums its pairs with their signs, in the incidence order.
-struct Gather<'a> {
-    nl: &'a NeighborList,
-    pair_f: &'a [DVec3],
-    pair_s: &'a [f64],
-    pair_c: &'a [u8],
-}
-
-impl Gather<'_> {
-    #[inline(always)]
-    fn chunk<const OBS: bool>(
-        &self,
-        first: usize,
+        bounds: &[usize],
         force: &mut [DVec3],
-        s_out: &mut [f64],
-        z_out: &mut [u32],
+        scratch: &mut Scratch,
     ) -> PairSums {
-        let mut sums = PairSums::default();
-        for (k, f_out) in force.iter_mut().enumerate() {
-            let p = first + k;
-            let mut f = DVec3::ZERO;
-            let mut s = 0.0;
-            let mut z = 0u32;
-            // Pairs (i, p) with i < p contribute -f, then p's own row (p, j) +f: two
-            // branch-free runs in a fixed order.
-            for &pair in self.nl.incident(p) {
-                let pair = pair as usize;
-                f -= self.pair_f[pair];
-                if OBS {
-                    s += self.pair_s[pair];
-                    z += self.pair_c[pair] as u32;
+        let cuts = || bounds.iter().copied();
+        let s_parts = split_at(&mut scratch.s, cuts());
+        let z_parts = split_at(&mut scratch.z, cuts());
+        let work = split_at(force, cuts()).into_iter().zip(s_parts).zip(z_parts).enumerate();
+        let one = |(b, out): (usize, BlockOut)| -> Vec<PairSums> {
+            self.block::<OBS, DAMP>(bounds[b], bounds[b + 1], out)
+        };
+        let per_chunk: Vec<Vec<PairSums>> = if bounds.len() > 2 {
+            work.collect::<Vec<_>>().into_par_iter().map(one).collect()
+        } else {
+            work.map(one).collect()
+        };
+        let mut total = PairSums::default();
+        if OBS {
+            // Pair terms chunk by chunk in row order, then the particle terms likewise.
+            for part in [0, 1] {
+                for c in per_chunk.iter().flat_map(|v| v.iter().skip(part).step_by(2)) {
+                    total = total.add(c);
                 }
             }
-            for pair in self.nl.start[p] as usize..self.nl.start[p + 1] as usize {
-                f += self.pair_f[pair];
-                if OBS {
-                    s += self.pair_s[pair];
-                    z += self.pair_c[pair] as u32;
+        }
+        total
+    }
+
+    /// The block [b0, b1). Returns, per chunk of CHUNK rows, the pair sums and then the
+    /// particle sums (interleaved).
+    fn block<const OBS: bool, const DAMP: bool>(
+        &self,
+        b0: usize,
+        b1: usize,
+        ((force, s_out), z_out): BlockOut,
+    ) -> Vec<PairSums> {
+        let first_pair = self.nl.start[b0];
+        // Terms from the rows of earlier blocks, in pair (= row) order, come first.
+        for (k, f) in force.iter_mut().enumerate() {
+            *f = DVec3::ZERO;
+            let (mut s, mut z) = (0.0, 0u32);
+            if b0 > 0 {
+                for &pair in self.nl.incident(b0 + k) {
+                    if pair >= first_pair {
+                        break;
+                    }
+                    let i = self.nl.row_of(pair as usize);
+                    let e = self.nl.entries[pair as usize];
+                    let (ri, ui, rad_i) = (self.pos[i], self.vel[i], self.radius[i]);
+                    if let Some((fij, t)) = self.eval::<OBS, DAMP>(ri, ui, rad_i, e) {
+                        *f -= fij;
+                        if OBS {
+                            s += t.fxry_el;
+                            z += 1;
+                        }
+                    }
                 }
             }
-            *f_out = f;
             if OBS {
                 s_out[k] = s;
                 z_out[k] = z;
-                sums.s2 += s * s;
-                sums.contacts += z as u64;
-                sums.z2 += (z as u64) * (z as u64);
             }
         }
-        sums
+        let mut out = Vec::new();
+        for c in (b0..b1).step_by(CHUNK) {
+            let mut sums = PairSums::default();
+            for i in c..(c + CHUNK).min(b1) {
+                let (ri, ui, rad_i) = (self.pos[i], self.vel[i], self.radius[i]);
+                let li = i - b0;
+                let mut fi = force[li];
+                let (mut si, mut zi) = if OBS { (s_out[li], z_out[li]) } else { (0.0, 0) };
+                for &e in self.nl.neighbors(i) {
+                    if let Some((f, t)) = self.eval::<OBS, DAMP>(ri, ui, rad_i, e) {
+                        fi += f;
+                        if OBS {
+                            sums.absorb(&t);
+                            si += t.fxry_el;
+                            zi += 1;
+                        }
+                        let j = unpack(e).0;
+                        // A cross pair's other member belongs to a later block, which
+                        // evaluates the pair for itself.
+                        if j < b1 {
+                            let lj = j - b0;
+                            force[lj] -= f;
+                            if OBS {
+                                s_out[lj] += t.fxry_el;
+                                z_out[lj] += 1;
+                            }
+                        }
+                    }
+                }
+                force[li] = fi;
+                if OBS {
+                    s_out[li] = si;
+                    z_out[li] = zi;
+                }
+            }
+            out.push(sums);
+            let mut part = PairSums::default();
+            if OBS {
+                for p in c..(c + CHUNK).min(b1) {
+                    let (s, z) = (s_out[p - b0], z_out[p - b0] as u64);
+                    part.s2 += s * s;
+                    part.contacts += z;
+                    part.z2 += z * z;
+                }
+            }
+            out.push(part);
+        }
+        out
     }
 }

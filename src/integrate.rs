@@ -6,8 +6,11 @@
 //! caller, and (5) the second half kick. In SLLOD mode (spec §3.2) the term -gammadot u_y e_x is
 //! added, split symmetrically over the two half kicks.
 
+use crate::forces::{block_bounds, parallel_blocks, split_at};
 use crate::neighbor::NeighborList;
 use crate::state::State;
+use glam::DVec3;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Paper's bound Delta t <= 0.1 t0 (spec §3.1).
@@ -46,7 +49,8 @@ impl ShearIntegrator {
     }
 
     /// Steps (1)–(3); the strain is set to gamma_0 + step * dgamma so it carries no
-    /// accumulated round-off. Records displacements in the neighbour list.
+    /// accumulated round-off. Records displacements in the neighbour list. Large systems run
+    /// in the force loop's blocks, so each thread keeps touching the same particles.
     pub fn first_half(&self, state: &mut State, nl: &mut NeighborList, strain0: f64) {
         let h = 0.5 * self.dt / self.mass;
         let dg = self.dgamma();
@@ -54,26 +58,40 @@ impl ShearIntegrator {
         let y0 = 0.5 * state.space.l;
         let dt = self.dt;
         let sllod = self.dynamics == Dynamics::Sllod;
-        let mut max2: f64 = 0.0;
-        let mut nan = false;
-        for ((p, u), (f, d)) in state
-            .pos
-            .iter_mut()
-            .zip(state.vel.iter_mut())
-            .zip(state.force.iter().zip(nl.disp.iter_mut()))
-        {
-            *u += *f * h;
-            if sllod {
-                u.x -= half_sllod * u.y;
+        let one = |((p, u), (f, d)): BlockRefs| -> (f64, bool) {
+            let mut max2: f64 = 0.0;
+            let mut nan = false;
+            for ((p, u), (f, d)) in p.iter_mut().zip(u.iter_mut()).zip(f.iter().zip(d.iter_mut())) {
+                *u += *f * h;
+                if sllod {
+                    u.x -= half_sllod * u.y;
+                }
+                p.x += dg * (p.y - y0);
+                let step = *u * dt;
+                *p += step;
+                *d += step;
+                let l2 = d.length_squared();
+                nan |= l2.is_nan();
+                max2 = max2.max(l2);
             }
-            p.x += dg * (p.y - y0);
-            let step = *u * dt;
-            *p += step;
-            *d += step;
-            let l2 = d.length_squared();
-            nan |= l2.is_nan();
-            max2 = max2.max(l2);
-        }
+            (max2, nan)
+        };
+        let cuts = block_bounds(state.len(), parallel_blocks(state.len()));
+        let force = &state.force;
+        let parts = split_at(&mut state.pos, cuts.iter().copied())
+            .into_iter()
+            .zip(split_at(&mut state.vel, cuts.iter().copied()))
+            .zip(
+                cuts.windows(2)
+                    .map(|w| &force[w[0]..w[1]])
+                    .zip(split_at(&mut nl.disp, cuts.iter().copied())),
+            );
+        let per: Vec<(f64, bool)> = if cuts.len() > 2 {
+            parts.collect::<Vec<_>>().into_par_iter().map(one).collect()
+        } else {
+            parts.map(one).collect()
+        };
+        let (max2, nan) = per.iter().fold((0.0f64, false), |(m, n), &(a, b)| (m.max(a), n || b));
         nl.note_displacement(if nan { f64::NAN } else { max2.sqrt() });
         state.step += 1;
         state.space.strain = strain0 + state.step as f64 * dg;
@@ -84,11 +102,26 @@ impl ShearIntegrator {
         let h = 0.5 * self.dt / self.mass;
         let half_sllod = 0.5 * self.dt * self.rate;
         let sllod = self.dynamics == Dynamics::Sllod;
-        for (u, f) in state.vel.iter_mut().zip(state.force.iter()) {
-            *u += *f * h;
-            if sllod {
-                u.x -= half_sllod * u.y;
+        let one = |(u, f): (&mut [DVec3], &[DVec3])| {
+            for (u, f) in u.iter_mut().zip(f) {
+                *u += *f * h;
+                if sllod {
+                    u.x -= half_sllod * u.y;
+                }
             }
+        };
+        let cuts = block_bounds(state.len(), parallel_blocks(state.len()));
+        let force = &state.force;
+        let parts = split_at(&mut state.vel, cuts.iter().copied())
+            .into_iter()
+            .zip(cuts.windows(2).map(|w| &force[w[0]..w[1]]));
+        if cuts.len() > 2 {
+            parts.collect::<Vec<_>>().into_par_iter().for_each(one);
+        } else {
+            parts.for_each(one);
         }
     }
 }
+
+/// A block's positions, velocities, forces and displacements since the last list build.
+type BlockRefs<'a> = ((&'a mut [DVec3], &'a mut [DVec3]), (&'a [DVec3], &'a mut [DVec3]));

@@ -1,6 +1,6 @@
 //! The `softshear` command line: a thin layer over the library (parse, steer, report).
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use softshear::bench::{self, Case};
@@ -159,20 +159,26 @@ struct RunArgs {
 
 #[derive(Args)]
 struct BenchArgs {
-    /// Particle numbers to time.
-    #[arg(long, value_delimiter = ',', default_values_t = [1000usize, 8000])]
+    /// Sections to run: `single` (one-core table against LAMMPS), `ensemble` (independent runs
+    /// on all cores), `threads` (one large run on all cores, bits checked), `fire` (FIRE
+    /// relaxation against LAMMPS `min_style fire`).
+    #[arg(long, value_delimiter = ',', default_values_t = ["single".to_string(), "ensemble".into(), "threads".into(), "fire".into()])]
+    sections: Vec<String>,
+    /// Particle numbers of the single-core table (with --phi and --rate: their grid instead of
+    /// the standard cases N = 1000 and 8000 at phi 0.64, phi 0.62 and 0.65, and rate 1e-6).
+    #[arg(long, value_delimiter = ',')]
     n: Vec<usize>,
-    /// Volume fractions to time.
-    #[arg(long, value_delimiter = ',', default_values_t = [0.64])]
+    /// Volume fractions of the single-core grid (default 0.64).
+    #[arg(long, value_delimiter = ',')]
     phi: Vec<f64>,
-    /// Shear rates (1/t0).
-    #[arg(long, value_delimiter = ',', default_values_t = [1e-4])]
+    /// Shear rates of the single-core grid (1/t0; default 1e-4).
+    #[arg(long, value_delimiter = ',')]
     rate: Vec<f64>,
     /// Time step (t0).
     #[arg(long, default_value_t = 0.1)]
     dt: f64,
-    /// Timed steps per repeat.
-    #[arg(long, default_value_t = 5000)]
+    /// Timed steps per repeat (0: 2e7 / N, i.e. the same work at every N).
+    #[arg(long, default_value_t = 0)]
     steps: u64,
     /// Timed repeats (the median is reported).
     #[arg(long, default_value_t = 5)]
@@ -180,9 +186,16 @@ struct BenchArgs {
     /// Observe every this many steps, as in production.
     #[arg(long, default_value_t = 5)]
     sample_every: u64,
-    /// Threads (0 = all cores).
+    /// Threads of the single-core table (0 = all cores).
     #[arg(long, default_value_t = 1)]
     threads: usize,
+    /// N of the thread-scaling section.
+    #[arg(long, default_value_t = 64000)]
+    large_n: usize,
+    /// Override a config key of the benchmarked model (contact, neighbour, FIRE settings),
+    /// e.g. --set fire.dt_max=0.3 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
     /// Skip LAMMPS even if `lmp` is on PATH.
     #[arg(long)]
     no_lammps: bool,
@@ -366,56 +379,154 @@ fn cmd_run(a: RunArgs, protocol: Protocol) -> Result<i32> {
 }
 
 fn cmd_bench(a: BenchArgs) -> Result<()> {
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(a.threads).build()?;
-    let base = Config::default();
+    const KNOWN: [&str; 4] = ["single", "ensemble", "threads", "fire"];
+    if let Some(bad) = a.sections.iter().find(|s| !KNOWN.contains(&s.as_str())) {
+        bail!("--sections: unknown section `{bad}` (allowed: {})", KNOWN.join(", "));
+    }
+    let on = |s: &str| a.sections.iter().any(|x| x == s);
+    let base = Config::from_toml("", &a.set)?;
     let lammps = !a.no_lammps && which("lmp") && a.lammps_input.exists();
+    let input = if lammps { Some(std::fs::canonicalize(&a.lammps_input)?) } else { None };
     let work = std::env::temp_dir().join(format!("softshear-bench-{}", std::process::id()));
     std::fs::create_dir_all(&work)?;
-    let mut results = Vec::new();
-    println!(
-        "{:>7} {:>6} {:>8} {:>5} {:>14} {:>14} {:>7} {:>6}",
-        "N", "phi", "rate", "dt", "softshear", "LAMMPS", "ratio", "nbrs"
-    );
-    for &n in &a.n {
-        for &phi in &a.phi {
-            for &rate in &a.rate {
-                let case = Case {
-                    n,
-                    phi,
-                    rate,
-                    dt: a.dt,
-                    steps: a.steps,
-                    repeats: a.repeats,
-                    sample_every: a.sample_every,
-                };
-                let t = pool.install(|| bench::shear_throughput(&case, &base))?;
-                let lmp = if lammps {
-                    let input = std::fs::canonicalize(&a.lammps_input)?;
-                    Some(bench::lammps_throughput(&case, &input, &work)?)
-                } else {
-                    None
-                };
-                let lmp_med = lmp.as_ref().map(|v| bench::median(v));
-                println!(
-                    "{:>7} {:>6} {:>8.1e} {:>5} {:>14.4e} {:>14} {:>7} {:>6.2}",
-                    n,
-                    phi,
-                    rate,
-                    a.dt,
-                    t.median,
-                    lmp_med.map_or("-".into(), |v| format!("{v:.4e}")),
-                    lmp_med.map_or("-".into(), |v| format!("{:.2}x", t.median / v)),
-                    t.mean_neighbors
-                );
-                results.push(serde_json::json!({
-                    "softshear": t,
-                    "lammps_particle_steps_per_s": lmp,
-                    "lammps_median": lmp_med,
-                }));
+    let case = |n: usize, phi: f64, rate: f64| Case {
+        n,
+        phi,
+        rate,
+        dt: a.dt,
+        steps: if a.steps > 0 { a.steps } else { (2e7 / n as f64).ceil() as u64 },
+        repeats: a.repeats,
+        sample_every: a.sample_every,
+    };
+    let mut results = serde_json::Map::new();
+    if on("single") {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(a.threads).build()?;
+        let cases: Vec<Case> = if a.n.is_empty() && a.phi.is_empty() && a.rate.is_empty() {
+            vec![
+                case(1000, 0.64, 1e-4),
+                case(8000, 0.64, 1e-4),
+                case(1000, 0.62, 1e-4),
+                case(1000, 0.65, 1e-4),
+                case(1000, 0.64, 1e-6),
+            ]
+        } else {
+            let or = |v: &[f64], d: f64| if v.is_empty() { vec![d] } else { v.to_vec() };
+            let ns = if a.n.is_empty() { vec![1000] } else { a.n.clone() };
+            let mut v = Vec::new();
+            for &n in &ns {
+                for &phi in &or(&a.phi, 0.64) {
+                    for &rate in &or(&a.rate, 1e-4) {
+                        v.push(case(n, phi, rate));
+                    }
+                }
             }
+            v
+        };
+        println!(
+            "{:>7} {:>6} {:>8} {:>5} {:>14} {:>14} {:>7} {:>6}",
+            "N", "phi", "rate", "dt", "softshear", "LAMMPS", "ratio", "nbrs"
+        );
+        let mut rows = Vec::new();
+        for c in &cases {
+            let t = pool.install(|| bench::shear_throughput(c, &base))?;
+            let lmp = match &input {
+                Some(i) => Some(bench::lammps_throughput(c, i, &work)?),
+                None => None,
+            };
+            let lmp_med = lmp.as_ref().map(|v| bench::median(v));
+            println!(
+                "{:>7} {:>6} {:>8.1e} {:>5} {:>14.4e} {:>14} {:>7} {:>6.2}",
+                c.n,
+                c.phi,
+                c.rate,
+                c.dt,
+                t.median,
+                lmp_med.map_or("-".into(), |v| format!("{v:.4e}")),
+                lmp_med.map_or("-".into(), |v| format!("{:.2}x", t.median / v)),
+                t.mean_neighbors
+            );
+            rows.push(serde_json::json!({
+                "softshear": t,
+                "lammps_particle_steps_per_s": lmp,
+                "lammps_median": lmp_med,
+            }));
         }
+        println!(
+            "particle-steps/s, median of {} repeats on {} thread(s); nbrs = half-list neighbours \
+             per particle",
+            a.repeats, a.threads
+        );
+        results.insert("single".into(), rows.into());
     }
-    println!("particle-steps/s, median of {} repeats of {} steps on {} thread(s); nbrs = half-list neighbours per particle", a.repeats, a.steps, a.threads);
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let scaling =
+        |what: &str, s: &bench::Scaling| {
+            println!(
+                "{what}: N = {}, {} workers: {:.4e} alone, {:.4e} together, speedup {:.2}x, \
+             identical bits: {}",
+                s.case.n,
+                s.workers,
+                bench::median(&s.alone),
+                bench::median(&s.together),
+                s.speedup,
+                s.identical
+            );
+            if let Some([a, b]) = s.stages {
+                println!(
+                "  seconds alone / together: force {:.2} / {:.2}, neighbour list {:.2} / {:.2} \
+                 ({} builds), integrate {:.2} / {:.2}, observe {:.2} / {:.2}",
+                a.force, b.force, a.neighbor, b.neighbor, s.builds, a.integrate, b.integrate,
+                a.observe, b.observe
+            );
+            }
+        };
+    if on("ensemble") {
+        let s = bench::ensemble_scaling(&case(1000, 0.64, 1e-4), &base, cores)?;
+        scaling("ensemble (independent runs, one thread each)", &s);
+        results.insert("ensemble".into(), serde_json::to_value(&s)?);
+    }
+    if on("threads") {
+        let s = bench::thread_scaling(&case(a.large_n, 0.64, 1e-4), &base, cores)?;
+        scaling("threads (one run on all cores)", &s);
+        results.insert("threads".into(), serde_json::to_value(&s)?);
+    }
+    if on("fire") {
+        // Spec §4.1 / issue 4: a random phi = 0.65, N = 1000 packing to max|F| < 1e-9, against
+        // LAMMPS min_style fire to 1e-8 (max component) on a packing of the same size.
+        let (n, phi) = (1000, 0.65);
+        let ours: Vec<bench::Relaxation> = (0..a.repeats as u64)
+            .map(|k| {
+                let p = softshear::minimize::FireParams { force_tol: 1e-9, ..base.fire };
+                bench::fire_relaxation(n, phi, base.system.seed + k, &base, &p)
+            })
+            .collect::<Result<_, _>>()?;
+        let theirs: Vec<bench::Relaxation> = match &input {
+            Some(i) => (0..a.repeats as u64)
+                .map(|k| bench::lammps_fire(n, phi, k, 1e-8, i, &work))
+                .collect::<Result<_, _>>()?,
+            None => Vec::new(),
+        };
+        let med = |v: &[bench::Relaxation], f: fn(&bench::Relaxation) -> f64| {
+            bench::median(&v.iter().map(f).collect::<Vec<_>>())
+        };
+        println!(
+            "fire: N = {n}, phi = {phi}, median of {} packings: softshear to max|F| < 1e-9: {:.0} \
+             force evaluations, {:.3} s; LAMMPS min_style fire to 1e-8: {}",
+            a.repeats,
+            med(&ours, |r| r.force_evaluations as f64),
+            med(&ours, |r| r.wall_s),
+            if theirs.is_empty() {
+                "-".to_string()
+            } else {
+                format!(
+                    "{:.0} force evaluations, {:.3} s",
+                    med(&theirs, |r| r.force_evaluations as f64),
+                    med(&theirs, |r| r.wall_s)
+                )
+            }
+        );
+        results.insert("fire".into(), serde_json::json!({ "softshear": ours, "lammps": theirs }));
+    }
     let _ = std::fs::remove_dir_all(&work);
     if let Some(p) = a.json {
         std::fs::write(&p, serde_json::to_string_pretty(&results)?)?;

@@ -4,9 +4,8 @@
 //! The list is a *half* list in CSR form: row i holds the neighbours j > i, nearest first,
 //! one `u32` per entry with the neighbour index and its image code; an entry's position is the
 //! pair's index. Beside it an *incidence* list gives every particle the pairs in which it is the
-//! second member, in pair order (those where it is the first are its own row), so that the
-//! force loop can evaluate each pair once into a pair buffer and then let every particle gather
-//! its own sum: no scattered writes, thread-parallel, and the same bits for any thread count.
+//! second member, in pair order (those where it is the first are its own row), so that a
+//! block of the parallel force loop can find the pairs that reach into it from earlier blocks.
 //!
 //! Positions are wrapped only at a build; in between each pair keeps the image it had at the
 //! build, and the force loop translates it with [`crate::space::ImageShifts`]. Because the box
@@ -217,6 +216,11 @@ impl NeighborList {
             self.incidence[count[j] as usize] = k as u32;
             count[j] += 1;
         }
+    }
+
+    /// The row (first member) of pair `pair`.
+    pub fn row_of(&self, pair: usize) -> usize {
+        self.start.partition_point(|&s| s as usize <= pair) - 1
     }
 
     /// Pairs in which `p` is the second member.

@@ -66,9 +66,7 @@ fn sweep_text(
 pub fn plan(preset: Preset) -> Plan {
     let mut aqs = Config::default();
     aqs.system.phi = 0.65;
-    aqs.fire.dt_max = 0.3;
     let mut jam = Config::default();
-    jam.fire.dt_max = 0.3;
     jam.system.phi = 0.64;
     match preset {
         Preset::Paper => {
@@ -89,10 +87,7 @@ pub fn plan(preset: Preset) -> Plan {
                 ),
                 aqs,
                 jamming: jam,
-                reductions: vec![
-                    "one AQS sample for sigma_Y (the paper averages >= 20)".into(),
-                    "fire.dt_max = 0.3 in AQS and the jamming protocol (spec default 0.1)".into(),
-                ],
+                reductions: vec!["one AQS sample for sigma_Y (the paper averages >= 20)".into()],
             }
         }
         Preset::Quick => {
@@ -124,7 +119,6 @@ pub fn plan(preset: Preset) -> Plan {
                     "max_strain_step 1e-4 (paper: 1e-6), so Delta t = 0.1 t0 for rates <= 1e-3".into(),
                     "AQS: N = 500, Delta gamma = 5e-4 (paper 5e-5), gamma to 0.6, window 0.2-0.6, one sample".into(),
                     "jamming point: N = 256, 4 samples (paper 60), gamma to 0.2 averaged over gamma >= 0.1 (paper: to 1, over >= 0.5)".into(),
-                    "fire.dt_max = 0.3 in AQS and the jamming protocol (spec default 0.1)".into(),
                 ],
             }
         }

@@ -20,8 +20,8 @@ fn cfg() -> Config {
     c.system.n = 128;
     c.system.phi = 0.66;
     c.aqs.strain_step = 1e-3;
-    c.aqs.strain = 0.08;
-    c.aqs.window = [0.02, 0.08];
+    c.aqs.strain = 0.3;
+    c.aqs.window = [0.1, 0.3];
     c
 }
 
@@ -50,14 +50,16 @@ fn aqs_steps_converge_to_local_minima_and_record_drops() {
     let text = std::fs::read_to_string(tmp.path().join("aqs.csv")).unwrap();
     let rows: Vec<Vec<f64>> =
         text.lines().skip(1).map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
-    assert_eq!(rows.len(), 81, "step 0 and 80 AQS steps");
+    assert_eq!(rows.len(), 301, "step 0 and 300 AQS steps");
     for r in &rows {
         assert!(r[8] < 1e-9, "step {} not converged: fmax {}", r[0], r[8]);
     }
     // Drops listed are exactly the decreases of sigma between consecutive steps.
     let drops = rows.windows(2).filter(|w| w[1][2] < w[0][2]).count();
     assert_eq!(drops, s.drops.count);
-    assert!(s.sigma_y.mean > 0.0 && s.friction > 0.0);
+    // Past gamma = 0.1 the packing flows plastically: a positive yield stress, two standard
+    // errors clear of zero.
+    assert!(s.sigma_y.mean > 2.0 * s.sigma_y.se && s.friction > 0.0, "{:?}", s.sigma_y);
     // The final state is a local minimum: random small displacements raise the energy.
     let mut state = softshear::io::xyz::read(&tmp.path().join("final.xyz")).unwrap();
     let e0 = energy(&mut state);

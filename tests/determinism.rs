@@ -118,3 +118,38 @@ fn a_busy_directory_and_a_foreign_checkpoint_are_refused() {
     assert!(matches!(go(&cfg, &d, None), Outcome::Completed(_)));
     assert!(!d.join("run.lock").exists(), "the lock is released at the end");
 }
+
+#[test]
+fn force_loop_gives_the_same_bits_in_any_number_of_blocks() {
+    use softshear::contact::SpringDashpot;
+    use softshear::forces::{self, ForceField, Scratch};
+    use softshear::neighbor::NeighborList;
+    use softshear::rng::Stream;
+    // A dense, sheared, moving packing: damped forces with the affine dashpot term, observed.
+    // N = 2000 is 8 chunks of 256 rows, so up to 8 blocks with cross pairs between them.
+    let mut s = softshear::prepare::random_packing(2000, 0.70, 9);
+    s.space.strain = 0.37;
+    let mut rng = Stream::new(4);
+    for v in s.vel.iter_mut() {
+        *v = glam::DVec3::new(rng.symmetric(), rng.symmetric(), rng.symmetric()) * 0.01;
+    }
+    let nl = NeighborList::new(&mut s, 0.3).unwrap();
+    let law = SpringDashpot { dashpot_affine: true, ..Default::default() };
+    for damped in [false, true] {
+        let field = ForceField { law, shear_rate: 1e-2, damped };
+        let mut one = s.clone();
+        let mut sc1 = Scratch::default();
+        let p1 = forces::compute_in_blocks::<true>(&mut one, &nl, &field, &mut sc1, 1);
+        assert!(p1.contacts > 10000, "too few contacts to test: {}", p1.contacts);
+        for blocks in [2, 3, 8] {
+            let mut b = s.clone();
+            let mut sc = Scratch::default();
+            let p = forces::compute_in_blocks::<true>(&mut b, &nl, &field, &mut sc, blocks);
+            assert_eq!(p1, p, "{blocks} blocks");
+            assert_eq!(one.force, b.force, "{blocks} blocks");
+            assert_eq!((&sc1.s, &sc1.z), (&sc.s, &sc.z), "{blocks} blocks");
+            forces::compute_in_blocks::<false>(&mut b, &nl, &field, &mut sc, blocks);
+            assert_eq!(one.force, b.force, "{blocks} blocks, not observed");
+        }
+    }
+}

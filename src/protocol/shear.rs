@@ -89,6 +89,16 @@ pub struct StageTimers {
 }
 
 impl StageTimers {
+    /// The time spent since `earlier` was read.
+    pub fn minus(&self, earlier: &StageTimers) -> StageTimers {
+        StageTimers {
+            integrate: self.integrate - earlier.integrate,
+            neighbor: self.neighbor - earlier.neighbor,
+            force: self.force - earlier.force,
+            observe: self.observe - earlier.observe,
+        }
+    }
+
     pub fn total(&self) -> f64 {
         self.integrate + self.neighbor + self.force + self.observe
     }
