@@ -11,7 +11,9 @@
 //! killed run loses at most one interval per sample, and a resumed sample gives the same bits
 //! as an uninterrupted one (an N = 1000 sample is hours of FIRE).
 
-use super::{in_pool, read_json, start, Control, Outcome, Progress, Start, Table, SUMMARY};
+use super::{
+    in_pool, read_checkpoint, read_json, start, Control, Outcome, Progress, Start, Table, SUMMARY,
+};
 use crate::config::Config;
 use crate::error::Error;
 use crate::io;
@@ -174,18 +176,7 @@ fn one_sample(
     let seed = cfg.system.seed + k as u64;
     let ckpt_path = dir.join(format!("{k:03}.ckpt.json"));
     let mut ck = if ckpt_path.exists() {
-        let ck: SampleCheckpoint = read_json(&ckpt_path)?;
-        if ck.format != super::CHECKPOINT_FORMAT {
-            return Err(Error::Format {
-                path: ckpt_path.display().to_string(),
-                what: format!(
-                    "checkpoint layout {} (this build reads {}); delete it to restart the sample",
-                    ck.format,
-                    super::CHECKPOINT_FORMAT
-                ),
-            });
-        }
-        ck
+        read_checkpoint::<SampleCheckpoint>(&ckpt_path)?
     } else {
         let t = Instant::now();
         let target = PressureTarget { pressure: j.pressure, tolerance: j.pressure_tol };

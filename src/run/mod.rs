@@ -154,10 +154,6 @@ fn start<C: serde::de::DeserializeOwned>(
     struct ConfigOnly {
         config: Config,
     }
-    #[derive(Deserialize)]
-    struct Format {
-        format: Option<u32>,
-    }
     let summary_path = dir.join(SUMMARY);
     if summary_path.exists() {
         let done: ConfigOnly = read_json(&summary_path)?;
@@ -184,16 +180,7 @@ fn start<C: serde::de::DeserializeOwned>(
     let lock = RunLock::acquire(dir)?;
     let ckpt_path = dir.join(CHECKPOINT);
     if ckpt_path.exists() {
-        let f: Format = read_json(&ckpt_path)?;
-        if f.format != Some(CHECKPOINT_FORMAT) {
-            return Err(Error::Config(format!(
-                "{} holds a checkpoint of layout {:?} from another softshear build (this one reads \
-                 layout {CHECKPOINT_FORMAT}); finish it with that build or delete the directory",
-                dir.display(),
-                f.format
-            )));
-        }
-        let ck: C = read_json(&ckpt_path)?;
+        let ck: C = read_checkpoint(&ckpt_path)?;
         if !same_physics(protocol, config_of(&ck), cfg) {
             return Err(Error::Config(format!(
                 "{} holds a checkpoint of a different config; choose another --out or delete it",
@@ -204,6 +191,25 @@ fn start<C: serde::de::DeserializeOwned>(
     }
     io::write_atomic(&config_path, cfg.to_toml().as_bytes())?;
     Ok((Start::Fresh, Some(lock)))
+}
+
+/// Read a checkpoint file, refusing one of another layout. The layout is read first, so that a
+/// foreign checkpoint is named as such rather than misparsed.
+fn read_checkpoint<C: serde::de::DeserializeOwned>(path: &Path) -> Result<C, Error> {
+    #[derive(Deserialize)]
+    struct Format {
+        format: Option<u32>,
+    }
+    let f: Format = read_json(path)?;
+    if f.format != Some(CHECKPOINT_FORMAT) {
+        return Err(Error::Config(format!(
+            "{} is a checkpoint of layout {:?} from another softshear build (this one reads \
+             layout {CHECKPOINT_FORMAT}); finish it with that build or delete it",
+            path.display(),
+            f.format
+        )));
+    }
+    read_json(path)
 }
 
 /// Run `f` on a thread pool of `cfg.run.threads` workers.
