@@ -208,8 +208,8 @@ fn time_steps(run: &mut ShearRun, steps: u64) -> Result<f64, Error> {
     Ok(run.state.len() as f64 * steps as f64 / t.elapsed().as_secs_f64())
 }
 
-/// Ensemble throughput: `copies` independent runs of `case` at once, one per thread, against
-/// one run alone, alternating so that drifts in machine speed hit both.
+/// Throughput of several workers against one, measured alternately so that drifts in machine
+/// speed hit both.
 #[derive(Clone, Debug, Serialize)]
 pub struct Scaling {
     pub case: Case,
@@ -228,6 +228,8 @@ pub struct Scaling {
     pub builds: u64,
 }
 
+/// Ensemble throughput: `copies` independent runs of `case` at once, one per thread, against
+/// one run alone.
 pub fn ensemble_scaling(case: &Case, base: &Config, copies: usize) -> Result<Scaling, Error> {
     let run = prepared(case, base)?;
     let mut runs: Vec<ShearRun> = (0..copies).map(|_| run.clone()).collect();

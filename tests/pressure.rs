@@ -38,26 +38,37 @@ fn phi_falls_as_the_same_packing_is_decompressed() {
 
 mod jamming {
     use softshear::config::Config;
-    use softshear::run::jamming::run_jamming_point;
+    use softshear::run::jamming::{run_jamming_point, JammingSummary};
     use softshear::run::{Control, Outcome};
+    use std::path::Path;
     use std::sync::atomic::AtomicBool;
+
+    /// A shortened protocol: N particles from a random start at phi = 0.64, two samples,
+    /// sheared to `strain` and averaged over gamma >= `average_from`.
+    fn cfg(n: usize, strain: f64, average_from: f64) -> Config {
+        let mut cfg = Config::default();
+        cfg.system.n = n;
+        cfg.system.phi = 0.64;
+        cfg.jamming.samples = 2;
+        cfg.jamming.strain = strain;
+        cfg.jamming.average_from = average_from;
+        cfg
+    }
+
+    fn go(cfg: &Config, dir: &Path, halt: Option<u64>) -> Outcome<JammingSummary> {
+        let stop = AtomicBool::new(false);
+        let mut progress = |_p: softshear::run::Progress| {};
+        let mut ctl = Control { stop: &stop, progress: &mut progress, halt_after_steps: halt };
+        run_jamming_point(cfg, dir, &mut ctl).unwrap()
+    }
 
     #[test]
     fn jamming_point_small_system_lands_near_paper_and_above_isotropic() {
         // N = 256, two samples, shortened protocol (gamma to 0.1, average over gamma >= 0.05;
         // the paper shears to 1 and averages from 0.5). Paper: phi_J = 0.6461 at larger N.
-        let mut cfg = Config::default();
-        cfg.system.n = 256;
-        cfg.system.phi = 0.64;
-        cfg.jamming.samples = 2;
-        cfg.jamming.strain = 0.1;
-        cfg.jamming.average_from = 0.05;
-        cfg.fire.dt_max = 0.3;
+        let cfg = cfg(256, 0.1, 0.05);
         let tmp = tempfile::tempdir().unwrap();
-        let stop = AtomicBool::new(false);
-        let mut progress = |_p: softshear::run::Progress| {};
-        let mut ctl = Control { stop: &stop, progress: &mut progress, halt_after_steps: None };
-        let s = match run_jamming_point(&cfg, tmp.path(), &mut ctl).unwrap() {
+        let s = match go(&cfg, tmp.path(), None) {
             Outcome::Completed(s) => s,
             _ => panic!("not completed"),
         };
@@ -75,47 +86,24 @@ mod jamming {
         let table = std::fs::read_to_string(tmp.path().join("phi_gamma.csv")).unwrap();
         assert_eq!(table.lines().count(), 1 + 2 * 101, "header + 2 samples x 101 states");
         // A rerun finds the finished run and does nothing.
-        assert!(matches!(
-            run_jamming_point(&cfg, tmp.path(), &mut ctl).unwrap(),
-            Outcome::AlreadyDone
-        ));
+        assert!(matches!(go(&cfg, tmp.path(), None), Outcome::AlreadyDone));
     }
 
     #[test]
     fn an_interrupted_sample_resumes_from_its_checkpoint_with_the_same_bits() {
-        let mut cfg = Config::default();
-        cfg.system.n = 128;
-        cfg.system.phi = 0.64;
-        cfg.jamming.samples = 2;
-        cfg.jamming.strain = 0.02;
-        cfg.jamming.average_from = 0.01;
-        cfg.fire.dt_max = 0.3;
-        let stop = AtomicBool::new(false);
-        let mut progress = |_p: softshear::run::Progress| {};
+        let cfg = cfg(128, 0.02, 0.01);
         let straight = tempfile::tempdir().unwrap();
-        let mut ctl = Control { stop: &stop, progress: &mut progress, halt_after_steps: None };
-        assert!(matches!(
-            run_jamming_point(&cfg, straight.path(), &mut ctl).unwrap(),
-            Outcome::Completed(_)
-        ));
+        assert!(matches!(go(&cfg, straight.path(), None), Outcome::Completed(_)));
         let broken = tempfile::tempdir().unwrap();
-        let mut ctl = Control { stop: &stop, progress: &mut progress, halt_after_steps: Some(10) };
-        assert!(matches!(
-            run_jamming_point(&cfg, broken.path(), &mut ctl).unwrap(),
-            Outcome::Interrupted { .. }
-        ));
+        assert!(matches!(go(&cfg, broken.path(), Some(10)), Outcome::Interrupted { .. }));
         for k in 0..2 {
             let ck = broken.path().join(format!("samples/{k:03}.ckpt.json"));
             assert!(ck.exists(), "sample {k} left no checkpoint");
             assert!(!broken.path().join(format!("samples/{k:03}.json")).exists());
         }
-        let mut ctl = Control { stop: &stop, progress: &mut progress, halt_after_steps: None };
-        assert!(matches!(
-            run_jamming_point(&cfg, broken.path(), &mut ctl).unwrap(),
-            Outcome::Completed(_)
-        ));
+        assert!(matches!(go(&cfg, broken.path(), None), Outcome::Completed(_)));
         assert!(!broken.path().join("samples/000.ckpt.json").exists(), "checkpoint kept");
-        let table = |d: &std::path::Path| std::fs::read(d.join("phi_gamma.csv")).unwrap();
+        let table = |d: &Path| std::fs::read(d.join("phi_gamma.csv")).unwrap();
         assert_eq!(table(straight.path()), table(broken.path()));
     }
 }
