@@ -110,6 +110,13 @@ impl PairSums {
     }
 }
 
+/// What an evaluation accumulates besides the forces.
+const FORCES: u8 = 0;
+/// The elastic virial alone (what pressure-controlled FIRE needs at every iteration).
+const VIRIAL: u8 = 1;
+/// Every pair sum and the per-particle s_i, z_i.
+const ALL: u8 = 2;
+
 /// Compute forces into `state.force`. With `OBS`, also fill `scratch.s`, `scratch.z` and return
 /// the pair sums. Runs in as many blocks as the thread pool has threads (one below
 /// [`PARALLEL_MIN_PARTICLES`]); the bits do not depend on it.
@@ -120,6 +127,18 @@ pub fn compute<const OBS: bool>(
     scratch: &mut Scratch,
 ) -> PairSums {
     compute_in_blocks::<OBS>(state, nl, field, scratch, parallel_blocks(state.len()))
+}
+
+/// Compute forces and return the elastic virial sum_{i<j} f^el_ij . r_ij alone, with the same
+/// bits as `compute::<true>(..).virial_el` (same terms, same chunked order) at about the cost
+/// of a plain force evaluation.
+pub fn compute_virial(
+    state: &mut State,
+    nl: &NeighborList,
+    field: &ForceField,
+    scratch: &mut Scratch,
+) -> f64 {
+    evaluate::<VIRIAL>(state, nl, field, scratch, parallel_blocks(state.len())).virial_el
 }
 
 /// How many blocks per-particle work is cut into: one per thread from
@@ -149,6 +168,20 @@ pub fn compute_in_blocks<const OBS: bool>(
     scratch: &mut Scratch,
     blocks: usize,
 ) -> PairSums {
+    if OBS {
+        evaluate::<ALL>(state, nl, field, scratch, blocks)
+    } else {
+        evaluate::<FORCES>(state, nl, field, scratch, blocks)
+    }
+}
+
+fn evaluate<const LEVEL: u8>(
+    state: &mut State,
+    nl: &NeighborList,
+    field: &ForceField,
+    scratch: &mut Scratch,
+    blocks: usize,
+) -> PairSums {
     let n = state.len();
     let bounds = block_bounds(n, blocks);
     // Written only by observing evaluations; sized always so that every block has its share.
@@ -166,9 +199,9 @@ pub fn compute_in_blocks<const OBS: bool>(
         gd: if field.law.dashpot_affine { field.shear_rate } else { 0.0 },
     };
     let sums = if field.damped {
-        ctx.run::<OBS, true>(&bounds, &mut force, scratch)
+        ctx.run::<LEVEL, true>(&bounds, &mut force, scratch)
     } else {
-        ctx.run::<OBS, false>(&bounds, &mut force, scratch)
+        ctx.run::<LEVEL, false>(&bounds, &mut force, scratch)
     };
     state.force = force;
     sums
@@ -202,10 +235,10 @@ struct Pairs<'a> {
 type BlockOut<'a> = ((&'a mut [DVec3], &'a mut [f64]), &'a mut [u32]);
 
 impl Pairs<'_> {
-    /// One pair (i, entry e): the force on i and, with `OBS`, its observable terms; None
+    /// One pair (i, entry e): the force on i and the observable terms `LEVEL` asks for; None
     /// when the spheres do not touch.
     #[inline(always)]
-    fn eval<const OBS: bool, const DAMP: bool>(
+    fn eval<const LEVEL: u8, const DAMP: bool>(
         &self,
         ri: DVec3,
         ui: DVec3,
@@ -232,7 +265,10 @@ impl Pairs<'_> {
             (self.law.stiffness * xi, 0.0)
         };
         let mut t = Terms::default();
-        if OBS {
+        if LEVEL == VIRIAL {
+            t.virial_el = f_el * r;
+        }
+        if LEVEL == ALL {
             let ry_over_r = d.y * inv;
             t = Terms {
                 fxry_el: f_el * d.x * ry_over_r,
@@ -247,7 +283,7 @@ impl Pairs<'_> {
     }
 
     /// All blocks `bounds` (one block: a plain serial scatter).
-    fn run<const OBS: bool, const DAMP: bool>(
+    fn run<const LEVEL: u8, const DAMP: bool>(
         &self,
         bounds: &[usize],
         force: &mut [DVec3],
@@ -258,7 +294,7 @@ impl Pairs<'_> {
         let z_parts = split_at(&mut scratch.z, cuts());
         let work = split_at(force, cuts()).into_iter().zip(s_parts).zip(z_parts).enumerate();
         let one = |(b, out): (usize, BlockOut)| -> Vec<PairSums> {
-            self.block::<OBS, DAMP>(bounds[b], bounds[b + 1], out)
+            self.block::<LEVEL, DAMP>(bounds[b], bounds[b + 1], out)
         };
         let per_chunk: Vec<Vec<PairSums>> = if bounds.len() > 2 {
             work.collect::<Vec<_>>().into_par_iter().map(one).collect()
@@ -266,7 +302,7 @@ impl Pairs<'_> {
             work.map(one).collect()
         };
         let mut total = PairSums::default();
-        if OBS {
+        if LEVEL != FORCES {
             // Pair terms chunk by chunk in row order, then the particle terms likewise.
             for part in [0, 1] {
                 for c in per_chunk.iter().flat_map(|v| v.iter().skip(part).step_by(2)) {
@@ -279,12 +315,13 @@ impl Pairs<'_> {
 
     /// The block [b0, b1). Returns, per chunk of CHUNK rows, the pair sums and then the
     /// particle sums (interleaved).
-    fn block<const OBS: bool, const DAMP: bool>(
+    fn block<const LEVEL: u8, const DAMP: bool>(
         &self,
         b0: usize,
         b1: usize,
         ((force, s_out), z_out): BlockOut,
     ) -> Vec<PairSums> {
+        let obs = LEVEL == ALL;
         let first_pair = self.nl.start[b0];
         // Terms from the rows of earlier blocks, in pair (= row) order, come first.
         for (k, f) in force.iter_mut().enumerate() {
@@ -298,16 +335,16 @@ impl Pairs<'_> {
                     let i = self.nl.row_of(pair as usize);
                     let e = self.nl.entries[pair as usize];
                     let (ri, ui, rad_i) = (self.pos[i], self.vel[i], self.radius[i]);
-                    if let Some((fij, t)) = self.eval::<OBS, DAMP>(ri, ui, rad_i, e) {
+                    if let Some((fij, t)) = self.eval::<LEVEL, DAMP>(ri, ui, rad_i, e) {
                         *f -= fij;
-                        if OBS {
+                        if obs {
                             s += t.fxry_el;
                             z += 1;
                         }
                     }
                 }
             }
-            if OBS {
+            if obs {
                 s_out[k] = s;
                 z_out[k] = z;
             }
@@ -319,11 +356,14 @@ impl Pairs<'_> {
                 let (ri, ui, rad_i) = (self.pos[i], self.vel[i], self.radius[i]);
                 let li = i - b0;
                 let mut fi = force[li];
-                let (mut si, mut zi) = if OBS { (s_out[li], z_out[li]) } else { (0.0, 0) };
+                let (mut si, mut zi) = if obs { (s_out[li], z_out[li]) } else { (0.0, 0) };
                 for &e in self.nl.neighbors(i) {
-                    if let Some((f, t)) = self.eval::<OBS, DAMP>(ri, ui, rad_i, e) {
+                    if let Some((f, t)) = self.eval::<LEVEL, DAMP>(ri, ui, rad_i, e) {
                         fi += f;
-                        if OBS {
+                        if LEVEL == VIRIAL {
+                            sums.virial_el += t.virial_el;
+                        }
+                        if obs {
                             sums.absorb(&t);
                             si += t.fxry_el;
                             zi += 1;
@@ -334,7 +374,7 @@ impl Pairs<'_> {
                         if j < b1 {
                             let lj = j - b0;
                             force[lj] -= f;
-                            if OBS {
+                            if obs {
                                 s_out[lj] += t.fxry_el;
                                 z_out[lj] += 1;
                             }
@@ -342,14 +382,14 @@ impl Pairs<'_> {
                     }
                 }
                 force[li] = fi;
-                if OBS {
+                if obs {
                     s_out[li] = si;
                     z_out[li] = zi;
                 }
             }
             out.push(sums);
             let mut part = PairSums::default();
-            if OBS {
+            if obs {
                 for p in c..(c + CHUNK).min(b1) {
                     let (s, z) = (s_out[p - b0], z_out[p - b0] as u64);
                     part.s2 += s * s;

@@ -180,9 +180,9 @@ fn evaluate(
             forces::compute::<false>(state, nl, field, per);
         }
         Some(b) => {
-            let sums = forces::compute::<true>(state, nl, field, per);
+            let virial = forces::compute_virial(state, nl, field, per);
             let v = state.space.volume();
-            b.pressure = sums.virial_el / (3.0 * v);
+            b.pressure = virial / (3.0 * v);
             b.f = 3.0 * v * (b.pressure - b.target.pressure) / box_scale(state);
         }
     }

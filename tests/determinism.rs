@@ -141,6 +141,11 @@ fn force_loop_gives_the_same_bits_in_any_number_of_blocks() {
         let mut sc1 = Scratch::default();
         let p1 = forces::compute_in_blocks::<true>(&mut one, &nl, &field, &mut sc1, 1);
         assert!(p1.contacts > 10000, "too few contacts to test: {}", p1.contacts);
+        // The virial-only evaluation (pressure-controlled FIRE) must match the full one.
+        let mut v = s.clone();
+        let virial = forces::compute_virial(&mut v, &nl, &field, &mut Scratch::default());
+        assert_eq!(virial.to_bits(), p1.virial_el.to_bits());
+        assert_eq!(one.force, v.force);
         for blocks in [2, 3, 8] {
             let mut b = s.clone();
             let mut sc = Scratch::default();
