@@ -210,6 +210,8 @@ fn minimise(
     let mut evals = 1u64;
     let mut norms = Norms::of(state, &bx);
     let mut iter = 0u64;
+    // The FIRE 2006 velocity update pending from the last iteration (velocities start at 0).
+    let mut turn = Turn::Stop;
     while !(norms.fmax2 < tol2 && bx.as_ref().is_none_or(|b| b.converged())) {
         if iter >= params.max_iter {
             return Err(Error::NotConverged {
@@ -221,24 +223,26 @@ fn minimise(
         }
         match params.variant {
             FireVariant::Fire => {
-                // Velocity-Verlet MD step, then the FIRE mixing and step control.
-                kick(state, &mut bx, 0.5 * dt);
-                drift(state, nl, &mut bx, dt);
+                // Velocity-Verlet MD step, then the FIRE mixing and step control, in two passes
+                // over the particles: the last step's mixing (or zeroing), the half kick, the
+                // drift and the box rescaling before the force evaluation; the second half kick
+                // and the norms after it. The arithmetic is that of spec §5.1 in its order.
+                let h = 0.5 * dt;
+                kick_and_drift(state, nl, &mut bx, turn, h, dt);
                 nl.update(state)?;
                 evaluate(state, nl, &field, &mut per, &mut bx);
                 evals += 1;
-                kick(state, &mut bx, 0.5 * dt);
-                norms = Norms::of(state, &bx);
-                mix(state, &mut bx, alpha, &norms);
+                norms = kick_and_norms(state, &mut bx, h);
                 if norms.power > 0.0 {
+                    turn = Turn::mixing(alpha, &norms);
                     n_pos += 1;
                     if n_pos > c.n_delay {
                         dt = (dt * c.f_inc).min(params.dt_max);
                         alpha *= c.f_alpha;
                     }
                 } else {
+                    turn = Turn::Stop;
                     dt *= c.f_dec;
-                    zero(state, &mut bx);
                     alpha = c.alpha_start;
                     n_pos = 0;
                 }
@@ -320,6 +324,90 @@ impl Norms {
         }
         Self { fmax2, f_norm: f2.sqrt(), v_norm: v2.sqrt(), power: p }
     }
+}
+
+/// What FIRE 2006 does to the velocities after a step: mix them towards the force (power
+/// F . v > 0), or stop (power <= 0).
+#[derive(Clone, Copy)]
+enum Turn {
+    /// v <- keep v + toward F, i.e. (1 - alpha) v + alpha |v| F/|F|.
+    Mix { keep: f64, toward: f64 },
+    Stop,
+}
+
+impl Turn {
+    fn mixing(alpha: f64, n: &Norms) -> Self {
+        if n.f_norm == 0.0 {
+            return Turn::Mix { keep: 1.0, toward: 0.0 };
+        }
+        Turn::Mix { keep: 1.0 - alpha, toward: alpha * n.v_norm / n.f_norm }
+    }
+
+    #[inline(always)]
+    fn apply(self, v: DVec3, f: DVec3) -> DVec3 {
+        match self {
+            Turn::Mix { keep, toward } => v * keep + f * toward,
+            Turn::Stop => DVec3::ZERO,
+        }
+    }
+}
+
+/// The velocity update `turn`, the half kick v += h F and the drift r += dt v (with the box
+/// degree of freedom and its rescaling), in one pass.
+fn kick_and_drift(
+    state: &mut State,
+    nl: &mut NeighborList,
+    bx: &mut Option<BoxDof>,
+    turn: Turn,
+    h: f64,
+    dt: f64,
+) {
+    let lambda = bx.as_mut().map(|b| {
+        let bv = match turn {
+            Turn::Mix { keep, toward } => b.v * keep + b.f * toward,
+            Turn::Stop => 0.0,
+        };
+        b.v = bv + b.f * h;
+        (b.v * dt / box_scale(state)).exp()
+    });
+    let mut max2: f64 = 0.0;
+    let moving = state.pos.iter_mut().zip(state.vel.iter_mut()).zip(&state.force);
+    for (((p, v), f), d) in moving.zip(nl.disp.iter_mut()) {
+        *v = turn.apply(*v, *f);
+        *v += *f * h;
+        let s = *v * dt;
+        *p += s;
+        *d += s;
+        max2 = max2.max(d.length_squared());
+        if let Some(l) = lambda {
+            *p *= l;
+        }
+    }
+    nl.note_displacement(max2.sqrt());
+    if let Some(l) = lambda {
+        state.space.l *= l;
+        nl.note_rescale(l);
+    }
+}
+
+/// The half kick v += h F and the [`Norms`] after it, in one pass.
+fn kick_and_norms(state: &mut State, bx: &mut Option<BoxDof>, h: f64) -> Norms {
+    let (mut fmax2, mut f2, mut v2, mut p) = (0.0f64, 0.0, 0.0, 0.0);
+    for (v, f) in state.vel.iter_mut().zip(&state.force) {
+        *v += *f * h;
+        let a = f.length_squared();
+        fmax2 = fmax2.max(a);
+        f2 += a;
+        v2 += v.length_squared();
+        p += f.dot(*v);
+    }
+    if let Some(b) = bx {
+        b.v += b.f * h;
+        f2 += b.f * b.f;
+        v2 += b.v * b.v;
+        p += b.f * b.v;
+    }
+    Norms { fmax2, f_norm: f2.sqrt(), v_norm: v2.sqrt(), power: p }
 }
 
 fn kick(state: &mut State, bx: &mut Option<BoxDof>, h: f64) {
