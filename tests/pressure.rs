@@ -106,4 +106,19 @@ mod jamming {
         let table = |d: &Path| std::fs::read(d.join("phi_gamma.csv")).unwrap();
         assert_eq!(table(straight.path()), table(broken.path()));
     }
+
+    #[test]
+    fn a_stop_before_a_sample_begins_leaves_it_unstarted() {
+        // A stop (Ctrl-C) must not start further samples' initial minimisations, which for
+        // N = 1000 take a minute each and would delay the exit by the whole pending list.
+        let cfg = cfg(128, 0.02, 0.01);
+        let tmp = tempfile::tempdir().unwrap();
+        let stop = AtomicBool::new(true);
+        let mut progress = |_p: softshear::run::Progress| {};
+        let mut ctl = Control { stop: &stop, progress: &mut progress, halt_after_steps: None };
+        let out = run_jamming_point(&cfg, tmp.path(), &mut ctl).unwrap();
+        assert!(matches!(out, Outcome::Interrupted { .. }));
+        let started = std::fs::read_dir(tmp.path().join("samples")).unwrap().count();
+        assert_eq!(started, 0, "samples began after the stop");
+    }
 }

@@ -177,6 +177,9 @@ fn one_sample(
     let ckpt_path = dir.join(format!("{k:03}.ckpt.json"));
     let mut ck = if ckpt_path.exists() {
         read_checkpoint::<SampleCheckpoint>(&ckpt_path)?
+    } else if stop(0) {
+        // Stopped before this sample began: leave it for the resumed run.
+        return Err(Error::Interrupted { step: 0 });
     } else {
         let t = Instant::now();
         let target = PressureTarget { pressure: j.pressure, tolerance: j.pressure_tol };
