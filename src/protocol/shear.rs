@@ -167,7 +167,10 @@ impl ShearRun {
             self.nl.update(&mut self.state)?;
             let t2 = Instant::now();
             let step = self.state.step;
-            let sample = step % s.sample_every == 0;
+            // Window samples only inside the window: outside it the observing pass would be
+            // thrown away (the series and frames still observe on their own schedule).
+            let sample = step % s.sample_every == 0
+                && self.stats.contains(self.state.space.strain - s.strain0);
             let series = step % s.series_interval == 0 || step == s.total_steps;
             let frame = s.trajectory_interval > 0
                 && (step % s.trajectory_interval == 0 || step == s.total_steps);
