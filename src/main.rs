@@ -298,7 +298,7 @@ fn cmd_run(a: RunArgs, protocol: Protocol) -> Result<i32> {
         } else if p.phase == "samples" {
             bar.set_length(p.total_steps);
             bar.set_position(p.step);
-            bar.set_message("samples done");
+            bar.set_message("AQS steps over all samples");
         } else {
             bar.set_length(p.total_steps);
             bar.set_position(p.step);

@@ -56,10 +56,21 @@ mod jamming {
     }
 
     fn go(cfg: &Config, dir: &Path, halt: Option<u64>) -> Outcome<JammingSummary> {
+        go_counting(cfg, dir, halt).0
+    }
+
+    /// [`go`], also returning the last progress report as (AQS steps done, total).
+    fn go_counting(
+        cfg: &Config,
+        dir: &Path,
+        halt: Option<u64>,
+    ) -> (Outcome<JammingSummary>, (u64, u64)) {
         let stop = AtomicBool::new(false);
-        let mut progress = |_p: softshear::run::Progress| {};
+        let mut last = (0, 0);
+        let mut progress = |p: softshear::run::Progress| last = (p.step, p.total_steps);
         let mut ctl = Control { stop: &stop, progress: &mut progress, halt_after_steps: halt };
-        run_jamming_point(cfg, dir, &mut ctl).unwrap()
+        let out = run_jamming_point(cfg, dir, &mut ctl).unwrap();
+        (out, last)
     }
 
     #[test]
@@ -95,13 +106,18 @@ mod jamming {
         let straight = tempfile::tempdir().unwrap();
         assert!(matches!(go(&cfg, straight.path(), None), Outcome::Completed(_)));
         let broken = tempfile::tempdir().unwrap();
-        assert!(matches!(go(&cfg, broken.path(), Some(10)), Outcome::Interrupted { .. }));
+        let (out, (done, total)) = go_counting(&cfg, broken.path(), Some(10));
+        assert!(matches!(out, Outcome::Interrupted { .. }));
+        // Progress counts AQS steps over both samples (20 each at gamma 0.02, step 1e-3).
+        assert_eq!((done, total), (20, 40));
         for k in 0..2 {
             let ck = broken.path().join(format!("samples/{k:03}.ckpt.json"));
             assert!(ck.exists(), "sample {k} left no checkpoint");
             assert!(!broken.path().join(format!("samples/{k:03}.json")).exists());
         }
-        assert!(matches!(go(&cfg, broken.path(), None), Outcome::Completed(_)));
+        let (out, (done, total)) = go_counting(&cfg, broken.path(), None);
+        assert!(matches!(out, Outcome::Completed(_)));
+        assert_eq!((done, total), (40, 40), "a resumed run counts the checkpointed steps");
         assert!(!broken.path().join("samples/000.ckpt.json").exists(), "checkpoint kept");
         let table = |d: &Path| std::fs::read(d.join("phi_gamma.csv")).unwrap();
         assert_eq!(table(straight.path()), table(broken.path()));

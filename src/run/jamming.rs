@@ -80,27 +80,30 @@ pub fn run_jamming_point(
     let total = cfg.jamming.samples;
     let pending: Vec<usize> =
         (0..total).filter(|k| !samples_dir.join(format!("{k:03}.json")).exists()).collect();
-    let done = Mutex::new(total - pending.len());
+    // Progress counts AQS steps over all samples (a sample is hours at N = 1000).
+    let per_sample = (cfg.jamming.strain / cfg.jamming.strain_step).round() as u64;
+    let steps_done = Mutex::new((total - pending.len()) as u64 * per_sample);
     let stop = ctl.stop;
     let halt = ctl.halt_after_steps;
     let progress = Mutex::new(&mut *ctl.progress);
+    let advanced = |steps: u64| {
+        let mut d = steps_done.lock().expect("lock");
+        *d += steps;
+        let mut p = progress.lock().expect("lock");
+        (*p)(Progress {
+            phase: "samples",
+            step: *d,
+            total_steps: total as u64 * per_sample,
+            strain: 0.0,
+        });
+    };
     let results: Vec<Result<(), Error>> = in_pool(cfg, || {
         Ok(pending
             .par_iter()
             .map(|&k| {
                 let should_stop =
                     |step: u64| stop.load(Ordering::SeqCst) || halt.is_some_and(|h| step >= h);
-                let r = one_sample(cfg, k, &samples_dir, &should_stop);
-                let mut d = done.lock().expect("lock");
-                *d += 1;
-                let mut p = progress.lock().expect("lock");
-                (*p)(Progress {
-                    phase: "samples",
-                    step: *d as u64,
-                    total_steps: total as u64,
-                    strain: 0.0,
-                });
-                r
+                one_sample(cfg, k, &samples_dir, &should_stop, &advanced)
             })
             .collect())
     })?;
@@ -165,12 +168,14 @@ struct SampleCheckpoint {
 const CHUNK_STEPS: u64 = 10;
 
 /// One sample of the protocol; checkpoints while in flight, writes its table and result file
-/// when complete. `stop(step)` says whether to stop after AQS step `step`.
+/// when complete. `stop(step)` says whether to stop after AQS step `step`; `advanced(n)` is
+/// told of every n AQS steps done (those of a resumed checkpoint first).
 fn one_sample(
     cfg: &Config,
     k: usize,
     dir: &Path,
     stop: &(dyn Fn(u64) -> bool + Sync),
+    advanced: &(dyn Fn(u64) + Sync),
 ) -> Result<(), Error> {
     let j = &cfg.jamming;
     let seed = cfg.system.seed + k as u64;
@@ -203,6 +208,7 @@ fn one_sample(
             wall_s: t.elapsed().as_secs_f64(),
         }
     };
+    advanced(ck.run.state.step);
     let save = |ck: &SampleCheckpoint| {
         io::write_atomic(&ckpt_path, &serde_json::to_vec(ck).expect("serialisable"))
     };
@@ -213,13 +219,14 @@ fn one_sample(
             return Err(Error::Interrupted { step: ck.run.state.step });
         }
         let t = Instant::now();
-        let next = ck.run.state.step + CHUNK_STEPS;
+        let (from, next) = (ck.run.state.step, ck.run.state.step + CHUNK_STEPS);
         let rows = &mut ck.rows;
         ck.run.advance(next, &mut |r| {
             rows.push(*r);
             Ok(())
         })?;
         ck.wall_s += t.elapsed().as_secs_f64();
+        advanced(ck.run.state.step - from);
         if last_ckpt.elapsed().as_secs_f64() >= cfg.output.checkpoint_interval {
             save(&ck)?;
             last_ckpt = Instant::now();
