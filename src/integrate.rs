@@ -52,6 +52,22 @@ impl ShearIntegrator {
     /// accumulated round-off. Records displacements in the neighbour list. Large systems run
     /// in the force loop's blocks, so each thread keeps touching the same particles.
     pub fn first_half(&self, state: &mut State, nl: &mut NeighborList, strain0: f64) {
+        self.kick_and_first_half::<false>(state, nl, strain0);
+    }
+
+    /// Step (5) of the last step, then steps (1)–(3) of the next, in one pass: the same
+    /// arithmetic as [`Self::second_half`] followed by [`Self::first_half`], for steps whose
+    /// full-step velocities nobody observes.
+    pub fn second_and_first_half(&self, state: &mut State, nl: &mut NeighborList, strain0: f64) {
+        self.kick_and_first_half::<true>(state, nl, strain0);
+    }
+
+    fn kick_and_first_half<const FINISH: bool>(
+        &self,
+        state: &mut State,
+        nl: &mut NeighborList,
+        strain0: f64,
+    ) {
         let h = 0.5 * self.dt / self.mass;
         let dg = self.dgamma();
         let half_sllod = 0.5 * self.dt * self.rate;
@@ -62,6 +78,12 @@ impl ShearIntegrator {
             let mut max2: f64 = 0.0;
             let mut nan = false;
             for ((p, u), (f, d)) in p.iter_mut().zip(u.iter_mut()).zip(f.iter().zip(d.iter_mut())) {
+                if FINISH {
+                    *u += *f * h;
+                    if sllod {
+                        u.x -= half_sllod * u.y;
+                    }
+                }
                 *u += *f * h;
                 if sllod {
                     u.x -= half_sllod * u.y;

@@ -331,7 +331,10 @@ impl Norms {
 #[derive(Clone, Copy)]
 enum Turn {
     /// v <- keep v + toward F, i.e. (1 - alpha) v + alpha |v| F/|F|.
-    Mix { keep: f64, toward: f64 },
+    Mix {
+        keep: f64,
+        toward: f64,
+    },
     Stop,
 }
 

@@ -160,9 +160,16 @@ impl ShearRun {
     pub fn advance(&mut self, until: u64, obs: &mut impl ShearObserver) -> Result<(), Error> {
         let s = self.settings;
         let until = until.min(s.total_steps);
+        // The second half kick of an unobserved step is deferred into the next step's first
+        // pass (same arithmetic, one sweep over the particles fewer).
+        let mut deferred = false;
         while self.state.step < until {
             let t0 = Instant::now();
-            s.integrator.first_half(&mut self.state, &mut self.nl, s.strain0);
+            if deferred {
+                s.integrator.second_and_first_half(&mut self.state, &mut self.nl, s.strain0);
+            } else {
+                s.integrator.first_half(&mut self.state, &mut self.nl, s.strain0);
+            }
             let t1 = Instant::now();
             self.nl.update(&mut self.state)?;
             let t2 = Instant::now();
@@ -181,7 +188,10 @@ impl ShearRun {
                 None
             };
             let t3 = Instant::now();
-            s.integrator.second_half(&mut self.state);
+            deferred = sums.is_none();
+            if !deferred {
+                s.integrator.second_half(&mut self.state);
+            }
             let t4 = Instant::now();
             if let Some(sums) = sums {
                 let mut o = Observables::from_sums(&self.state, &sums, s.integrator.mass);
@@ -217,6 +227,11 @@ impl ShearRun {
             self.timers.neighbor += (t2 - t1).as_secs_f64();
             self.timers.force += (t3 - t2).as_secs_f64();
             self.timers.observe += (t5 - t4).as_secs_f64();
+        }
+        if deferred {
+            let t = Instant::now();
+            s.integrator.second_half(&mut self.state);
+            self.timers.integrate += t.elapsed().as_secs_f64();
         }
         Ok(())
     }
