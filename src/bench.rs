@@ -7,6 +7,7 @@ use crate::error::Error;
 use crate::minimize;
 use crate::neighbor::NeighborList;
 use crate::prepare::random_packing;
+use crate::protocol::aqs::{AqsRun, AqsSettings};
 use crate::protocol::shear::{Discard, ShearRun, ShearSettings, StageTimers};
 use serde::Serialize;
 use std::path::Path;
@@ -139,6 +140,54 @@ pub fn fire_relaxation(
         force_evaluations: r.force_evaluations,
         wall_s: t.elapsed().as_secs_f64(),
         fmax: r.fmax,
+    })
+}
+
+/// The cost of the jamming-point protocol (spec §4.3) at `n`: the pressure-controlled FIRE
+/// from a random start to `jamming.pressure`, then `steps` pressure-controlled AQS steps.
+#[derive(Clone, Debug, Serialize)]
+pub struct JammingCost {
+    pub n: usize,
+    pub start_iterations: u64,
+    pub start_s: f64,
+    /// FIRE iterations of each AQS step.
+    pub step_iterations: Vec<u64>,
+    pub steps_s: f64,
+    /// Wall time per FIRE iteration over the AQS steps.
+    pub us_per_iteration: f64,
+}
+
+pub fn jamming_cost(n: usize, steps: u64, base: &Config) -> Result<JammingCost, Error> {
+    let j = &base.jamming;
+    let target = minimize::PressureTarget { pressure: j.pressure, tolerance: j.pressure_tol };
+    let t = Instant::now();
+    let mut state = random_packing(n, base.system.phi, base.system.seed);
+    let mut nl = NeighborList::new(&mut state, base.neighbor.skin)?;
+    let rep = minimize::fire_at_pressure(&mut state, &mut nl, &base.contact, &base.fire, &target)?;
+    let start_s = t.elapsed().as_secs_f64();
+    let settings = AqsSettings {
+        strain_step: j.strain_step,
+        total_steps: steps,
+        law: base.contact,
+        fire: base.fire,
+        pressure: Some(target),
+    };
+    let mut run = AqsRun::new(state, nl, settings, [0.0, 1.0], &rep);
+    let mut step_iterations = Vec::new();
+    let t = Instant::now();
+    run.advance(steps, &mut |r| {
+        step_iterations.push(r.fire_iterations);
+        Ok(())
+    })?;
+    let steps_s = t.elapsed().as_secs_f64();
+    let total: u64 = step_iterations.iter().sum();
+    Ok(JammingCost {
+        n,
+        start_iterations: rep.iterations,
+        start_s,
+        us_per_iteration: steps_s / total.max(1) as f64 * 1e6,
+        step_iterations,
+        steps_s,
     })
 }
 

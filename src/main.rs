@@ -13,6 +13,8 @@ use std::sync::Arc;
 /// Exit status of a run stopped by a signal after writing its checkpoint (EX_TEMPFAIL: rerun
 /// the same command to resume).
 const EXIT_INTERRUPTED: i32 = 75;
+/// AQS steps timed by `bench --sections jamming` (about 9e4 FIRE iterations each at N = 1000).
+const JAMMING_BENCH_STEPS: u64 = 10;
 
 #[derive(Parser)]
 #[command(name = "softshear", version, about = "Sheared dense soft athermal spheres near jamming")]
@@ -161,7 +163,8 @@ struct RunArgs {
 struct BenchArgs {
     /// Sections to run: `single` (one-core table against LAMMPS), `ensemble` (independent runs
     /// on all cores), `threads` (one large run on all cores, bits checked), `fire` (FIRE
-    /// relaxation against LAMMPS `min_style fire`).
+    /// relaxation against LAMMPS `min_style fire`); not by default: `jamming` (FIRE iterations
+    /// and their cost in the jamming-point protocol, N = 1000, about a minute).
     #[arg(long, value_delimiter = ',', default_values_t = ["single".to_string(), "ensemble".into(), "threads".into(), "fire".into()])]
     sections: Vec<String>,
     /// Particle numbers of the single-core table (with --phi and --rate: their grid instead of
@@ -379,7 +382,7 @@ fn cmd_run(a: RunArgs, protocol: Protocol) -> Result<i32> {
 }
 
 fn cmd_bench(a: BenchArgs) -> Result<()> {
-    const KNOWN: [&str; 4] = ["single", "ensemble", "threads", "fire"];
+    const KNOWN: [&str; 5] = ["single", "ensemble", "threads", "fire", "jamming"];
     if let Some(bad) = a.sections.iter().find(|s| !KNOWN.contains(&s.as_str())) {
         bail!("--sections: unknown section `{bad}` (allowed: {})", KNOWN.join(", "));
     }
@@ -526,6 +529,21 @@ fn cmd_bench(a: BenchArgs) -> Result<()> {
             }
         );
         results.insert("fire".into(), serde_json::json!({ "softshear": ours, "lammps": theirs }));
+    }
+    if on("jamming") {
+        // Issue 3: what one sample of the jamming-point protocol costs (spec §4.3 defaults).
+        let c = bench::jamming_cost(1000, JAMMING_BENCH_STEPS, &base)?;
+        let per_step =
+            bench::median(&c.step_iterations.iter().map(|&k| k as f64).collect::<Vec<_>>());
+        let mean_step =
+            c.step_iterations.iter().sum::<u64>() as f64 / c.step_iterations.len() as f64;
+        println!(
+            "jamming: N = {}, P_t = {:e}: start {} FIRE iterations in {:.1} s; {} AQS steps: \
+             median {per_step:.0} iterations per step (mean {mean_step:.0}), {:.1} us per iteration",
+            c.n, base.jamming.pressure, c.start_iterations, c.start_s, c.step_iterations.len(),
+            c.us_per_iteration
+        );
+        results.insert("jamming".into(), serde_json::to_value(&c)?);
     }
     let _ = std::fs::remove_dir_all(&work);
     if let Some(p) = a.json {
