@@ -158,3 +158,36 @@ fn force_loop_gives_the_same_bits_in_any_number_of_blocks() {
         }
     }
 }
+
+#[test]
+fn the_fused_kick_and_step_is_the_two_half_steps_bit_for_bit() {
+    use softshear::contact::SpringDashpot;
+    use softshear::forces::{self, ForceField, Scratch};
+    use softshear::integrate::{Dynamics, ShearIntegrator};
+    use softshear::neighbor::NeighborList;
+    use softshear::rng::Stream;
+    // The shear loop defers an unobserved step's second half kick into the next step's first
+    // pass; that must change nothing, in either equation of motion, serial or in blocks.
+    for n in [1000, 5000] {
+        let mut s = softshear::prepare::random_packing(n, 0.66, 5);
+        let mut rng = Stream::new(8);
+        for v in s.vel.iter_mut() {
+            *v = glam::DVec3::new(rng.symmetric(), rng.symmetric(), rng.symmetric()) * 0.01;
+        }
+        let nl = NeighborList::new(&mut s, 0.3).unwrap();
+        let field = ForceField { law: SpringDashpot::default(), shear_rate: 1e-3, damped: true };
+        forces::compute::<false>(&mut s, &nl, &field, &mut Scratch::default());
+        for dynamics in [Dynamics::Paper, Dynamics::Sllod] {
+            let integ = ShearIntegrator { dt: 0.1, rate: 1e-3, mass: 0.5, dynamics };
+            let (mut a, mut nl_a) = (s.clone(), nl.clone());
+            integ.second_half(&mut a);
+            integ.first_half(&mut a, &mut nl_a, 0.0);
+            let (mut b, mut nl_b) = (s.clone(), nl.clone());
+            integ.second_and_first_half(&mut b, &mut nl_b, 0.0);
+            assert_eq!(a.vel, b.vel, "N = {n}, {dynamics:?}");
+            assert_eq!(a.pos, b.pos, "N = {n}, {dynamics:?}");
+            assert_eq!(nl_a, nl_b, "N = {n}, {dynamics:?}");
+            assert_eq!(a.space.strain.to_bits(), b.space.strain.to_bits());
+        }
+    }
+}
