@@ -8,8 +8,8 @@
 //!
 //! On several threads the particles are cut into contiguous blocks (cell order, so each is a
 //! compact slab), one task each. A block first gives each of its particles the terms of its
-//! *cross* pairs, those with the first member in an earlier block, in pair (= row) order,
-//! evaluating them itself; then it scatters its own rows, re-evaluating (not writing) the pairs
+//! *cross* pairs, those with the first member in an earlier block, in pair (= row) order
+//! (listed once per list build, [`CrossPairs`]), evaluating them itself; then it scatters its own rows, re-evaluating (not writing) the pairs
 //! that reach into later blocks. The rows of earlier blocks all precede the block's own rows,
 //! so every particle still receives its terms in the canonical order, and the global sums are
 //! reduced per row chunk in row order: the result has the same bits for any number of blocks,
@@ -17,11 +17,12 @@
 //! are evaluated twice; nothing is buffered.
 
 use crate::contact::SpringDashpot;
-use crate::neighbor::{unpack, NeighborList};
+use crate::neighbor::{unpack, CrossPairs, NeighborList};
 use crate::space::ImageShifts;
 use crate::state::State;
 use glam::DVec3;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Rows per reduction chunk; fixed so that sums do not depend on the thread count. Blocks
 /// start at multiples of it.
@@ -149,6 +150,47 @@ pub fn parallel_blocks(n: usize) -> usize {
     } else {
         1
     }
+}
+
+/// Run `f` with the thread pool's other workers kept awake: each spins, running whatever
+/// jobs are pending, until `f` returns. A threaded step has three parallel regions a few
+/// milliseconds apart, and idle rayon workers fall asleep between them; on a virtual machine
+/// a sleeping worker can take over a millisecond to wake, and its block then runs after the
+/// caller's instead of beside it (measured at N = 64000 on 2 threads: in 3 to 10 of 31
+/// force evaluations). The cost is that the other cores spin through the serial parts of a
+/// step, as an OpenMP runtime with an active wait policy does.
+pub fn with_workers_awake<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    let others = rayon::current_num_threads().saturating_sub(1);
+    if others == 0 || rayon::current_thread_index().is_none() {
+        return f();
+    }
+    let done = AtomicBool::new(false);
+    /// Releases the spinning workers however `f` ends (a panic included).
+    struct Release<'a>(&'a AtomicBool);
+    impl Drop for Release<'_> {
+        fn drop(&mut self) {
+            self.0.store(true, Ordering::Release);
+        }
+    }
+    let caller = rayon::current_thread_index();
+    rayon::scope(|scope| {
+        for _ in 0..others {
+            scope.spawn(|_| {
+                // The caller may pick a spinner up itself while it waits inside `f`; spinning
+                // there would wait for `f`'s end forever.
+                if rayon::current_thread_index() == caller {
+                    return;
+                }
+                while !done.load(Ordering::Acquire) {
+                    if rayon::yield_now() != Some(rayon::Yield::Executed) {
+                        std::hint::spin_loop();
+                    }
+                }
+            });
+        }
+        let _release = Release(&done);
+        f()
+    })
 }
 
 /// The first particle of each of (at most) `blocks` blocks, and N: multiples of CHUNK, as
@@ -293,8 +335,9 @@ impl Pairs<'_> {
         let s_parts = split_at(&mut scratch.s, cuts());
         let z_parts = split_at(&mut scratch.z, cuts());
         let work = split_at(force, cuts()).into_iter().zip(s_parts).zip(z_parts).enumerate();
+        let cross = (bounds.len() > 2).then(|| self.nl.cross_pairs(bounds));
         let one = |(b, out): (usize, BlockOut)| -> Vec<PairSums> {
-            self.block::<LEVEL, DAMP>(bounds[b], bounds[b + 1], out)
+            self.block::<LEVEL, DAMP>(bounds[b], bounds[b + 1], cross.as_deref(), out)
         };
         let per_chunk: Vec<Vec<PairSums>> = if bounds.len() > 2 {
             work.collect::<Vec<_>>().into_par_iter().map(one).collect()
@@ -319,21 +362,18 @@ impl Pairs<'_> {
         &self,
         b0: usize,
         b1: usize,
+        cross: Option<&CrossPairs>,
         ((force, s_out), z_out): BlockOut,
     ) -> Vec<PairSums> {
         let obs = LEVEL == ALL;
-        let first_pair = self.nl.start[b0];
         // Terms from the rows of earlier blocks, in pair (= row) order, come first.
         for (k, f) in force.iter_mut().enumerate() {
             *f = DVec3::ZERO;
             let (mut s, mut z) = (0.0, 0u32);
-            if b0 > 0 {
-                for &pair in self.nl.incident(b0 + k) {
-                    if pair >= first_pair {
-                        break;
-                    }
-                    let i = self.nl.row_of(pair as usize);
+            if let Some(cross) = cross.filter(|_| b0 > 0) {
+                for &(pair, i) in cross.of(b0 + k) {
                     let e = self.nl.entries[pair as usize];
+                    let i = i as usize;
                     let (ri, ui, rad_i) = (self.pos[i], self.vel[i], self.radius[i]);
                     if let Some((fij, t)) = self.eval::<LEVEL, DAMP>(ri, ui, rad_i, e) {
                         *f -= fij;

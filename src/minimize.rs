@@ -188,7 +188,22 @@ fn evaluate(
     }
 }
 
+/// [`minimise_here`], with the other workers kept awake when the loop runs in blocks.
 fn minimise(
+    state: &mut State,
+    nl: &mut NeighborList,
+    law: &SpringDashpot,
+    params: &FireParams,
+    target: Option<PressureTarget>,
+) -> Result<FireReport, Error> {
+    if forces::parallel_blocks(state.len()) > 1 {
+        forces::with_workers_awake(|| minimise_here(state, nl, law, params, target))
+    } else {
+        minimise_here(state, nl, law, params, target)
+    }
+}
+
+fn minimise_here(
     state: &mut State,
     nl: &mut NeighborList,
     law: &SpringDashpot,

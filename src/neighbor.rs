@@ -4,8 +4,9 @@
 //! The list is a *half* list in CSR form: row i holds the neighbours j > i, nearest first,
 //! one `u32` per entry with the neighbour index and its image code; an entry's position is the
 //! pair's index. Beside it an *incidence* list gives every particle the pairs in which it is the
-//! second member, in pair order (those where it is the first are its own row), so that a
-//! block of the parallel force loop can find the pairs that reach into it from earlier blocks.
+//! second member, in pair order (those where it is the first are its own row), from which
+//! [`CrossPairs`] gives each block of the parallel force loop the pairs that reach into it
+//! from earlier blocks (built once per list and block layout, not per evaluation).
 //!
 //! Positions are wrapped only at a build; in between each pair keeps the image it had at the
 //! build, and the force loop translates it with [`crate::space::ImageShifts`]. Because the box
@@ -30,6 +31,7 @@ use crate::space::{image_code, LeesEdwardsBox};
 use crate::state::State;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
+use std::sync::{Arc, Mutex};
 
 /// Default skin, 0.3 d as in the LAMMPS reference input (spec §3.4: 0.2–0.3 d).
 pub const DEFAULT_SKIN: f64 = 0.3;
@@ -67,6 +69,62 @@ pub struct NeighborList {
     /// Accumulated |ln lambda| of isotropic box rescalings since the build.
     pub dilation: f64,
     pub builds: u64,
+    #[serde(skip)]
+    cross: CrossCache,
+}
+
+/// For a split of the particles into contiguous blocks, the pairs reaching into each block
+/// from earlier ones: for particle p of a block after the first, the pairs (pair index, row)
+/// in which p is the second member and the row lies before the block, in pair order.
+#[derive(Debug)]
+pub struct CrossPairs {
+    /// The block bounds (first particle of each block, then N) this was built for.
+    pub bounds: Vec<usize>,
+    /// CSR starts over the particles from `bounds[1]` on.
+    start: Vec<u32>,
+    pairs: Vec<(u32, u32)>,
+}
+
+impl CrossPairs {
+    fn new(nl: &NeighborList, bounds: &[usize]) -> Self {
+        let (first, n) = (bounds[1.min(bounds.len() - 1)], *bounds.last().expect("bounds"));
+        let mut start = vec![0u32];
+        let mut pairs = Vec::new();
+        for w in bounds[1..].windows(2) {
+            let before = nl.start[w[0]];
+            for p in w[0]..w[1] {
+                for &pair in nl.incident(p).iter().take_while(|&&q| q < before) {
+                    pairs.push((pair, nl.row_of(pair as usize) as u32));
+                }
+                start.push(pairs.len() as u32);
+            }
+        }
+        debug_assert_eq!(start.len(), n - first + 1);
+        Self { bounds: bounds.to_vec(), start, pairs }
+    }
+
+    /// The cross pairs of particle `p` (of a block after the first).
+    pub fn of(&self, p: usize) -> &[(u32, u32)] {
+        let k = p - self.bounds[1];
+        &self.pairs[self.start[k] as usize..self.start[k + 1] as usize]
+    }
+}
+
+/// [`CrossPairs`] for the last block layout asked for. Derived from the list, it is neither
+/// serialised nor compared, and every build drops it.
+#[derive(Debug, Default)]
+struct CrossCache(Mutex<Option<Arc<CrossPairs>>>);
+
+impl Clone for CrossCache {
+    fn clone(&self) -> Self {
+        Self(Mutex::new(self.0.lock().expect("cross-pair cache").clone()))
+    }
+}
+
+impl PartialEq for CrossCache {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 impl NeighborList {
@@ -95,6 +153,7 @@ impl NeighborList {
             max_disp: 0.0,
             dilation: 0.0,
             builds: 0,
+            cross: CrossCache::default(),
         };
         nl.build(state);
         Ok(nl)
@@ -173,6 +232,7 @@ impl NeighborList {
             self.start.push(self.entries.len() as u32);
         }
         self.build_incidence(n);
+        self.cross = CrossCache::default();
         self.offset_build = space.offset();
         self.strain_build = space.strain;
         self.disp.clear();
@@ -221,6 +281,20 @@ impl NeighborList {
     /// The row (first member) of pair `pair`.
     pub fn row_of(&self, pair: usize) -> usize {
         self.start.partition_point(|&s| s as usize <= pair) - 1
+    }
+
+    /// The cross pairs of the block layout `bounds` (at least two blocks), built on first use
+    /// after each list build.
+    pub fn cross_pairs(&self, bounds: &[usize]) -> Arc<CrossPairs> {
+        let mut cache = self.cross.0.lock().expect("cross-pair cache");
+        match cache.as_ref() {
+            Some(c) if c.bounds == bounds => Arc::clone(c),
+            _ => {
+                let c = Arc::new(CrossPairs::new(self, bounds));
+                *cache = Some(Arc::clone(&c));
+                c
+            }
+        }
     }
 
     /// Pairs in which `p` is the second member.

@@ -157,7 +157,19 @@ impl ShearRun {
     }
 
     /// Take steps until `until` (or the end of the run).
-    pub fn advance(&mut self, until: u64, obs: &mut impl ShearObserver) -> Result<(), Error> {
+    pub fn advance(
+        &mut self,
+        until: u64,
+        obs: &mut (impl ShearObserver + Send),
+    ) -> Result<(), Error> {
+        if forces::parallel_blocks(self.state.len()) > 1 {
+            forces::with_workers_awake(|| self.steps(until, obs))
+        } else {
+            self.steps(until, obs)
+        }
+    }
+
+    fn steps(&mut self, until: u64, obs: &mut impl ShearObserver) -> Result<(), Error> {
         let s = self.settings;
         let until = until.min(s.total_steps);
         // The second half kick of an unobserved step is deferred into the next step's first
