@@ -87,7 +87,6 @@ pub struct CrossPairs {
 
 impl CrossPairs {
     fn new(nl: &NeighborList, bounds: &[usize]) -> Self {
-        let (first, n) = (bounds[1.min(bounds.len() - 1)], *bounds.last().expect("bounds"));
         let mut start = vec![0u32];
         let mut pairs = Vec::new();
         for w in bounds[1..].windows(2) {
@@ -99,7 +98,7 @@ impl CrossPairs {
                 start.push(pairs.len() as u32);
             }
         }
-        debug_assert_eq!(start.len(), n - first + 1);
+        debug_assert_eq!(start.len(), nl.start.len() - bounds[1]);
         Self { bounds: bounds.to_vec(), start, pairs }
     }
 
