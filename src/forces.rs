@@ -23,6 +23,7 @@ use crate::state::State;
 use glam::DVec3;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
 
 /// Rows per reduction chunk; fixed so that sums do not depend on the thread count. Blocks
 /// start at multiples of it.
@@ -74,6 +75,61 @@ pub struct Scratch {
     pub s: Vec<f64>,
     /// Contact number z_i.
     pub z: Vec<u32>,
+    /// Block bounds of the threaded loop.
+    pub balance: Balance,
+}
+
+/// Evaluations between moves of the block bounds.
+const BALANCE_EVERY: u32 = 20;
+
+/// The threaded loop's block bounds, moved a chunk at a time toward equal block times (as
+/// LAMMPS's `fix balance` moves its cuts). The bits do not depend on where the chunk-aligned
+/// cuts fall, so the bounds are free to follow the machine's timing; what they correct is the
+/// extra work of every block after the first (its cross pairs), about 8 % of a block at
+/// N = 64000 on 2 threads.
+#[derive(Clone, Debug, Default)]
+pub struct Balance {
+    bounds: Vec<usize>,
+    /// Seconds per block since the last move.
+    seconds: Vec<f64>,
+    evaluations: u32,
+}
+
+impl Balance {
+    /// The bounds for `blocks` blocks of `n` particles (even ones for a new layout).
+    fn bounds(&mut self, n: usize, blocks: usize) -> Vec<usize> {
+        let even = block_bounds(n, blocks);
+        if self.bounds.len() != even.len() || self.bounds.last() != even.last() {
+            self.seconds = vec![0.0; even.len() - 1];
+            self.evaluations = 0;
+            self.bounds = even;
+        }
+        self.bounds.clone()
+    }
+
+    /// Add one evaluation's block times; every [`BALANCE_EVERY`] evaluations move each cut by
+    /// a chunk toward the slower neighbour when the two differ by more than a chunk's time.
+    fn record(&mut self, seconds: &[f64]) {
+        for (a, s) in self.seconds.iter_mut().zip(seconds) {
+            *a += s;
+        }
+        self.evaluations += 1;
+        if self.evaluations < BALANCE_EVERY {
+            return;
+        }
+        let b = &mut self.bounds;
+        for c in 1..b.len() - 1 {
+            let (left, right) = (self.seconds[c - 1], self.seconds[c]);
+            let chunks = |k: usize| ((b[k + 1] - b[k]) / CHUNK).max(1) as f64;
+            if left - right > left / chunks(c - 1) && b[c] - b[c - 1] > CHUNK {
+                b[c] -= CHUNK;
+            } else if right - left > right / chunks(c) && b[c + 1] - b[c] > CHUNK {
+                b[c] += CHUNK;
+            }
+        }
+        self.seconds.iter_mut().for_each(|s| *s = 0.0);
+        self.evaluations = 0;
+    }
 }
 
 /// What a force evaluation needs besides positions: the law and the current shear rate
@@ -225,7 +281,7 @@ fn evaluate<const LEVEL: u8>(
     blocks: usize,
 ) -> PairSums {
     let n = state.len();
-    let bounds = block_bounds(n, blocks);
+    let bounds = scratch.balance.bounds(n, blocks);
     // Written only by observing evaluations; sized always so that every block has its share.
     scratch.s.resize(n, 0.0);
     scratch.z.resize(n, 0);
@@ -340,7 +396,15 @@ impl Pairs<'_> {
             self.block::<LEVEL, DAMP>(bounds[b], bounds[b + 1], cross.as_deref(), out)
         };
         let per_chunk: Vec<Vec<PairSums>> = if bounds.len() > 2 {
-            work.collect::<Vec<_>>().into_par_iter().map(one).collect()
+            let timed = |w| {
+                let t = Instant::now();
+                let sums = one(w);
+                (sums, t.elapsed().as_secs_f64())
+            };
+            let (per_chunk, seconds): (Vec<_>, Vec<_>) =
+                work.collect::<Vec<_>>().into_par_iter().map(timed).unzip();
+            scratch.balance.record(&seconds);
+            per_chunk
         } else {
             work.map(one).collect()
         };
