@@ -7,8 +7,8 @@ use crate::error::Error;
 use crate::minimize;
 use crate::neighbor::NeighborList;
 use crate::prepare::random_packing;
-use crate::protocol::aqs::{AqsRun, AqsSettings};
 use crate::protocol::shear::{Discard, ShearRun, ShearSettings, StageTimers};
+use crate::run::jamming;
 use serde::Serialize;
 use std::path::Path;
 use std::process::Command;
@@ -158,21 +158,11 @@ pub struct JammingCost {
 }
 
 pub fn jamming_cost(n: usize, steps: u64, base: &Config) -> Result<JammingCost, Error> {
-    let j = &base.jamming;
-    let target = minimize::PressureTarget { pressure: j.pressure, tolerance: j.pressure_tol };
+    let mut cfg = base.clone();
+    cfg.system.n = n;
     let t = Instant::now();
-    let mut state = random_packing(n, base.system.phi, base.system.seed);
-    let mut nl = NeighborList::new(&mut state, base.neighbor.skin)?;
-    let rep = minimize::fire_at_pressure(&mut state, &mut nl, &base.contact, &base.fire, &target)?;
+    let (mut run, start_iterations) = jamming::start_sample(&cfg, cfg.system.seed)?;
     let start_s = t.elapsed().as_secs_f64();
-    let settings = AqsSettings {
-        strain_step: j.strain_step,
-        total_steps: steps,
-        law: base.contact,
-        fire: base.fire,
-        pressure: Some(target),
-    };
-    let mut run = AqsRun::new(state, nl, settings, [0.0, 1.0], &rep);
     let mut step_iterations = Vec::new();
     let t = Instant::now();
     run.advance(steps, &mut |r| {
@@ -183,7 +173,7 @@ pub fn jamming_cost(n: usize, steps: u64, base: &Config) -> Result<JammingCost, 
     let total: u64 = step_iterations.iter().sum();
     Ok(JammingCost {
         n,
-        start_iterations: rep.iterations,
+        start_iterations,
         start_s,
         us_per_iteration: steps_s / total.max(1) as f64 * 1e6,
         step_iterations,

@@ -214,10 +214,11 @@ pub fn parallel_blocks(n: usize) -> usize {
 /// a sleeping worker can take over a millisecond to wake, and its block then runs after the
 /// caller's instead of beside it (measured at N = 64000 on 2 threads: in 3 to 10 of 31
 /// force evaluations). The cost is that the other cores spin through the serial parts of a
-/// step, as an OpenMP runtime with an active wait policy does.
-pub fn with_workers_awake<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+/// step, as an OpenMP runtime with an active wait policy does. For `n` particles below the
+/// parallel threshold (one block) it just runs `f`.
+pub fn with_workers_awake<R: Send>(n: usize, f: impl FnOnce() -> R + Send) -> R {
     let others = rayon::current_num_threads().saturating_sub(1);
-    if others == 0 || rayon::current_thread_index().is_none() {
+    if parallel_blocks(n) < 2 || others == 0 || rayon::current_thread_index().is_none() {
         return f();
     }
     let done = AtomicBool::new(false);

@@ -13,6 +13,7 @@ use crate::observe::Observables;
 use crate::state::State;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
+use std::ops::{Add, Mul};
 
 /// Convergence tolerance on max_i |F_i| (the paper's AQS criterion, units k d; spec §4.1).
 pub const DEFAULT_FORCE_TOL: f64 = 1e-9;
@@ -188,7 +189,8 @@ fn evaluate(
     }
 }
 
-/// [`minimise_here`], with the other workers kept awake when the loop runs in blocks.
+/// [`minimise_here`], with the other workers kept awake when the loop runs in blocks
+/// ([`forces::with_workers_awake`]).
 fn minimise(
     state: &mut State,
     nl: &mut NeighborList,
@@ -196,11 +198,8 @@ fn minimise(
     params: &FireParams,
     target: Option<PressureTarget>,
 ) -> Result<FireReport, Error> {
-    if forces::parallel_blocks(state.len()) > 1 {
-        forces::with_workers_awake(|| minimise_here(state, nl, law, params, target))
-    } else {
-        minimise_here(state, nl, law, params, target)
-    }
+    let n = state.len();
+    forces::with_workers_awake(n, || minimise_here(state, nl, law, params, target))
 }
 
 fn minimise_here(
@@ -324,20 +323,46 @@ struct Norms {
 
 impl Norms {
     fn of(state: &State, bx: &Option<BoxDof>) -> Self {
-        let (mut fmax2, mut f2, mut v2, mut p) = (0.0f64, 0.0, 0.0, 0.0);
+        let mut acc = NormSums::default();
         for (f, v) in state.force.iter().zip(&state.vel) {
-            let a = f.length_squared();
-            fmax2 = fmax2.max(a);
-            f2 += a;
-            v2 += v.length_squared();
-            p += f.dot(*v);
+            acc.add(*f, *v);
         }
+        acc.finish(bx)
+    }
+}
+
+/// Running sums of [`Norms`] over the particles, in particle order.
+#[derive(Default)]
+struct NormSums {
+    fmax2: f64,
+    f2: f64,
+    v2: f64,
+    power: f64,
+}
+
+impl NormSums {
+    #[inline(always)]
+    fn add(&mut self, f: DVec3, v: DVec3) {
+        let a = f.length_squared();
+        self.fmax2 = self.fmax2.max(a);
+        self.f2 += a;
+        self.v2 += v.length_squared();
+        self.power += f.dot(v);
+    }
+
+    /// Add the box degree of freedom, if any, and take the norms.
+    fn finish(mut self, bx: &Option<BoxDof>) -> Norms {
         if let Some(b) = bx {
-            f2 += b.f * b.f;
-            v2 += b.v * b.v;
-            p += b.f * b.v;
+            self.f2 += b.f * b.f;
+            self.v2 += b.v * b.v;
+            self.power += b.f * b.v;
         }
-        Self { fmax2, f_norm: f2.sqrt(), v_norm: v2.sqrt(), power: p }
+        Norms {
+            fmax2: self.fmax2,
+            f_norm: self.f2.sqrt(),
+            v_norm: self.v2.sqrt(),
+            power: self.power,
+        }
     }
 }
 
@@ -361,11 +386,15 @@ impl Turn {
         Turn::Mix { keep: 1.0 - alpha, toward: alpha * n.v_norm / n.f_norm }
     }
 
+    /// The updated velocity of one degree of freedom (a particle's, or the box's).
     #[inline(always)]
-    fn apply(self, v: DVec3, f: DVec3) -> DVec3 {
+    fn apply<T>(self, v: T, f: T) -> T
+    where
+        T: Mul<f64, Output = T> + Add<Output = T> + Default,
+    {
         match self {
             Turn::Mix { keep, toward } => v * keep + f * toward,
-            Turn::Stop => DVec3::ZERO,
+            Turn::Stop => T::default(),
         }
     }
 }
@@ -381,11 +410,7 @@ fn kick_and_drift(
     dt: f64,
 ) {
     let lambda = bx.as_mut().map(|b| {
-        let bv = match turn {
-            Turn::Mix { keep, toward } => b.v * keep + b.f * toward,
-            Turn::Stop => 0.0,
-        };
-        b.v = bv + b.f * h;
+        b.v = turn.apply(b.v, b.f) + b.f * h;
         (b.v * dt / box_scale(state)).exp()
     });
     let mut max2: f64 = 0.0;
@@ -410,22 +435,15 @@ fn kick_and_drift(
 
 /// The half kick v += h F and the [`Norms`] after it, in one pass.
 fn kick_and_norms(state: &mut State, bx: &mut Option<BoxDof>, h: f64) -> Norms {
-    let (mut fmax2, mut f2, mut v2, mut p) = (0.0f64, 0.0, 0.0, 0.0);
+    let mut acc = NormSums::default();
     for (v, f) in state.vel.iter_mut().zip(&state.force) {
         *v += *f * h;
-        let a = f.length_squared();
-        fmax2 = fmax2.max(a);
-        f2 += a;
-        v2 += v.length_squared();
-        p += f.dot(*v);
+        acc.add(*f, *v);
     }
     if let Some(b) = bx {
         b.v += b.f * h;
-        f2 += b.f * b.f;
-        v2 += b.v * b.v;
-        p += b.f * b.v;
     }
-    Norms { fmax2, f_norm: f2.sqrt(), v_norm: v2.sqrt(), power: p }
+    acc.finish(bx)
 }
 
 fn kick(state: &mut State, bx: &mut Option<BoxDof>, h: f64) {

@@ -162,11 +162,8 @@ impl ShearRun {
         until: u64,
         obs: &mut (impl ShearObserver + Send),
     ) -> Result<(), Error> {
-        if forces::parallel_blocks(self.state.len()) > 1 {
-            forces::with_workers_awake(|| self.steps(until, obs))
-        } else {
-            self.steps(until, obs)
-        }
+        let n = self.state.len();
+        forces::with_workers_awake(n, || self.steps(until, obs))
     }
 
     fn steps(&mut self, until: u64, obs: &mut impl ShearObserver) -> Result<(), Error> {

@@ -164,6 +164,25 @@ struct SampleCheckpoint {
     wall_s: f64,
 }
 
+/// The start of one sample (spec §4.3 steps 1–2): a random packing at `system.phi` from `seed`,
+/// pressure-controlled FIRE to `jamming.pressure`, and the pressure-controlled AQS run that
+/// follows, with the FIRE iterations the start took.
+pub fn start_sample(cfg: &Config, seed: u64) -> Result<(AqsRun, u64), Error> {
+    let j = &cfg.jamming;
+    let target = PressureTarget { pressure: j.pressure, tolerance: j.pressure_tol };
+    let mut state = random_packing(cfg.system.n, cfg.system.phi, seed);
+    let mut nl = NeighborList::new(&mut state, cfg.neighbor.skin)?;
+    let rep = minimize::fire_at_pressure(&mut state, &mut nl, &cfg.contact, &cfg.fire, &target)?;
+    let settings = AqsSettings {
+        strain_step: j.strain_step,
+        total_steps: (j.strain / j.strain_step).round() as u64,
+        law: cfg.contact,
+        fire: cfg.fire,
+        pressure: Some(target),
+    };
+    Ok((AqsRun::new(state, nl, settings, [0.0, j.strain], &rep), rep.iterations))
+}
+
 /// AQS steps between stop and checkpoint checks.
 const CHUNK_STEPS: u64 = 10;
 
@@ -187,24 +206,12 @@ fn one_sample(
         return Err(Error::Interrupted { step: 0 });
     } else {
         let t = Instant::now();
-        let target = PressureTarget { pressure: j.pressure, tolerance: j.pressure_tol };
-        let mut state = random_packing(cfg.system.n, cfg.system.phi, seed);
-        let mut nl = NeighborList::new(&mut state, cfg.neighbor.skin)?;
-        let rep =
-            minimize::fire_at_pressure(&mut state, &mut nl, &cfg.contact, &cfg.fire, &target)?;
-        let settings = AqsSettings {
-            strain_step: j.strain_step,
-            total_steps: (j.strain / j.strain_step).round() as u64,
-            law: cfg.contact,
-            fire: cfg.fire,
-            pressure: Some(target),
-        };
-        let run = AqsRun::new(state, nl, settings, [0.0, j.strain], &rep);
+        let (run, start_iterations) = start_sample(cfg, seed)?;
         SampleCheckpoint {
             format: super::CHECKPOINT_FORMAT,
             rows: vec![run.last],
             run,
-            start_iterations: rep.iterations,
+            start_iterations,
             wall_s: t.elapsed().as_secs_f64(),
         }
     };
