@@ -34,7 +34,7 @@ enum Cmd {
     Aqs(RunArgs),
     /// The jamming point by the pressure-controlled AQS protocol (paper appendix): samples in
     /// parallel, phi(gamma) per sample, phi_J with its standard error in summary.json.
-    JammingPoint(RunArgs),
+    JammingPoint(JammingArgs),
     /// Flow curve at system.phi: a shear run per flow_curve.rates plus AQS, and
     /// Herschel-Bulkley fits (sigma_Y fixed to AQS, and all free) in summary.json.
     FlowCurve(RunArgs),
@@ -160,6 +160,32 @@ struct RunArgs {
 }
 
 #[derive(Args)]
+struct JammingArgs {
+    #[command(flatten)]
+    run: RunArgs,
+    /// Compute only these samples, `K` or `A-B` (inclusive, counted from 0), so that a run can
+    /// be split over the elements of a Slurm job array sharing one --out; the process that
+    /// completes the last sample writes summary.json.
+    #[arg(long, value_parser = parse_samples)]
+    samples: Option<std::ops::Range<usize>>,
+}
+
+/// `K` or `A-B` as the half-open range of sample indices.
+fn parse_samples(s: &str) -> Result<std::ops::Range<usize>, String> {
+    let num = |t: &str| {
+        t.trim().parse::<usize>().map_err(|_| format!("`{s}` is not K or A-B (sample indices)"))
+    };
+    let (a, b) = match s.split_once('-') {
+        Some((a, b)) => (num(a)?, num(b)?),
+        None => (num(s)?, num(s)?),
+    };
+    if b < a {
+        return Err(format!("`{s}`: the last sample is before the first"));
+    }
+    Ok(a..b + 1)
+}
+
+#[derive(Args)]
 struct BenchArgs {
     /// Sections to run: `single` (one-core table against LAMMPS), `ensemble` (independent runs
     /// on all cores), `threads` (one large run on all cores, bits checked), `fire` (FIRE
@@ -222,7 +248,7 @@ fn main() {
     let code = match cli.command {
         Cmd::Run(a) => cmd_run(a, Protocol::Shear),
         Cmd::Aqs(a) => cmd_run(a, Protocol::Aqs),
-        Cmd::JammingPoint(a) => cmd_run(a, Protocol::Jamming),
+        Cmd::JammingPoint(a) => cmd_run(a.run, Protocol::Jamming(a.samples)),
         Cmd::FlowCurve(a) => cmd_run(a, Protocol::FlowCurve),
         Cmd::Bench(a) => cmd_bench(a).map(|_| 0),
         Cmd::Sweep(c) => cmd_sweep(c),
@@ -244,11 +270,12 @@ fn main() {
     }
 }
 
-#[derive(Clone, Copy)]
+#[derive(Clone)]
 enum Protocol {
     Shear,
     Aqs,
-    Jamming,
+    /// With the samples to compute (all when None).
+    Jamming(Option<std::ops::Range<usize>>),
     FlowCurve,
 }
 
@@ -268,6 +295,14 @@ fn finish<S>(out: &std::path::Path, outcome: Outcome<S>, line: impl Fn(&S) -> St
         }
         Outcome::Completed(s) => {
             println!("{}; outputs in {}", line(&s), out.display());
+            0
+        }
+        Outcome::Partial { done, total } => {
+            println!(
+                "{done} of {total} samples complete in {}; the process that completes the last \
+                 writes summary.json",
+                out.display()
+            );
             0
         }
     }
@@ -353,8 +388,9 @@ fn cmd_run(a: RunArgs, protocol: Protocol) -> Result<i32> {
                 )
             })
         }
-        Protocol::Jamming => {
-            let o = run::jamming::run_jamming_point(&cfg, &out, &mut ctl);
+        Protocol::Jamming(samples) => {
+            let which = samples.unwrap_or(0..cfg.jamming.samples);
+            let o = run::jamming::run_jamming_samples(&cfg, &out, &mut ctl, which);
             bar.finish_and_clear();
             finish(&out, o?, |s| {
                 format!(

@@ -204,7 +204,8 @@ pub fn reproduce(p: &Plan, out: &Path, st: &Stages) -> Result<Done, Error> {
     (st.progress)("jamming point");
     let mut jcfg = p.jamming.clone();
     jcfg.run.threads = st.jobs;
-    if let Outcome::Interrupted { .. } =
+    // Partial: some sample is being computed by another process in the same directory.
+    if let Outcome::Interrupted { .. } | Outcome::Partial { .. } =
         jamming::run_jamming_point(&jcfg, &out.join("jamming"), &mut ctl)?
     {
         return Ok(Done::Interrupted);

@@ -215,3 +215,22 @@ fn exploding_run_stops_with_one_line_and_keeps_its_checkpoint() {
     assert!(out.join("checkpoint.json").exists(), "the last checkpoint must survive");
     assert!(!out.join("summary.json").exists());
 }
+
+#[test]
+fn jamming_samples_outside_the_run_fail_with_one_line_and_write_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let config = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/jamming.toml");
+    let o = bin()
+        .arg("jamming-point")
+        .arg(&config)
+        .args(["--samples", "59-60", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = stderr(&o);
+    assert!(!o.status.success());
+    assert_eq!(err.trim_end().lines().count(), 1, "not one line:\n{err}");
+    assert!(err.contains("samples: 59-60 is outside 0-59 (jamming.samples = 60)"), "{err}");
+    assert!(!out.exists(), "output written for a bad sample range");
+}

@@ -38,7 +38,7 @@ fn phi_falls_as_the_same_packing_is_decompressed() {
 
 mod jamming {
     use softshear::config::Config;
-    use softshear::run::jamming::{run_jamming_point, JammingSummary};
+    use softshear::run::jamming::{run_jamming_point, run_jamming_samples, JammingSummary};
     use softshear::run::{Control, Outcome};
     use std::path::Path;
     use std::sync::atomic::AtomicBool;
@@ -136,5 +136,70 @@ mod jamming {
         assert!(matches!(out, Outcome::Interrupted { .. }));
         let started = std::fs::read_dir(tmp.path().join("samples")).unwrap().count();
         assert_eq!(started, 0, "samples began after the stop");
+    }
+
+    fn go_samples(
+        cfg: &Config,
+        dir: &Path,
+        which: std::ops::Range<usize>,
+    ) -> Outcome<JammingSummary> {
+        let stop = AtomicBool::new(false);
+        let mut progress = |_p: softshear::run::Progress| {};
+        let mut ctl = Control { stop: &stop, progress: &mut progress, halt_after_steps: None };
+        run_jamming_samples(cfg, dir, &mut ctl, which).unwrap()
+    }
+
+    #[test]
+    fn samples_split_over_processes_give_the_unsplit_result() {
+        // What the elements of a Slurm array do: each computes its own samples in one --out,
+        // and the one that completes the last writes the table and the summary.
+        let cfg = cfg(128, 0.02, 0.01);
+        let whole = tempfile::tempdir().unwrap();
+        let Outcome::Completed(all) = go(&cfg, whole.path(), None) else { panic!("not completed") };
+        let split = tempfile::tempdir().unwrap();
+        let first = go_samples(&cfg, split.path(), 1..2);
+        assert!(matches!(first, Outcome::Partial { done: 1, total: 2 }));
+        assert!(!split.path().join("summary.json").exists(), "summary before every sample");
+        let Outcome::Completed(parts) = go_samples(&cfg, split.path(), 0..1) else {
+            panic!("the last sample did not complete the run")
+        };
+        let table = |d: &Path| std::fs::read(d.join("phi_gamma.csv")).unwrap();
+        assert_eq!(table(whole.path()), table(split.path()));
+        assert_eq!(all.phi_j, parts.phi_j);
+        assert_eq!(parts.samples.len(), 2);
+        assert!(matches!(go_samples(&cfg, split.path(), 0..2), Outcome::AlreadyDone));
+    }
+
+    #[test]
+    fn a_sample_locked_by_a_live_process_is_left_to_it() {
+        let cfg = cfg(128, 0.02, 0.01);
+        let tmp = tempfile::tempdir().unwrap();
+        let samples = tmp.path().join("samples");
+        std::fs::create_dir_all(&samples).unwrap();
+        // pid 1 (init) on this host is alive for as long as the test runs.
+        let host = std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap();
+        std::fs::write(samples.join("001.lock"), format!("{} 1", host.trim())).unwrap();
+        let out = go(&cfg, tmp.path(), None);
+        assert!(matches!(out, Outcome::Partial { done: 1, total: 2 }));
+        assert!(samples.join("000.json").exists());
+        assert!(!samples.join("001.json").exists() && !samples.join("001.ckpt.json").exists());
+        std::fs::remove_file(samples.join("001.lock")).unwrap();
+        assert!(matches!(go(&cfg, tmp.path(), None), Outcome::Completed(_)));
+    }
+
+    #[test]
+    fn samples_outside_the_run_are_refused_before_anything_is_written() {
+        let cfg = cfg(128, 0.02, 0.01);
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("out");
+        let stop = AtomicBool::new(false);
+        let mut progress = |_p: softshear::run::Progress| {};
+        let mut ctl = Control { stop: &stop, progress: &mut progress, halt_after_steps: None };
+        let Err(err) = run_jamming_samples(&cfg, &dir, &mut ctl, 1..3) else {
+            panic!("samples 1-2 of 2 accepted")
+        };
+        let err = err.to_string();
+        assert!(err.contains("samples: 1-2 is outside 0-1 (jamming.samples = 2)"), "{err}");
+        assert!(!dir.exists());
     }
 }

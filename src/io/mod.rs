@@ -9,8 +9,11 @@ use std::path::Path;
 /// Write `bytes` to `path` atomically: a temporary file beside it, fsync, then rename, so a
 /// reader (or a resumed run) sees the old file or the new one, never half of one.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), Error> {
-    let tmp = path
-        .with_extension(format!("{}.tmp", path.extension().and_then(|e| e.to_str()).unwrap_or("")));
+    // The temporary name carries the pid: processes that share a directory (the shards of a
+    // jamming-point run on a cluster) may write the same file at once, and each must rename
+    // only its own complete copy.
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+    let tmp = path.with_extension(format!("{ext}.{}.tmp", std::process::id()));
     let mut f = std::fs::File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
     f.write_all(bytes).map_err(|e| Error::io(&tmp, e))?;
     f.sync_all().map_err(|e| Error::io(&tmp, e))?;

@@ -5,14 +5,15 @@
 //! samples. The gamma = 0 value (isotropic compression alone) is reported for comparison: it
 //! must come out lower (spec §10).
 //!
-//! Samples run in parallel across cores. Each finished sample writes `samples/NNN.csv`
+//! Samples run in parallel across cores, and a run can be split over processes or cluster
+//! nodes by sample ([`run_jamming_samples`]). Each finished sample writes `samples/NNN.csv`
 //! (phi(gamma) table) and `samples/NNN.json`; a sample in flight checkpoints to
 //! `samples/NNN.ckpt.json` every `output.checkpoint_interval` seconds and when stopped, so a
 //! killed run loses at most one interval per sample, and a resumed sample gives the same bits
 //! as an uninterrupted one (an N = 1000 sample is hours of FIRE).
 
 use super::{
-    in_pool, read_checkpoint, read_json, start, Control, Outcome, Progress, Start, Table, SUMMARY,
+    in_pool, read_checkpoint, read_json, Control, Outcome, Progress, RunLock, Table, SUMMARY,
 };
 use crate::config::Config;
 use crate::error::Error;
@@ -25,6 +26,7 @@ use crate::protocol::aqs::{AqsRow, AqsRun, AqsSettings};
 use crate::stats::Estimate;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::ops::Range;
 use std::path::Path;
 use std::sync::atomic::Ordering;
 use std::sync::Mutex;
@@ -60,29 +62,54 @@ pub struct JammingSummary {
     pub z: Estimate,
     pub z_nr_final: Estimate,
     pub samples: Vec<JammingSample>,
+    /// Wall time of the process that wrote the summary (samples run elsewhere excluded).
     pub wall_s: f64,
+    /// Sum over samples of each sample's own wall time (about the CPU cost of the run).
+    #[serde(default)]
+    pub sample_wall_s: f64,
 }
 
+/// Every sample of the protocol; see [`run_jamming_samples`].
 pub fn run_jamming_point(
     cfg: &Config,
     dir: &Path,
     ctl: &mut Control,
 ) -> Result<Outcome<JammingSummary>, Error> {
-    let (start, _lock) =
-        start::<JammingSummary>(super::Protocol::Jamming, cfg, dir, |c| &c.config)?;
-    match start {
-        Start::Done => return Ok(Outcome::AlreadyDone),
-        Start::Resume(_) | Start::Fresh => {}
+    run_jamming_samples(cfg, dir, ctl, 0..cfg.jamming.samples)
+}
+
+/// The samples `which` of the protocol in `dir`. Several processes may work in one directory
+/// at once (the elements of a Slurm job array, each given its own samples, or a second run on
+/// the same machine): each sample is locked by the process computing it
+/// (`samples/NNN.lock`), a sample locked by another live process is left to it, and the
+/// process that completes the last sample writes the ensemble table and the summary. Before
+/// that, a process whose samples are done returns [`Outcome::Partial`].
+pub fn run_jamming_samples(
+    cfg: &Config,
+    dir: &Path,
+    ctl: &mut Control,
+    which: Range<usize>,
+) -> Result<Outcome<JammingSummary>, Error> {
+    let total = cfg.jamming.samples;
+    if which.is_empty() || which.end > total {
+        return Err(Error::Config(format!(
+            "samples: {}-{} is outside 0-{} (jamming.samples = {total})",
+            which.start,
+            which.end.saturating_sub(1),
+            total.saturating_sub(1)
+        )));
+    }
+    if super::start_shared(super::Protocol::Jamming, cfg, dir)? {
+        return Ok(Outcome::AlreadyDone);
     }
     let samples_dir = dir.join("samples");
     std::fs::create_dir_all(&samples_dir).map_err(|e| Error::io(&samples_dir, e))?;
     let t = Instant::now();
-    let total = cfg.jamming.samples;
-    let pending: Vec<usize> =
-        (0..total).filter(|k| !samples_dir.join(format!("{k:03}.json")).exists()).collect();
-    // Progress counts AQS steps over all samples (a sample is hours at N = 1000).
+    let done = |k: usize| samples_dir.join(format!("{k:03}.json")).exists();
+    let pending: Vec<usize> = which.clone().filter(|&k| !done(k)).collect();
+    // Progress counts AQS steps over the selected samples (a sample is hours at N = 1000).
     let per_sample = (cfg.jamming.strain / cfg.jamming.strain_step).round() as u64;
-    let steps_done = Mutex::new((total - pending.len()) as u64 * per_sample);
+    let steps_done = Mutex::new((which.len() - pending.len()) as u64 * per_sample);
     let stop = ctl.stop;
     let halt = ctl.halt_after_steps;
     let progress = Mutex::new(&mut *ctl.progress);
@@ -93,7 +120,7 @@ pub fn run_jamming_point(
         (*p)(Progress {
             phase: "samples",
             step: *d,
-            total_steps: total as u64 * per_sample,
+            total_steps: which.len() as u64 * per_sample,
             strain: 0.0,
         });
     };
@@ -113,11 +140,17 @@ pub fn run_jamming_point(
             other => other?,
         }
     }
+    let complete = (0..total).filter(|&k| done(k)).count();
+    if complete < total {
+        return Ok(Outcome::Partial { done: complete, total });
+    }
     let samples: Vec<JammingSample> = (0..total)
         .map(|k| read_json(&samples_dir.join(format!("{k:03}.json"))))
         .collect::<Result<_, _>>()?;
-    // The ensemble table: every sample's phi(gamma), concatenated in sample order.
-    let mut table = Table::open(dir.join(TABLE), &with_sample(), true, 0)?;
+    // The ensemble table: every sample's phi(gamma), concatenated in sample order. Written
+    // under a private name and renamed, as another process may finish at the same moment.
+    let tmp = dir.join(format!("{TABLE}.{}.tmp", std::process::id()));
+    let mut table = Table::open(tmp.clone(), &with_sample(), true, 0)?;
     for k in 0..total {
         let text = std::fs::read_to_string(samples_dir.join(format!("{k:03}.csv")))
             .map_err(|e| Error::io(&samples_dir, e))?;
@@ -128,6 +161,7 @@ pub fn run_jamming_point(
         }
     }
     table.flush()?;
+    std::fs::rename(&tmp, dir.join(TABLE)).map_err(|e| Error::io(dir.join(TABLE), e))?;
     let col = |f: fn(&JammingSample) -> f64| {
         Estimate::of_samples(&samples.iter().map(f).collect::<Vec<_>>())
     };
@@ -141,6 +175,7 @@ pub fn run_jamming_point(
         z: col(|s| s.z),
         z_nr_final: col(|s| s.z_nr_final),
         wall_s: t.elapsed().as_secs_f64(),
+        sample_wall_s: samples.iter().map(|s| s.wall_s).sum(),
         samples,
     };
     io::write_json(&dir.join(SUMMARY), &summary)?;
@@ -186,8 +221,8 @@ pub fn start_sample(cfg: &Config, seed: u64) -> Result<(AqsRun, u64), Error> {
 /// AQS steps between stop and checkpoint checks.
 const CHUNK_STEPS: u64 = 10;
 
-/// One sample of the protocol; checkpoints while in flight, writes its table and result file
-/// when complete. `stop(step)` says whether to stop after AQS step `step`; `advanced(n)` is
+/// One sample of the protocol, under its lock (left alone when another live process holds
+/// it); checkpoints while in flight, writes its table and result file when complete. `stop(step)` says whether to stop after AQS step `step`; `advanced(n)` is
 /// told of every n AQS steps done (those of a resumed checkpoint first).
 fn one_sample(
     cfg: &Config,
@@ -198,6 +233,17 @@ fn one_sample(
 ) -> Result<(), Error> {
     let j = &cfg.jamming;
     let seed = cfg.system.seed + k as u64;
+    let _lock = match RunLock::file(dir.join(format!("{k:03}.lock")), &dir.join(format!("{k:03}")))
+    {
+        Ok(l) => l,
+        // Another live process is computing this sample.
+        Err(Error::Busy(_)) => return Ok(()),
+        Err(e) => return Err(e),
+    };
+    if dir.join(format!("{k:03}.json")).exists() {
+        // Finished by another process since the pending list was made.
+        return Ok(());
+    }
     let ckpt_path = dir.join(format!("{k:03}.ckpt.json"));
     let mut ck = if ckpt_path.exists() {
         read_checkpoint::<SampleCheckpoint>(&ckpt_path)?

@@ -84,7 +84,16 @@ impl Control<'_> {
 pub enum Outcome<S = Summary> {
     Completed(Box<S>),
     AlreadyDone,
-    Interrupted { step: u64 },
+    Interrupted {
+        step: u64,
+    },
+    /// This process did its share of a run shared with others (a subset of the jamming
+    /// samples), and `done` of `total` parts are complete; the process that completes the
+    /// last writes the summary.
+    Partial {
+        done: usize,
+        total: usize,
+    },
 }
 
 /// What a run directory holds when a run starts.
@@ -105,7 +114,11 @@ pub struct RunLock(PathBuf);
 
 impl RunLock {
     pub fn acquire(dir: &Path) -> Result<Self, Error> {
-        let p = dir.join("run.lock");
+        Self::file(dir.join("run.lock"), dir)
+    }
+
+    /// The lock file `p` guarding `what` (named in the error when it is busy).
+    pub fn file(p: PathBuf, what: &Path) -> Result<Self, Error> {
         let host = std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap_or_default();
         let me = format!("{} {}", host.trim(), std::process::id());
         for _ in 0..3 {
@@ -122,7 +135,7 @@ impl RunLock {
                     if h != host.trim() || (alive && pid != std::process::id().to_string()) {
                         return Err(Error::Busy(format!(
                             "{} is in use by process {pid} on {h} (remove {} if that process is gone)",
-                            dir.display(),
+                            what.display(),
                             p.display()
                         )));
                     }
@@ -131,7 +144,7 @@ impl RunLock {
                 Err(e) => return Err(Error::io(&p, e)),
             }
         }
-        Err(Error::Config(format!("{}: could not take run.lock", dir.display())))
+        Err(Error::Config(format!("{}: could not take {}", what.display(), p.display())))
     }
 }
 
@@ -150,6 +163,39 @@ fn start<C: serde::de::DeserializeOwned>(
     dir: &Path,
     config_of: impl Fn(&C) -> &Config,
 ) -> Result<(Start<C>, Option<RunLock>), Error> {
+    if finished(protocol, cfg, dir)? {
+        return Ok((Start::Done, None));
+    }
+    let lock = RunLock::acquire(dir)?;
+    let ckpt_path = dir.join(CHECKPOINT);
+    if ckpt_path.exists() {
+        let ck: C = read_checkpoint(&ckpt_path)?;
+        if !same_physics(protocol, config_of(&ck), cfg) {
+            return Err(Error::Config(format!(
+                "{} holds a checkpoint of a different config; choose another --out or delete it",
+                dir.display()
+            )));
+        }
+        return Ok((Start::Resume(Box::new(ck)), Some(lock)));
+    }
+    io::write_atomic(&dir.join(CONFIG), cfg.to_toml().as_bytes())?;
+    Ok((Start::Fresh, Some(lock)))
+}
+
+/// [`start`] for a directory that several processes work in at once, each locking the parts
+/// it computes (the samples of a jamming-point run): true when the run is finished, else the
+/// directory exists and holds the config.
+fn start_shared(protocol: Protocol, cfg: &Config, dir: &Path) -> Result<bool, Error> {
+    if finished(protocol, cfg, dir)? {
+        return Ok(true);
+    }
+    io::write_atomic(&dir.join(CONFIG), cfg.to_toml().as_bytes())?;
+    Ok(false)
+}
+
+/// Whether `dir` holds a finished run of `cfg`; refuses a finished or started run of another
+/// config, and creates `dir` otherwise.
+fn finished(protocol: Protocol, cfg: &Config, dir: &Path) -> Result<bool, Error> {
     #[derive(Deserialize)]
     struct ConfigOnly {
         config: Config,
@@ -158,7 +204,7 @@ fn start<C: serde::de::DeserializeOwned>(
     if summary_path.exists() {
         let done: ConfigOnly = read_json(&summary_path)?;
         if same_physics(protocol, &done.config, cfg) {
-            return Ok((Start::Done, None));
+            return Ok(true);
         }
         return Err(Error::Config(format!(
             "{} holds a finished run with a different config; choose another --out",
@@ -177,20 +223,7 @@ fn start<C: serde::de::DeserializeOwned>(
         }
     }
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let lock = RunLock::acquire(dir)?;
-    let ckpt_path = dir.join(CHECKPOINT);
-    if ckpt_path.exists() {
-        let ck: C = read_checkpoint(&ckpt_path)?;
-        if !same_physics(protocol, config_of(&ck), cfg) {
-            return Err(Error::Config(format!(
-                "{} holds a checkpoint of a different config; choose another --out or delete it",
-                dir.display()
-            )));
-        }
-        return Ok((Start::Resume(Box::new(ck)), Some(lock)));
-    }
-    io::write_atomic(&config_path, cfg.to_toml().as_bytes())?;
-    Ok((Start::Fresh, Some(lock)))
+    Ok(false)
 }
 
 /// Read a checkpoint file, refusing one of another layout. The layout is read first, so that a

@@ -289,7 +289,8 @@ pub fn run_local(
                     Ok(Outcome::Completed(_)) | Ok(Outcome::AlreadyDone) => {
                         done.fetch_add(1, Ordering::SeqCst);
                     }
-                    Ok(Outcome::Interrupted { .. }) => {}
+                    // (Partial is a jamming-point state; sweep tasks are shear runs.)
+                    Ok(Outcome::Interrupted { .. } | Outcome::Partial { .. }) => {}
                     Err(_) => {
                         failed.fetch_add(1, Ordering::SeqCst);
                     }
