@@ -74,29 +74,47 @@ impl ShearIntegrator {
         let y0 = 0.5 * state.space.l;
         let dt = self.dt;
         let sllod = self.dynamics == Dynamics::Sllod;
-        let one = |((p, u), (f, d)): BlockRefs| -> (f64, bool) {
-            let mut max2: f64 = 0.0;
-            let mut nan = false;
-            for ((p, u), (f, d)) in p.iter_mut().zip(u.iter_mut()).zip(f.iter().zip(d.iter_mut())) {
-                if FINISH {
-                    *u += *f * h;
-                    if sllod {
+        let one = |((p, u), (f, d)): BlockRefs| -> f64 {
+            if sllod {
+                for ((p, u), (f, d)) in
+                    p.iter_mut().zip(u.iter_mut()).zip(f.iter().zip(d.iter_mut()))
+                {
+                    if FINISH {
+                        *u += *f * h;
                         u.x -= half_sllod * u.y;
                     }
-                }
-                *u += *f * h;
-                if sllod {
+                    *u += *f * h;
                     u.x -= half_sllod * u.y;
+                    p.x += dg * (p.y - y0);
+                    let step = *u * dt;
+                    *p += step;
+                    *d += step;
                 }
-                p.x += dg * (p.y - y0);
-                let step = *u * dt;
-                *p += step;
-                *d += step;
-                let l2 = d.length_squared();
-                nan |= l2.is_nan();
-                max2 = max2.max(l2);
+            } else {
+                // The same arithmetic in the same order per particle, as three passes: the
+                // affine shift (from the pre-drift y), then kick and drift over the flat
+                // components, which vectorise (3-vectors do not fill SIMD lanes).
+                for p in p.iter_mut() {
+                    p.x += dg * (p.y - y0);
+                }
+                let pf: &mut [f64] = bytemuck::cast_slice_mut(p);
+                let uf: &mut [f64] = bytemuck::cast_slice_mut(u);
+                let df: &mut [f64] = bytemuck::cast_slice_mut(d);
+                let ff: &[f64] = bytemuck::cast_slice(f);
+                for (((p, u), f), d) in pf.iter_mut().zip(uf.iter_mut()).zip(ff).zip(df) {
+                    if FINISH {
+                        *u += *f * h;
+                    }
+                    *u += *f * h;
+                    let step = *u * dt;
+                    *p += step;
+                    *d += step;
+                }
             }
-            (max2, nan)
+            // The largest |d|^2 as the largest bit pattern: for the non-negative values and
+            // NaNs that |d|^2 can be, u64 order is f64 order with every NaN above +inf, so
+            // one integer max finds the largest displacement and any NaN at once.
+            d.iter().map(|d| d.length_squared().to_bits()).max().map_or(0.0, f64::from_bits)
         };
         let cuts = block_bounds(state.len(), parallel_blocks(state.len()));
         let force = &state.force;
@@ -108,13 +126,13 @@ impl ShearIntegrator {
                     .map(|w| &force[w[0]..w[1]])
                     .zip(split_at(&mut nl.disp, cuts.iter().copied())),
             );
-        let per: Vec<(f64, bool)> = if cuts.len() > 2 {
+        let per: Vec<f64> = if cuts.len() > 2 {
             parts.collect::<Vec<_>>().into_par_iter().map(one).collect()
         } else {
             parts.map(one).collect()
         };
-        let (max2, nan) = per.iter().fold((0.0f64, false), |(m, n), &(a, b)| (m.max(a), n || b));
-        nl.note_displacement(if nan { f64::NAN } else { max2.sqrt() });
+        let max2 = per.iter().map(|m| m.to_bits()).max().map_or(0.0, f64::from_bits);
+        nl.note_displacement(if max2.is_nan() { f64::NAN } else { max2.sqrt() });
         state.step += 1;
         state.space.strain = strain0 + state.step as f64 * dg;
     }
