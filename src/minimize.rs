@@ -413,19 +413,23 @@ fn kick_and_drift(
         b.v = turn.apply(b.v, b.f) + b.f * h;
         (b.v * dt / box_scale(state)).exp()
     });
-    let mut max2: f64 = 0.0;
-    let moving = state.pos.iter_mut().zip(state.vel.iter_mut()).zip(&state.force);
-    for (((p, v), f), d) in moving.zip(nl.disp.iter_mut()) {
+    // Component by component over the flat arrays, which vectorise (3-vectors do not fill
+    // SIMD lanes); each component sees the same operations in the same order as before.
+    let pf: &mut [f64] = bytemuck::cast_slice_mut(&mut state.pos);
+    let vf: &mut [f64] = bytemuck::cast_slice_mut(&mut state.vel);
+    let df: &mut [f64] = bytemuck::cast_slice_mut(&mut nl.disp);
+    let ff: &[f64] = bytemuck::cast_slice(&state.force);
+    for (((p, v), f), d) in pf.iter_mut().zip(vf.iter_mut()).zip(ff).zip(df.iter_mut()) {
         *v = turn.apply(*v, *f);
         *v += *f * h;
         let s = *v * dt;
         *p += s;
         *d += s;
-        max2 = max2.max(d.length_squared());
         if let Some(l) = lambda {
             *p *= l;
         }
     }
+    let max2 = nl.disp.iter().map(|d| d.length_squared()).fold(0.0, f64::max);
     nl.note_displacement(max2.sqrt());
     if let Some(l) = lambda {
         state.space.l *= l;
