@@ -27,9 +27,11 @@
 //! and the list is rebuilt as soon as that fails.
 
 use crate::error::Error;
+use crate::forces::{block_bounds, parallel_blocks};
 use crate::space::{image_code, LeesEdwardsBox};
 use crate::state::State;
 use glam::DVec3;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::{Arc, Mutex};
 
@@ -200,35 +202,61 @@ impl NeighborList {
             state.permute(&perm);
         }
         let n = state.len();
+        let (pos, radius, skin) = (&state.pos, &state.radius, self.skin);
+        // Rows b0..b1 appended to `entries`, each row's end (counted from the first entry
+        // appended) pushed to `ends`.
+        let rows = |b0: usize, b1: usize, entries: &mut Vec<u32>, ends: &mut Vec<u32>| {
+            let first = entries.len();
+            let mut row: Vec<(f64, u32, u32)> = Vec::with_capacity(64);
+            for i in b0..b1 {
+                row.clear();
+                let ri = pos[i];
+                let mut consider = |j: usize| {
+                    if j <= i {
+                        return;
+                    }
+                    let d = ri - pos[j];
+                    let (ny, nx, nz) = space.image_of_wrapped(d);
+                    let dm = d - space.shift(nx, ny, nz, space.offset());
+                    let rc = radius[i] + radius[j] + skin;
+                    if dm.length_squared() < rc * rc {
+                        let gap = dm.length() - (rc - skin);
+                        row.push((gap, j as u32, image_code(nx, ny, nz)));
+                    }
+                };
+                match &cells {
+                    Some(grid) => grid.for_each_candidate(&space, ri, &mut consider),
+                    None => (i + 1..n).for_each(consider),
+                }
+                // Smallest gap r - R_i - R_j first, ties by index: contacts then
+                // lead each row, so the force loop's contact test is predictable.
+                row.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                entries.extend(row.iter().map(|&(_, j, c)| j | (c << INDEX_BITS)));
+                ends.push((entries.len() - first) as u32);
+            }
+        };
         self.start.clear();
         self.entries.clear();
         self.start.push(0);
-        let mut row: Vec<(f64, u32, u32)> = Vec::with_capacity(64);
-        for i in 0..n {
-            row.clear();
-            let ri = state.pos[i];
-            let mut consider = |j: usize| {
-                if j <= i {
-                    return;
-                }
-                let d = ri - state.pos[j];
-                let (ny, nx, nz) = space.image_of_wrapped(d);
-                let dm = d - space.shift(nx, ny, nz, space.offset());
-                let rc = state.radius[i] + state.radius[j] + self.skin;
-                if dm.length_squared() < rc * rc {
-                    let gap = dm.length() - (rc - self.skin);
-                    row.push((gap, j as u32, image_code(nx, ny, nz)));
-                }
-            };
-            match &cells {
-                Some(grid) => grid.for_each_candidate(&space, ri, &mut consider),
-                None => (i + 1..n).for_each(consider),
+        // Rows are independent: large systems build them in the force loop's blocks, then
+        // join them in row order, so the list is the same for any number of blocks.
+        let bounds = block_bounds(n, parallel_blocks(n));
+        if bounds.len() > 2 {
+            let parts: Vec<(Vec<u32>, Vec<u32>)> = bounds
+                .par_windows(2)
+                .map(|w| {
+                    let (mut entries, mut ends) = (Vec::new(), Vec::with_capacity(w[1] - w[0]));
+                    rows(w[0], w[1], &mut entries, &mut ends);
+                    (entries, ends)
+                })
+                .collect();
+            for (entries, ends) in parts {
+                let base = self.entries.len() as u32;
+                self.start.extend(ends.iter().map(|&e| base + e));
+                self.entries.extend_from_slice(&entries);
             }
-            // Smallest gap r - R_i - R_j first, ties by index: contacts then
-            // lead each row, so the force loop's contact test is predictable.
-            row.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            self.entries.extend(row.iter().map(|&(_, j, c)| j | (c << INDEX_BITS)));
-            self.start.push(self.entries.len() as u32);
+        } else {
+            rows(0, n, &mut self.entries, &mut self.start);
         }
         self.build_incidence(n);
         self.cross = CrossCache::default();

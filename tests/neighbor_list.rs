@@ -112,3 +112,24 @@ fn list_follows_affine_drift() {
     assert!(touched, "the flow never brought the pair into contact");
     assert!(run.nl.builds >= 2);
 }
+
+#[test]
+fn the_list_built_in_blocks_is_the_serial_list() {
+    // Above the parallel threshold each thread builds its block's rows; joined in row order,
+    // they must give the list of one thread, entry for entry (rows sorted, images coded).
+    let n = 3 * forces::PARALLEL_MIN_PARTICLES;
+    let build = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut state = random_packing(n, 0.64, 3);
+            state.space.strain = 0.3;
+            let nl = NeighborList::new(&mut state, 0.3).unwrap();
+            (nl.start, nl.entries, state.pos)
+        })
+    };
+    let serial = build(1);
+    assert!(serial.1.len() > 4 * n, "too few pairs: {}", serial.1.len());
+    for threads in [2, 3] {
+        assert!(build(threads) == serial, "{threads} threads built another list");
+    }
+}
