@@ -21,11 +21,15 @@ pub const DEFAULT_FORCE_TOL: f64 = 1e-9;
 pub const DEFAULT_MAX_ITER: u64 = 10_000_000;
 /// Initial FIRE time step (ambiguity A15).
 pub const DEFAULT_DT_START: f64 = 0.01;
-/// Largest FIRE time step. Spec A15 recommends 0.1 as safe; 0.3 is still below the
-/// velocity-Verlet bound 2/omega_max ~ 0.5 of these contacts (spec §5.1) and needs 3.6x fewer
-/// force evaluations (random N = 1000, phi = 0.65 packings to max|F| < 1e-9: median 13784
-/// against 50147; `softshear bench --sections fire`), fewer than LAMMPS's FIRE 2.0 to 1e-8.
-pub const DEFAULT_DT_MAX: f64 = 0.3;
+/// Largest FIRE time step. Spec A15 recommends 0.1 as safe; the velocity-Verlet bound of these
+/// contacts is 2/omega_max ~ 0.5 (spec §5.1). Measured (`softshear bench --sections fire`:
+/// random N = 1000, phi = 0.65 packings to max|F| < 1e-9, median force evaluations): 50147 at
+/// 0.1, 13784 at 0.3, 10158 at 0.4, 9776 at 0.45, 11647 at 0.5 (past the bound). In the
+/// jamming-point protocol (N = 1000, P_t = 1e-5, first 50 AQS steps of one sample) 0.4 takes
+/// 5.9e4 iterations per step against 9.4e4 at 0.3 and 6.8e4 at 0.5, and at N = 256 over 20
+/// samples it gives the same phi_J as 0.3 within the standard error (README, "Measured
+/// jamming point"). 0.4 keeps a margin below the bound.
+pub const DEFAULT_DT_MAX: f64 = 0.4;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
