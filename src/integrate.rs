@@ -13,6 +13,9 @@ use glam::DVec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+/// Particles per tile of the integrator's passes (4 arrays x 128 x 24 B = 12 KiB, in L1).
+const TILE: usize = 128;
+
 /// Paper's bound Delta t <= 0.1 t0 (spec §3.1).
 pub const DEFAULT_MAX_DT: f64 = 0.1;
 /// Paper's bound Delta gamma <= 1e-6 (spec §3.1).
@@ -90,10 +93,22 @@ impl ShearIntegrator {
                     *p += step;
                     *d += step;
                 }
-            } else {
-                // The same arithmetic in the same order per particle, as three passes: the
-                // affine shift (from the pre-drift y), then kick and drift over the flat
-                // components, which vectorise (3-vectors do not fill SIMD lanes).
+                return d
+                    .iter()
+                    .map(|d| d.length_squared().to_bits())
+                    .max()
+                    .map_or(0.0, f64::from_bits);
+            }
+            // The same arithmetic in the same order per particle, as three passes over each
+            // tile of TILE particles (small enough to stay in L1 between them): the affine
+            // shift (from the pre-drift y), kick and drift over the flat components, which
+            // vectorise (3-vectors do not fill SIMD lanes), and the largest displacement.
+            let mut max_bits = 0u64;
+            let tiles = p
+                .chunks_mut(TILE)
+                .zip(u.chunks_mut(TILE))
+                .zip(f.chunks(TILE).zip(d.chunks_mut(TILE)));
+            for ((p, u), (f, d)) in tiles {
                 for p in p.iter_mut() {
                     p.x += dg * (p.y - y0);
                 }
@@ -110,11 +125,14 @@ impl ShearIntegrator {
                     *p += step;
                     *d += step;
                 }
+                // The largest |d|^2 as the largest bit pattern: for the non-negative values
+                // and NaNs that |d|^2 can be, u64 order is f64 order with every NaN above
+                // +inf, so one integer max finds the largest displacement and any NaN.
+                for d in d.iter() {
+                    max_bits = max_bits.max(d.length_squared().to_bits());
+                }
             }
-            // The largest |d|^2 as the largest bit pattern: for the non-negative values and
-            // NaNs that |d|^2 can be, u64 order is f64 order with every NaN above +inf, so
-            // one integer max finds the largest displacement and any NaN at once.
-            d.iter().map(|d| d.length_squared().to_bits()).max().map_or(0.0, f64::from_bits)
+            f64::from_bits(max_bits)
         };
         let cuts = block_bounds(state.len(), parallel_blocks(state.len()));
         let force = &state.force;
