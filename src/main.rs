@@ -749,10 +749,21 @@ fn cmd_reproduce(
         softshear::io::write_json(&out.join("plan.json"), &plan)?;
         let sdir = out.join("sweep");
         let table = softshear::sweep::create(&f, &sdir)?;
+        // The AQS and jamming stages as config files, so that each is one command (the
+        // jamming point one Slurm array element per sample).
+        let (aqs_toml, jam_toml) = (out.join("aqs.toml"), out.join("jamming.toml"));
+        softshear::io::write_atomic(&aqs_toml, plan.aqs.to_toml().as_bytes())?;
+        softshear::io::write_atomic(&jam_toml, plan.jamming.to_toml().as_bytes())?;
+        let o = out.display();
         println!("planned {} tasks in {}; next:", table.tasks.len(), sdir.display());
         println!("  softshear sweep slurm {}   # then sbatch each script", sdir.display());
-        println!("  softshear aqs / jamming-point with the configs in {}/plan.json, into {0}/aqs and {0}/jamming", out.display());
-        println!("  softshear reproduce --collect --out {}", out.display());
+        println!("  softshear aqs {} --out {o}/aqs   # one core", aqs_toml.display());
+        println!(
+            "  CONFIG={} OUT={o}/jamming sbatch --array=0-{} examples/slurm/jamming.sbatch",
+            jam_toml.display(),
+            plan.jamming.jamming.samples.saturating_sub(1)
+        );
+        println!("  softshear reproduce --collect --out {o}");
         return Ok(0);
     }
     let stop = stop_flag()?;

@@ -234,3 +234,25 @@ fn jamming_samples_outside_the_run_fail_with_one_line_and_write_nothing() {
     assert!(err.contains("samples: 59-60 is outside 0-59 (jamming.samples = 60)"), "{err}");
     assert!(!out.exists(), "output written for a bad sample range");
 }
+
+#[test]
+fn reproduce_for_slurm_writes_each_stage_as_one_command() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("rep");
+    let o = bin()
+        .args(["reproduce", "--preset", "tiny", "--slurm", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    // The stage configs are complete configs that the stage commands accept.
+    for stage in ["aqs", "jamming"] {
+        let f = out.join(format!("{stage}.toml"));
+        softshear::config::Config::load(&f, &[]).unwrap_or_else(|e| panic!("{stage}.toml: {e}"));
+    }
+    let jam = softshear::config::Config::load(&out.join("jamming.toml"), &[]).unwrap();
+    let array = format!("--array=0-{} examples/slurm/jamming.sbatch", jam.jamming.samples - 1);
+    assert!(text.contains(&array), "{text}");
+    assert!(text.contains("softshear sweep slurm"), "{text}");
+}
