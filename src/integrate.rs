@@ -7,7 +7,7 @@
 //! added, split symmetrically over the two half kicks.
 
 use crate::forces::{block_bounds, parallel_blocks, split_at};
-use crate::neighbor::NeighborList;
+use crate::neighbor::{max_length_squared, NeighborList};
 use crate::state::State;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -93,11 +93,7 @@ impl ShearIntegrator {
                     *p += step;
                     *d += step;
                 }
-                return d
-                    .iter()
-                    .map(|d| d.length_squared().to_bits())
-                    .max()
-                    .map_or(0.0, f64::from_bits);
+                return max_length_squared(d);
             }
             // The same arithmetic in the same order per particle, as three passes over each
             // tile of TILE particles (small enough to stay in L1 between them): the affine
@@ -125,12 +121,8 @@ impl ShearIntegrator {
                     *p += step;
                     *d += step;
                 }
-                // The largest |d|^2 as the largest bit pattern: for the non-negative values
-                // and NaNs that |d|^2 can be, u64 order is f64 order with every NaN above
-                // +inf, so one integer max finds the largest displacement and any NaN.
-                for d in d.iter() {
-                    max_bits = max_bits.max(d.length_squared().to_bits());
-                }
+                // (Bit patterns order as the values here, NaN above all.)
+                max_bits = max_bits.max(max_length_squared(d).to_bits());
             }
             f64::from_bits(max_bits)
         };
@@ -150,7 +142,7 @@ impl ShearIntegrator {
             parts.map(one).collect()
         };
         let max2 = per.iter().map(|m| m.to_bits()).max().map_or(0.0, f64::from_bits);
-        nl.note_displacement(if max2.is_nan() { f64::NAN } else { max2.sqrt() });
+        nl.note_displacement(max2.sqrt());
         state.step += 1;
         state.space.strain = strain0 + state.step as f64 * dg;
     }

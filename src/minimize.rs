@@ -8,7 +8,7 @@
 use crate::contact::SpringDashpot;
 use crate::error::Error;
 use crate::forces::{self, ForceField, Scratch};
-use crate::neighbor::NeighborList;
+use crate::neighbor::{max_length_squared, NeighborList};
 use crate::observe::Observables;
 use crate::state::State;
 use glam::DVec3;
@@ -213,6 +213,15 @@ fn minimise_here(
     params: &FireParams,
     target: Option<PressureTarget>,
 ) -> Result<FireReport, Error> {
+    // A non-finite coordinate has no contacts (every distance test fails), so the rest would
+    // relax around it and the state pass as a minimum.
+    if let Some(i) = state.pos.iter().position(|p| !p.is_finite()) {
+        return Err(Error::Blowup {
+            step: state.step,
+            strain: state.space.strain,
+            what: format!("non-finite position of particle {i} at the start of a minimisation"),
+        });
+    }
     let field = ForceField { law: *law, shear_rate: 0.0, damped: false };
     let mut per = Scratch::default();
     let c = params.variant.constants();
@@ -348,7 +357,10 @@ impl NormSums {
     #[inline(always)]
     fn add(&mut self, f: DVec3, v: DVec3) {
         let a = f.length_squared();
-        self.fmax2 = self.fmax2.max(a);
+        // The largest |F|^2 as the largest bit pattern (u64 order is f64 order for values
+        // >= 0, with NaN above all): a NaN force keeps the minimisation from converging,
+        // where f64::max would skip it.
+        self.fmax2 = f64::from_bits(self.fmax2.to_bits().max(a.to_bits()));
         self.f2 += a;
         self.v2 += v.length_squared();
         self.power += f.dot(v);
@@ -433,8 +445,7 @@ fn kick_and_drift(
             *p *= l;
         }
     }
-    let max2 = nl.disp.iter().map(|d| d.length_squared()).fold(0.0, f64::max);
-    nl.note_displacement(max2.sqrt());
+    nl.note_displacement(max_length_squared(&nl.disp).sqrt());
     if let Some(l) = lambda {
         state.space.l *= l;
         nl.note_rescale(l);
@@ -464,14 +475,12 @@ fn kick(state: &mut State, bx: &mut Option<BoxDof>, h: f64) {
 }
 
 fn drift(state: &mut State, nl: &mut NeighborList, bx: &mut Option<BoxDof>, dt: f64) {
-    let mut max2: f64 = 0.0;
     for ((p, v), d) in state.pos.iter_mut().zip(&state.vel).zip(nl.disp.iter_mut()) {
         let s = *v * dt;
         *p += s;
         *d += s;
-        max2 = max2.max(d.length_squared());
     }
-    nl.note_displacement(max2.sqrt());
+    nl.note_displacement(max_length_squared(&nl.disp).sqrt());
     if let Some(b) = bx {
         let d_ln_l = b.v * dt / box_scale(state);
         rescale(state, nl, d_ln_l.exp());

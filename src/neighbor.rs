@@ -35,6 +35,14 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::{Arc, Mutex};
 
+/// The largest |d|^2 over `disp`, NaN when any is NaN. For the values |d|^2 can take (>= 0,
+/// or NaN) the order of the bit patterns as integers is the order of the values, with every
+/// NaN above +inf, so one integer max finds both; f64::max would skip a NaN and let a
+/// blown-up particle pass the skin test.
+pub fn max_length_squared(disp: &[DVec3]) -> f64 {
+    f64::from_bits(disp.iter().map(|d| d.length_squared().to_bits()).max().unwrap_or(0))
+}
+
 /// Default skin, 0.3 d as in the LAMMPS reference input (spec §3.4: 0.2–0.3 d).
 pub const DEFAULT_SKIN: f64 = 0.3;
 

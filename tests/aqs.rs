@@ -85,3 +85,23 @@ fn aqs_resume_is_exact() {
         assert_eq!(std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap(), "{f}");
     }
 }
+
+#[test]
+fn fire_never_hands_back_a_non_finite_state_as_relaxed() {
+    let params = softshear::minimize::FireParams { max_iter: 20_000, ..Default::default() };
+    let relax = |law: SpringDashpot, nan_particle: Option<usize>| {
+        let mut state = softshear::prepare::random_packing(128, 0.64, 1);
+        let mut nl = NeighborList::new(&mut state, 0.3).unwrap();
+        if let Some(i) = nan_particle {
+            state.pos[i].y = f64::NAN;
+        }
+        softshear::minimize::fire(&mut state, &mut nl, &law, &params)
+    };
+    // A NaN coordinate has no contacts, so the others would relax around it.
+    let err = relax(SpringDashpot::default(), Some(7)).expect_err("NaN position accepted");
+    assert!(err.to_string().contains("particle 7"), "{err}");
+    // NaN forces everywhere (a NaN stiffness): the force maximum must not skip them.
+    let nan_law = SpringDashpot { stiffness: f64::NAN, ..Default::default() };
+    let r = relax(nan_law, None);
+    assert!(r.is_err(), "NaN forces reported as converged: {r:?}");
+}
