@@ -163,9 +163,7 @@ impl PairSums {
         self.virial_el += t.virial_el;
         self.virial_dis += t.virial_dis;
         self.energy += t.energy;
-        // xi > 0 here, and for positive doubles the bit patterns order as the values: an
-        // integer max, without the NaN handling of f64::max in the loop-carried chain.
-        self.max_overlap = f64::from_bits(self.max_overlap.to_bits().max(t.xi.to_bits()));
+        self.max_overlap = self.max_overlap.max(t.xi);
     }
 }
 

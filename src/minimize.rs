@@ -347,7 +347,7 @@ impl Norms {
 /// Running sums of [`Norms`] over the particles, in particle order.
 #[derive(Default)]
 struct NormSums {
-    fmax2: f64,
+    fmax2_bits: u64,
     f2: f64,
     v2: f64,
     power: f64,
@@ -359,8 +359,9 @@ impl NormSums {
         let a = f.length_squared();
         // The largest |F|^2 as the largest bit pattern (u64 order is f64 order for values
         // >= 0, with NaN above all): a NaN force keeps the minimisation from converging,
-        // where f64::max would skip it.
-        self.fmax2 = f64::from_bits(self.fmax2.to_bits().max(a.to_bits()));
+        // where f64::max would skip it. Kept as bits, so the loop-carried max stays in
+        // the integer unit.
+        self.fmax2_bits = self.fmax2_bits.max(a.to_bits());
         self.f2 += a;
         self.v2 += v.length_squared();
         self.power += f.dot(v);
@@ -374,7 +375,7 @@ impl NormSums {
             self.power += b.f * b.v;
         }
         Norms {
-            fmax2: self.fmax2,
+            fmax2: f64::from_bits(self.fmax2_bits),
             f_norm: self.f2.sqrt(),
             v_norm: self.v2.sqrt(),
             power: self.power,
