@@ -15,6 +15,16 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// `o` failed with one config-error line on stderr containing `needle`, and wrote no `out`.
+fn assert_refused(o: &Output, what: &str, needle: &str, out: &Path) {
+    let err = stderr(o);
+    assert!(!o.status.success(), "{what} was accepted");
+    assert_eq!(err.trim_end().lines().count(), 1, "{what}: not one line:\n{err}");
+    assert!(err.starts_with("error: config error:"), "{what}: {err}");
+    assert!(err.contains(needle), "{what}: {err:?} lacks {needle:?}");
+    assert!(!out.exists(), "{what}: output written");
+}
+
 /// (fixture, text the one-line error must contain)
 const BAD: &[(&str, &str)] = &[
     ("bad/unknown_key.toml", "system.partcles"),
@@ -34,12 +44,7 @@ fn bad_configs_fail_with_one_line_and_write_nothing() {
     for (file, needle) in BAD {
         let out = tmp.path().join("out");
         let o = bin().arg("run").arg(fixture(file)).arg("--out").arg(&out).output().unwrap();
-        let err = stderr(&o);
-        assert!(!o.status.success(), "{file} was accepted");
-        assert_eq!(err.trim_end().lines().count(), 1, "{file}: not one line:\n{err}");
-        assert!(err.starts_with("error: config error:"), "{file}: {err}");
-        assert!(err.contains(needle), "{file}: {err:?} lacks {needle:?}");
-        assert!(!out.exists(), "{file}: output written for a bad config");
+        assert_refused(&o, file, needle, &out);
     }
 }
 
@@ -228,11 +233,8 @@ fn jamming_samples_outside_the_run_fail_with_one_line_and_write_nothing() {
         .arg(&out)
         .output()
         .unwrap();
-    let err = stderr(&o);
-    assert!(!o.status.success());
-    assert_eq!(err.trim_end().lines().count(), 1, "not one line:\n{err}");
-    assert!(err.contains("samples: 59-60 is outside 0-59 (jamming.samples = 60)"), "{err}");
-    assert!(!out.exists(), "output written for a bad sample range");
+    let needle = "samples: 59-60 is outside 0-59 (jamming.samples = 60)";
+    assert_refused(&o, "--samples 59-60", needle, &out);
 }
 
 #[test]

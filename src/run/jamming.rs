@@ -27,7 +27,7 @@ use crate::stats::Estimate;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
 use std::sync::Mutex;
 use std::time::Instant;
@@ -105,7 +105,7 @@ pub fn run_jamming_samples(
     let samples_dir = dir.join("samples");
     std::fs::create_dir_all(&samples_dir).map_err(|e| Error::io(&samples_dir, e))?;
     let t = Instant::now();
-    let done = |k: usize| samples_dir.join(format!("{k:03}.json")).exists();
+    let done = |k: usize| sample_file(&samples_dir, k, "json").exists();
     let pending: Vec<usize> = which.clone().filter(|&k| !done(k)).collect();
     // Progress counts AQS steps over the selected samples (a sample is hours at N = 1000).
     let per_sample = (cfg.jamming.strain / cfg.jamming.strain_step).round() as u64;
@@ -145,14 +145,14 @@ pub fn run_jamming_samples(
         return Ok(Outcome::Partial { done: complete, total });
     }
     let samples: Vec<JammingSample> = (0..total)
-        .map(|k| read_json(&samples_dir.join(format!("{k:03}.json"))))
+        .map(|k| read_json(&sample_file(&samples_dir, k, "json")))
         .collect::<Result<_, _>>()?;
     // The ensemble table: every sample's phi(gamma), concatenated in sample order. Written
     // under a private name and renamed, as another process may finish at the same moment.
     let tmp = dir.join(format!("{TABLE}.{}.tmp", std::process::id()));
     let mut table = Table::open(tmp.clone(), &with_sample(), true, 0)?;
     for k in 0..total {
-        let text = std::fs::read_to_string(samples_dir.join(format!("{k:03}.csv")))
+        let text = std::fs::read_to_string(sample_file(&samples_dir, k, "csv"))
             .map_err(|e| Error::io(&samples_dir, e))?;
         for line in text.lines().skip(1) {
             let mut v = vec![k as f64];
@@ -221,9 +221,15 @@ pub fn start_sample(cfg: &Config, seed: u64) -> Result<(AqsRun, u64), Error> {
 /// AQS steps between stop and checkpoint checks.
 const CHUNK_STEPS: u64 = 10;
 
+/// Sample `k`'s file `NNN.ext` in the samples directory (result, table, checkpoint, lock).
+fn sample_file(dir: &Path, k: usize, ext: &str) -> PathBuf {
+    dir.join(format!("{k:03}.{ext}"))
+}
+
 /// One sample of the protocol, under its lock (left alone when another live process holds
-/// it); checkpoints while in flight, writes its table and result file when complete. `stop(step)` says whether to stop after AQS step `step`; `advanced(n)` is
-/// told of every n AQS steps done (those of a resumed checkpoint first).
+/// it); checkpoints while in flight, writes its table and result file when complete.
+/// `stop(step)` says whether to stop after AQS step `step`; `advanced(n)` is told of every n
+/// AQS steps done (those of a resumed checkpoint first).
 fn one_sample(
     cfg: &Config,
     k: usize,
@@ -233,18 +239,17 @@ fn one_sample(
 ) -> Result<(), Error> {
     let j = &cfg.jamming;
     let seed = cfg.system.seed + k as u64;
-    let _lock = match RunLock::file(dir.join(format!("{k:03}.lock")), &dir.join(format!("{k:03}")))
-    {
+    let _lock = match RunLock::file(sample_file(dir, k, "lock"), &dir.join(format!("{k:03}"))) {
         Ok(l) => l,
         // Another live process is computing this sample.
         Err(Error::Busy(_)) => return Ok(()),
         Err(e) => return Err(e),
     };
-    if dir.join(format!("{k:03}.json")).exists() {
+    if sample_file(dir, k, "json").exists() {
         // Finished by another process since the pending list was made.
         return Ok(());
     }
-    let ckpt_path = dir.join(format!("{k:03}.ckpt.json"));
+    let ckpt_path = sample_file(dir, k, "ckpt.json");
     let mut ck = if ckpt_path.exists() {
         read_checkpoint::<SampleCheckpoint>(&ckpt_path)?
     } else if stop(0) {
@@ -299,12 +304,12 @@ fn one_sample(
         fire_iterations: ck.start_iterations + ck.run.fire_iterations,
         wall_s: ck.wall_s,
     };
-    let mut table = Table::open(dir.join(format!("{k:03}.csv")), &AqsRow::COLUMNS, true, 0)?;
+    let mut table = Table::open(sample_file(dir, k, "csv"), &AqsRow::COLUMNS, true, 0)?;
     for r in rows {
         table.row(&r.values())?;
     }
     table.flush()?;
-    io::write_json(&dir.join(format!("{k:03}.json")), &result)?;
+    io::write_json(&sample_file(dir, k, "json"), &result)?;
     if ckpt_path.exists() {
         std::fs::remove_file(&ckpt_path).map_err(|e| Error::io(&ckpt_path, e))?;
     }
