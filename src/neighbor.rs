@@ -210,7 +210,9 @@ impl NeighborList {
             state.permute(&perm);
         }
         let n = state.len();
-        let (pos, radius, skin) = (&state.pos, &state.radius, self.skin);
+        // One length for both slices: the optimiser then checks a candidate's index once.
+        let (pos, radius, skin) = (&state.pos[..n], &state.radius[..n], self.skin);
+        let offset = space.offset();
         // Rows b0..b1 appended to `entries`, each row's end (counted from the first entry
         // appended) pushed to `ends`.
         let rows = |b0: usize, b1: usize, entries: &mut Vec<u32>, ends: &mut Vec<u32>| {
@@ -224,8 +226,8 @@ impl NeighborList {
                         return;
                     }
                     let d = ri - pos[j];
-                    let (ny, nx, nz) = space.image_of_wrapped(d);
-                    let dm = d - space.shift(nx, ny, nz, space.offset());
+                    let (ny, nx, nz) = space.image_of_wrapped(d, offset);
+                    let dm = d - space.shift(nx, ny, nz, offset);
                     let rc = radius[i] + radius[j] + skin;
                     if dm.length_squared() < rc * rc {
                         let gap = dm.length() - (rc - skin);

@@ -54,10 +54,12 @@ impl LeesEdwardsBox {
     /// (-L, L)), by comparisons instead of `round()`: the list build calls it for every
     /// candidate pair.
     #[inline(always)]
-    pub fn image_of_wrapped(&self, d: DVec3) -> (i32, i32, i32) {
+    /// `offset` is [`Self::offset`], passed in so that a loop over pairs computes it (an
+    /// fmod) once.
+    pub fn image_of_wrapped(&self, d: DVec3, offset: f64) -> (i32, i32, i32) {
         let l = self.l;
         let ny = nearest(d.y, l);
-        let dx = d.x - ny as f64 * self.offset();
+        let dx = d.x - ny as f64 * offset;
         (ny, nearest(dx, l), nearest(d.z, l))
     }
 
@@ -120,16 +122,21 @@ pub fn image_indices(code: u32) -> (i32, i32, i32) {
 /// must advance continuously: D = offset_build + (gamma - gamma_build) L. The translation of
 /// code(-n) is the exact negation of that of code(n), which keeps pair forces exactly
 /// antisymmetric in the full-list loop.
+/// Slots of the shift table: every value the 6 code bits of a list entry can take, so that
+/// indexing by an entry's code needs no bounds check (the slots past [`IMAGE_CODES`] stay zero
+/// and no list entry names them).
+pub const IMAGE_SLOTS: usize = 64;
+
 #[derive(Clone, Debug)]
 pub struct ImageShifts {
-    pub shift: [DVec3; IMAGE_CODES],
+    pub shift: [DVec3; IMAGE_SLOTS],
 }
 
 impl ImageShifts {
     pub fn new(space: &LeesEdwardsBox, offset_build: f64, strain_build: f64) -> Self {
         let d = offset_build + (space.strain - strain_build) * space.l;
-        let mut shift = [DVec3::ZERO; IMAGE_CODES];
-        for (code, s) in shift.iter_mut().enumerate() {
+        let mut shift = [DVec3::ZERO; IMAGE_SLOTS];
+        for (code, s) in shift[..IMAGE_CODES].iter_mut().enumerate() {
             let (nx, ny, nz) = image_indices(code as u32);
             *s = space.shift(nx, ny, nz, d);
         }

@@ -78,7 +78,7 @@ proptest! {
     fn fast_image_of_wrapped_positions_matches_round(b in arb_box(), a in arb_unit(), c in arb_unit()) {
         let d = a * b.l - c * b.l;
         let (ny, nx, nz) = b.image_of(d);
-        let (my, mx, mz) = b.image_of_wrapped(d);
+        let (my, mx, mz) = b.image_of_wrapped(d, b.offset());
         let dr = (d - b.shift(nx, ny, nz, b.offset())).length();
         let dc = (d - b.shift(mx, my, mz, b.offset())).length();
         prop_assert!((dr - dc).abs() <= 1e-12 * b.l);
