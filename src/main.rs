@@ -394,14 +394,12 @@ fn cmd_run(a: RunArgs, protocol: Protocol) -> Result<i32> {
             bar.finish_and_clear();
             finish(&out, o?, |s| {
                 format!(
-                    "done: N = {}, {} samples: phi_J = {:.5} ± {:.5} (isotropic {:.5} ± {:.5}), \
+                    "done: N = {}, {} samples: phi_J = {} (isotropic {}), \
                      z = {:.3}, z_nr = {:.3}, {:.0} s",
                     s.n,
                     s.samples.len(),
-                    s.phi_j.mean,
-                    s.phi_j.se,
-                    s.phi_isotropic.mean,
-                    s.phi_isotropic.se,
+                    s.phi_j.show(5),
+                    s.phi_isotropic.show(5),
                     s.z.mean,
                     s.z_nr_final.mean,
                     s.wall_s
@@ -710,6 +708,7 @@ fn cmd_reproduce(
         PresetArg::Tiny => Preset::Tiny,
     };
     let plan = reproduce::plan(preset);
+    let sweep_file = out.join("sweep_input.toml");
     if preset == Preset::Paper || slurm {
         // Cost estimate from a short measured benchmark.
         let case = bench::Case {
@@ -723,9 +722,8 @@ fn cmd_reproduce(
         };
         let t = bench::shear_throughput(&case, &Config::default())?;
         std::fs::create_dir_all(out)?;
-        let f = out.join("sweep_input.toml");
-        std::fs::write(&f, &plan.sweep_toml)?;
-        let table = softshear::sweep::plan(&f)?;
+        softshear::io::write_atomic(&sweep_file, plan.sweep_toml.as_bytes())?;
+        let table = softshear::sweep::plan(&sweep_file)?;
         let steps: f64 = table
             .tasks
             .iter()
@@ -743,12 +741,10 @@ fn cmd_reproduce(
         );
     }
     if slurm {
-        std::fs::create_dir_all(out)?;
-        let f = out.join("sweep_input.toml");
-        std::fs::write(&f, &plan.sweep_toml)?;
+        // (sweep_input.toml was written for the estimate above.)
         softshear::io::write_json(&out.join("plan.json"), &plan)?;
         let sdir = out.join("sweep");
-        let table = softshear::sweep::create(&f, &sdir)?;
+        let table = softshear::sweep::create(&sweep_file, &sdir)?;
         // The AQS and jamming stages as config files, so that each is one command (the
         // jamming point one Slurm array element per sample).
         let (aqs_toml, jam_toml) = (out.join("aqs.toml"), out.join("jamming.toml"));
@@ -789,9 +785,7 @@ fn cmd_reproduce(
 }
 
 fn print_headline(out: &std::path::Path, h: &softshear::reproduce::Headline) {
-    let e = |x: &Option<softshear::stats::Estimate>| {
-        x.map_or("n/a".into(), |e| format!("{:.4} ± {:.4}", e.mean, e.se))
-    };
+    let e = |x: &Option<softshear::stats::Estimate>| x.map_or("n/a".into(), |e| e.show(4));
     println!("phi_J = {} (paper 0.6461; isotropic {})", e(&h.phi_j), e(&h.phi_j_isotropic));
     if let Some(f) = &h.hb_fixed {
         println!(

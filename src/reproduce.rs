@@ -579,9 +579,7 @@ fn write_report(
     col: &collect::Collected,
 ) -> Result<(), Error> {
     let mut md = String::new();
-    let est = |e: &Option<Estimate>| {
-        e.map_or("n/a".to_string(), |e| format!("{:.4} ± {:.4}", e.mean, e.se))
-    };
+    let est = |e: &Option<Estimate>| e.map_or("n/a".to_string(), |e| e.show(4));
     let _ = writeln!(md, "# softshear reproduction report ({:?} preset)\n", plan.preset);
     let _ = writeln!(
         md,

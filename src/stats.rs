@@ -94,6 +94,16 @@ impl Estimate {
         let var = v.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1.0);
         Estimate { mean, se: (var / n).sqrt() }
     }
+
+    /// "mean ± se" to `digits` decimals; a missing error (one sample) is said, not printed
+    /// as NaN.
+    pub fn show(&self, digits: usize) -> String {
+        if self.se.is_finite() {
+            format!("{:.*} ± {:.*}", digits, self.mean, digits, self.se)
+        } else {
+            format!("{:.*} (one sample: no error)", digits, self.mean)
+        }
+    }
 }
 
 /// Accumulates samples inside the window lo < gamma <= hi.
@@ -207,6 +217,12 @@ impl WindowStats {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn one_sample_has_no_error_to_print() {
+        assert_eq!(Estimate::of_samples(&[1.0, 3.0]).show(2), "2.00 ± 1.00");
+        assert_eq!(Estimate::of_samples(&[0.5]).show(3), "0.500 (one sample: no error)");
+    }
 
     #[test]
     fn independent_particles_give_chi_one() {
