@@ -222,9 +222,6 @@ impl NeighborList {
                 row.clear();
                 let ri = pos[i];
                 let mut consider = |j: usize| {
-                    if j <= i {
-                        return;
-                    }
                     let d = ri - pos[j];
                     let (ny, nx, nz) = space.image_of_wrapped(d, offset);
                     let dm = d - space.shift(nx, ny, nz, offset);
@@ -235,7 +232,7 @@ impl NeighborList {
                     }
                 };
                 match &cells {
-                    Some(grid) => grid.for_each_candidate(&space, ri, &mut consider),
+                    Some(grid) => grid.for_each_candidate(&space, ri, i + 1, &mut consider),
                     None => (i + 1..n).for_each(consider),
                 }
                 // Smallest gap r - R_i - R_j first, ties by index: contacts then
@@ -422,9 +419,18 @@ impl CellGrid {
         perm
     }
 
-    /// Call `f(j)` for every particle in the cells that can hold a neighbour of a particle
-    /// at `r`: 3 x 3 x 3 cells, with the row across a y boundary shifted by the LE offset.
-    fn for_each_candidate(&self, space: &LeesEdwardsBox, r: DVec3, f: &mut impl FnMut(usize)) {
+    /// Call `f(j)` for every particle j >= `first` in the cells that can hold a neighbour of a
+    /// particle at `r`: 3 x 3 x 3 cells, with the row across a y boundary shifted by the LE
+    /// offset. Slots are in cell order, so the bound skips whole cells of a half list's
+    /// earlier particles instead of testing each.
+    fn for_each_candidate(
+        &self,
+        space: &LeesEdwardsBox,
+        r: DVec3,
+        first: usize,
+        f: &mut impl FnMut(usize),
+    ) {
+        let first = first as u32;
         let nc = self.nc as i64;
         let cy = self.coord(r.y) as i64;
         let cz = self.coord(r.z) as i64;
@@ -447,7 +453,7 @@ impl CellGrid {
                 for x in x_lo..=x_hi {
                     let xc = x.rem_euclid(nc);
                     let c = ((zc * nc + yc) * nc + xc) as usize;
-                    for j in self.head[c]..self.head[c + 1] {
+                    for j in self.head[c].max(first)..self.head[c + 1] {
                         f(self.particles[j as usize] as usize);
                     }
                 }
