@@ -421,8 +421,9 @@ impl CellGrid {
 
     /// Call `f(j)` for every particle j >= `first` in the cells that can hold a neighbour of a
     /// particle at `r`: 3 x 3 x 3 cells, with the row across a y boundary shifted by the LE
-    /// offset. Slots are in cell order, so the bound skips whole cells of a half list's
-    /// earlier particles instead of testing each.
+    /// offset. After [`Self::sort_order`]'s permutation a slot is the particle's index and
+    /// slots are in cell order, so the bound skips whole cells of a half list's earlier
+    /// particles instead of testing each.
     fn for_each_candidate(
         &self,
         space: &LeesEdwardsBox,

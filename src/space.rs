@@ -52,10 +52,9 @@ impl LeesEdwardsBox {
 
     /// [`Self::image_of`] for the separation of two wrapped positions (components in
     /// (-L, L)), by comparisons instead of `round()`: the list build calls it for every
-    /// candidate pair.
+    /// candidate pair. `offset` is [`Self::offset`], passed in so that a loop over pairs
+    /// computes it (an fmod) once.
     #[inline(always)]
-    /// `offset` is [`Self::offset`], passed in so that a loop over pairs computes it (an
-    /// fmod) once.
     pub fn image_of_wrapped(&self, d: DVec3, offset: f64) -> (i32, i32, i32) {
         let l = self.l;
         let ny = nearest(d.y, l);
