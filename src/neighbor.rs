@@ -375,8 +375,9 @@ struct CellGrid {
     nc: usize,
     w: f64,
     cutoff: f64,
+    /// Cell c holds slots head[c]..head[c + 1] once the particles are in cell order, and
+    /// after that permutation a slot is the particle's index.
     head: Vec<u32>,
-    particles: Vec<u32>,
 }
 
 impl CellGrid {
@@ -385,7 +386,7 @@ impl CellGrid {
         if nc < 3 {
             return None;
         }
-        Some(Self { nc, w: l / nc as f64, cutoff, head: Vec::new(), particles: Vec::new() })
+        Some(Self { nc, w: l / nc as f64, cutoff, head: Vec::new() })
     }
 
     fn coord(&self, a: f64) -> usize {
@@ -415,7 +416,6 @@ impl CellGrid {
             count[c] += 1;
         }
         // After permuting, cell c holds slots head[c]..head[c+1].
-        self.particles = (0..pos.len() as u32).collect();
         perm
     }
 
@@ -455,7 +455,7 @@ impl CellGrid {
                     let xc = x.rem_euclid(nc);
                     let c = ((zc * nc + yc) * nc + xc) as usize;
                     for j in self.head[c].max(first)..self.head[c + 1] {
-                        f(self.particles[j as usize] as usize);
+                        f(j as usize);
                     }
                 }
             }

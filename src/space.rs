@@ -116,16 +116,16 @@ pub fn image_indices(code: u32) -> (i32, i32, i32) {
     (c / 9 - 2, (c / 3) % 3 - 1, c % 3 - 1)
 }
 
-/// The 45 image translations at the current strain, for a list built at strain `strain_build`
-/// with offset `offset_build`. Positions are not wrapped between list builds, so the offset
-/// must advance continuously: D = offset_build + (gamma - gamma_build) L. The translation of
-/// code(-n) is the exact negation of that of code(n), which keeps pair forces exactly
-/// antisymmetric in the full-list loop.
 /// Slots of the shift table: every value the 6 code bits of a list entry can take, so that
 /// indexing by an entry's code needs no bounds check (the slots past [`IMAGE_CODES`] stay zero
 /// and no list entry names them).
 pub const IMAGE_SLOTS: usize = 64;
 
+/// The 45 image translations at the current strain, for a list built at strain `strain_build`
+/// with offset `offset_build`. Positions are not wrapped between list builds, so the offset
+/// must advance continuously: D = offset_build + (gamma - gamma_build) L. The translation of
+/// code(-n) is the exact negation of that of code(n), which keeps pair forces exactly
+/// antisymmetric in the full-list loop.
 #[derive(Clone, Debug)]
 pub struct ImageShifts {
     pub shift: [DVec3; IMAGE_SLOTS],
