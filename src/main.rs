@@ -66,7 +66,8 @@ enum Cmd {
     /// The paper end to end: sweep, AQS, jamming point, Ising, every figure and a report
     /// (DIR/report.html, DIR/report.md). Reruns reuse finished work.
     Reproduce {
-        /// quick (about 15 minutes on 2 cores) or paper (the full grid; days of CPU).
+        /// quick (about 15 minutes on 2 cores), lowrate (rates down to 1e-6 on a reduced grid,
+        /// about 11 core-hours) or paper (the full grid; weeks of CPU).
         #[arg(long, value_enum, default_value = "quick")]
         preset: PresetArg,
         #[arg(long, default_value = "out/reproduce")]
@@ -94,6 +95,7 @@ enum Cmd {
 #[derive(Clone, Copy, clap::ValueEnum)]
 enum PresetArg {
     Quick,
+    Lowrate,
     Paper,
     #[value(hide = true)]
     Tiny,
@@ -704,12 +706,13 @@ fn cmd_reproduce(
     }
     let preset = match preset {
         PresetArg::Quick => Preset::Quick,
+        PresetArg::Lowrate => Preset::Lowrate,
         PresetArg::Paper => Preset::Paper,
         PresetArg::Tiny => Preset::Tiny,
     };
     let plan = reproduce::plan(preset);
     let sweep_file = out.join("sweep_input.toml");
-    if preset == Preset::Paper || slurm {
+    if preset != Preset::Quick && preset != Preset::Tiny || slurm {
         // Cost estimate from a short measured benchmark.
         let case = bench::Case {
             n: 1000,
