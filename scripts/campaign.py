@@ -1,0 +1,111 @@
+#!/usr/bin/env python3
+"""Carry a long `softshear reproduce` campaign across machines through git.
+
+A campaign runs in a work directory outside the repository (its full series are 6 MB a task
+and its checkpoints change every few minutes). This script keeps `results/<name>/` in the
+repository as the committed form of that directory, and rebuilds the work directory from it:
+
+    scripts/campaign.py sync    WORK RESULTS   # after tasks finish, or after stopping with SIGINT
+    scripts/campaign.py restore RESULTS WORK   # on a fresh machine, then rerun the same command
+
+What `sync` commits per task directory of the sweep:
+- finished (summary.json present): config.toml, summary.json and timeseries.csv.gz, the
+  strain, sigma_el and z columns of timeseries.csv (what the stress-strain figures and P(sigma)
+  read; the other columns' window means are in summary.json), 0.4 MB instead of 6 MB;
+- in progress (checkpoint.json present, the run stopped): config.toml, checkpoint.json.gz and
+  timeseries.partial.csv.gz, the whole series so far, which `restore` puts back byte for byte
+  so that the resumed run gives the same bits as an uninterrupted one.
+Stage directories other than the sweep (aqs/, collect/, figures/) and the top-level files are
+copied as they are, except checkpoints and locks. gzip output is deterministic (mtime 0).
+"""
+import gzip
+import shutil
+import sys
+from pathlib import Path
+
+KEEP_COLUMNS = ("strain", "sigma_el", "z")
+SKIP = {"run.lock", "checkpoint.json", "timeseries.csv"}
+
+
+def write_gz(path: Path, data: bytes) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as raw:
+        with gzip.GzipFile(fileobj=raw, mode="wb", compresslevel=9, mtime=0, filename="") as f:
+            f.write(data)
+    tmp.replace(path)
+
+
+def reduced_series(text: str) -> bytes:
+    lines = text.splitlines()
+    head = lines[0].split(",")
+    idx = [head.index(c) for c in KEEP_COLUMNS]
+    out = [",".join(KEEP_COLUMNS)]
+    for line in lines[1:]:
+        v = line.split(",")
+        if len(v) == len(head):
+            out.append(",".join(v[i] for i in idx))
+    return ("\n".join(out) + "\n").encode()
+
+
+def sync_task(src: Path, dst: Path) -> str:
+    dst.mkdir(parents=True, exist_ok=True)
+    if (src / "summary.json").exists():
+        for name in ("config.toml", "summary.json"):
+            shutil.copyfile(src / name, dst / name)
+        series = src / "timeseries.csv"
+        if series.exists():
+            write_gz(dst / "timeseries.csv.gz", reduced_series(series.read_text()))
+        for stale in ("checkpoint.json.gz", "timeseries.partial.csv.gz"):
+            (dst / stale).unlink(missing_ok=True)
+        return "done"
+    if (src / "checkpoint.json").exists():
+        shutil.copyfile(src / "config.toml", dst / "config.toml")
+        write_gz(dst / "checkpoint.json.gz", (src / "checkpoint.json").read_bytes())
+        write_gz(dst / "timeseries.partial.csv.gz", (src / "timeseries.csv").read_bytes())
+        return "checkpointed"
+    return "pending"
+
+
+def sync(work: Path, results: Path) -> None:
+    counts = {"done": 0, "checkpointed": 0, "pending": 0}
+    for p in sorted(work.rglob("*")):
+        rel = p.relative_to(work)
+        if rel.parts[:2] == ("sweep", "tasks") or p.is_dir() or p.name in SKIP:
+            continue
+        if rel.parts[0] == "jamming" or p.name.endswith(".tmp"):
+            continue  # the jamming stage is a link to a committed run
+        (results / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(p, results / rel)
+    link = work / "jamming"
+    if link.is_symlink() and not (results / "jamming").exists():
+        (results / "jamming").symlink_to("../jamming_n1000")
+    tasks = work / "sweep" / "tasks"
+    for t in sorted(tasks.iterdir()) if tasks.exists() else []:
+        counts[sync_task(t, results / "sweep" / "tasks" / t.name)] += 1
+    print(", ".join(f"{v} {k}" for k, v in counts.items()))
+
+
+def restore(results: Path, work: Path) -> None:
+    for p in sorted(results.rglob("*")):
+        rel = p.relative_to(results)
+        if p.is_dir() or rel.parts[0] == "jamming":
+            continue
+        dst = work / rel
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        if p.name == "checkpoint.json.gz":
+            dst.with_name("checkpoint.json").write_bytes(gzip.decompress(p.read_bytes()))
+        elif p.name == "timeseries.partial.csv.gz":
+            dst.with_name("timeseries.csv").write_bytes(gzip.decompress(p.read_bytes()))
+        else:
+            shutil.copyfile(p, dst)
+    jam = work / "jamming"
+    if not jam.exists():
+        jam.symlink_to((results / "jamming").resolve())
+    print(f"restored {results} into {work}")
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 4 or sys.argv[1] not in ("sync", "restore"):
+        sys.exit(__doc__)
+    a, b = Path(sys.argv[2]), Path(sys.argv[3])
+    sync(a, b) if sys.argv[1] == "sync" else restore(a, b)
