@@ -1,5 +1,5 @@
 //! Throughput benchmark of the shear loop: particle-steps per second, as the median of several
-//! timed repeats, optionally beside LAMMPS running the same model (spec §14) in the same call.
+//! timed repeats, optionally beside LAMMPS running the same model (docs/model.md §14) in the same call.
 //! Timings are measured here and reported by the binary; no test asserts on them.
 
 use crate::config::Config;
@@ -143,7 +143,7 @@ pub fn fire_relaxation(
     })
 }
 
-/// The cost of the jamming-point protocol (spec §4.3) at `n`: the pressure-controlled FIRE
+/// The cost of the jamming-point protocol (docs/model.md §4.3) at `n`: the pressure-controlled FIRE
 /// from a random start to `jamming.pressure`, then `steps` pressure-controlled AQS steps.
 #[derive(Clone, Debug, Serialize)]
 pub struct JammingCost {

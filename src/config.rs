@@ -31,13 +31,13 @@ pub struct Config {
     pub flow_curve: FlowCurveConfig,
 }
 
-/// Athermal quasistatic shear (spec §4.2): Delta gamma = 5e-5 per step, FIRE to `fire.force_tol`.
+/// Athermal quasistatic shear (docs/model.md §4.2): Delta gamma = 5e-5 per step, FIRE to `fire.force_tol`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AqsConfig {
     pub strain_step: f64,
     pub strain: f64,
-    /// Steady-state window (lo, hi] for sigma_Y (spec A14).
+    /// Steady-state window (lo, hi] for sigma_Y (docs/model.md §11 A14).
     pub window: [f64; 2],
 }
 
@@ -47,7 +47,7 @@ impl Default for AqsConfig {
     }
 }
 
-/// The Kawasaki & Miyazaki (2020) jamming-point protocol of the paper's appendix (spec §4.3).
+/// The Kawasaki & Miyazaki (2020) jamming-point protocol of the paper's appendix (docs/model.md §4.3).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct JammingConfig {
@@ -79,7 +79,7 @@ impl Default for JammingConfig {
 }
 
 /// Flow curve at system.phi: one shear run per rate plus AQS, and the Herschel-Bulkley fits
-/// (spec §6.5).
+/// (docs/model.md §6.5).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FlowCurveConfig {
@@ -103,12 +103,12 @@ pub struct SystemConfig {
     pub phi: f64,
     /// Seed of the random initial positions.
     pub seed: u64,
-    /// Particle mass; m = eta^2 / (2k) gives zero restitution (spec §1).
+    /// Particle mass; m = eta^2 / (2k) gives zero restitution (docs/model.md §1).
     pub mass: f64,
     /// Start from this extended-XYZ file instead of a random packing (n and phi then come
     /// from the file).
     pub init_file: Option<PathBuf>,
-    /// FIRE-relax the start before shearing (spec §4.1 step 2).
+    /// FIRE-relax the start before shearing (docs/model.md §4.1 step 2).
     pub relax: bool,
 }
 
@@ -127,10 +127,10 @@ pub struct ShearConfig {
     pub strain: f64,
     /// Steady-state window (lo, hi]: statistics use lo < gamma <= hi (paper: 1 < gamma < 5).
     pub window: [f64; 2],
-    /// Delta t = min(max_dt, max_strain_step / rate) (spec §3.6).
+    /// Delta t = min(max_dt, max_strain_step / rate) (docs/model.md §3.6).
     pub max_dt: f64,
     pub max_strain_step: f64,
-    /// "paper" (m du/dt = F) or "sllod" (spec §3.2, A6).
+    /// "paper" (m du/dt = F) or "sllod" (docs/model.md §3.2, A6).
     pub dynamics: Dynamics,
 }
 
@@ -163,9 +163,9 @@ impl Default for NeighborConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct OutputConfig {
-    /// Observe (and accumulate window statistics) every this many steps (spec A11: 1–10).
+    /// Observe (and accumulate window statistics) every this many steps (docs/model.md §11 A11: 1–10).
     pub sample_every: u64,
-    /// Strain between rows of timeseries.csv (spec §6.4: 1e-4).
+    /// Strain between rows of timeseries.csv (docs/model.md §6.4: 1e-4).
     pub series_every: f64,
     /// Strain between trajectory frames (extended XYZ); 0 disables the trajectory.
     pub trajectory_every: f64,

@@ -1,20 +1,20 @@
 //! The normal contact law: a linear spring-dashpot between frictionless spheres
-//! (the paper's Sec. 2; spec §2). Pure pair algebra, no loops, no storage.
+//! (the paper's Sec. 2; docs/model.md §2). Pure pair algebra, no loops, no storage.
 //!
-//! f_ij = [k xi_ij - eta (w_ij . n_ij)] n_ij for xi_ij = R_i + R_j - r_ij > 0 (spec §2), with the
+//! f_ij = [k xi_ij - eta (w_ij . n_ij)] n_ij for xi_ij = R_i + R_j - r_ij > 0 (docs/model.md §2), with the
 //! dissipative sign: d(xi)/dt = -(w . n), so the dashpot opposes the approach (ambiguity A4).
 
 use serde::{Deserialize, Serialize};
 
-/// Spring constant k (units: the force unit over d), spec §13.
+/// Spring constant k (units: the force unit over d), docs/model.md §13.
 pub const DEFAULT_STIFFNESS: f64 = 1.0;
-/// Dashpot coefficient eta; t0 = eta/k = 1 (spec §13).
+/// Dashpot coefficient eta; t0 = eta/k = 1 (docs/model.md §13).
 pub const DEFAULT_DAMPING: f64 = 1.0;
 /// Particle mass m = eta^2/(2k) = 1/2: critical damping of the two-body normal mode, i.e. zero
-/// restitution (spec §1, Luding 2005).
+/// restitution (docs/model.md §1, Luding 2005).
 pub const DEFAULT_MASS: f64 = 0.5;
 
-/// Parameters of the spring-dashpot law and its documented variants (spec §11).
+/// Parameters of the spring-dashpot law and its documented variants (docs/model.md §11).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SpringDashpot {
@@ -52,7 +52,7 @@ impl SpringDashpot {
         (f_el, f_dis)
     }
 
-    /// Pair potential energy (k/2) xi^2 (spec §2); the dashpot stores none.
+    /// Pair potential energy (k/2) xi^2 (docs/model.md §2); the dashpot stores none.
     #[inline(always)]
     pub fn energy(&self, xi: f64) -> f64 {
         0.5 * self.stiffness * xi * xi
@@ -60,7 +60,7 @@ impl SpringDashpot {
 
     /// Restitution coefficient of the two-body normal collision for particle mass m
     /// (reduced mass m/2): e = exp(-pi / sqrt(2 m k / eta^2 - 1)), zero at or past critical
-    /// damping (spec §1).
+    /// damping (docs/model.md §1).
     pub fn restitution(&self, mass: f64) -> f64 {
         let q = 2.0 * mass * self.stiffness / (self.damping * self.damping) - 1.0;
         if q <= 0.0 {

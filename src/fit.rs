@@ -1,6 +1,6 @@
 //! Least-squares fits: weighted straight lines and a small Levenberg-Marquardt (Marquardt 1963)
 //! with a central-difference Jacobian, and the Herschel-Bulkley law
-//! sigma = sigma_Y + A gammadot^n built on them (spec §6.5). Parameter errors are the square
+//! sigma = sigma_Y + A gammadot^n built on them (docs/model.md §6.5). Parameter errors are the square
 //! roots of the diagonal of (J^T W J)^-1 with W = 1/se^2 (the data's own standard errors).
 
 // Dense little matrices read best with explicit indices.
@@ -160,7 +160,7 @@ pub struct HerschelBulkley {
 }
 
 /// sigma_Y fixed: fit log(sigma - sigma_Y) = log A + n log gammadot over the rates where
-/// sigma - sigma_Y exceeds twice its error (spec §6.5), weights from the propagated errors.
+/// sigma - sigma_Y exceeds twice its error (docs/model.md §6.5), weights from the propagated errors.
 pub fn herschel_bulkley_fixed(
     rates: &[f64],
     sigma: &[f64],

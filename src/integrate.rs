@@ -1,12 +1,12 @@
 //! Time integration under simple shear: velocity Verlet on peculiar velocities with the affine
-//! shift each step (spec §3.5; Saitoh & Mizuno 2016's "affine shift + integrate" scheme).
+//! shift each step (docs/model.md §3.5; Saitoh & Mizuno 2016's "affine shift + integrate" scheme).
 //!
 //! Per step: (1) half kick u += dt F / 2m; (2) affine shift x += dgamma (y - L/2) and
 //! gamma += dgamma; (3) drift r += dt u; then (4) forces from half-step velocities, done by the
-//! caller, and (5) the second half kick. In SLLOD mode (spec §3.2) the term -gammadot u_y e_x is
+//! caller, and (5) the second half kick. In SLLOD mode (docs/model.md §3.2) the term -gammadot u_y e_x is
 //! added, split symmetrically over the two half kicks.
 
-use crate::forces::{block_bounds, parallel_blocks, split_at};
+use crate::parallel::{block_bounds, parallel_blocks, split_at};
 use crate::neighbor::{max_length_squared, NeighborList};
 use crate::state::State;
 use glam::DVec3;
@@ -16,9 +16,9 @@ use serde::{Deserialize, Serialize};
 /// Particles per tile of the integrator's passes (4 arrays x 128 x 24 B = 12 KiB, in L1).
 const TILE: usize = 128;
 
-/// Paper's bound Delta t <= 0.1 t0 (spec §3.1).
+/// Paper's bound Delta t <= 0.1 t0 (docs/model.md §3.1).
 pub const DEFAULT_MAX_DT: f64 = 0.1;
-/// Paper's bound Delta gamma <= 1e-6 (spec §3.1).
+/// Paper's bound Delta gamma <= 1e-6 (docs/model.md §3.1).
 pub const DEFAULT_MAX_STRAIN_STEP: f64 = 1e-6;
 
 /// Equation of motion for the peculiar velocity (ambiguity A6).
@@ -32,7 +32,7 @@ pub enum Dynamics {
 }
 
 /// Step schedule Delta t = min(max_dt, max_strain_step / rate), Delta gamma = rate Delta t
-/// (spec §3.6, §13).
+/// (docs/model.md §3.6, §13).
 pub fn step_schedule(rate: f64, max_dt: f64, max_strain_step: f64) -> (f64, f64) {
     let dt = if rate > 0.0 { max_dt.min(max_strain_step / rate) } else { max_dt };
     (dt, rate * dt)

@@ -1,4 +1,4 @@
-//! The mean-field Ising model of the paper's appendix (spec §7): m = tanh(beta (J z_c m + h))
+//! The mean-field Ising model of the paper's appendix (docs/model.md §7): m = tanh(beta (J z_c m + h))
 //! on the stable branch (sign m = sign h) and chi = dm/dh = beta (1 - m^2) /
 //! (1 - beta J z_c (1 - m^2)). Its chi(beta) peak at fixed h is the analogue the paper draws
 //! for the Widom line: beta <-> phi, h <-> gammadot, m <-> <sigma>.
@@ -8,11 +8,11 @@ use serde::{Deserialize, Serialize};
 /// Coordination z_c = 2d = 6 in three dimensions; J = 1.
 pub const Z_C: f64 = 6.0;
 pub const J: f64 = 1.0;
-/// Fields of the appendix figure (spec A19).
+/// Fields of the appendix figure (docs/model.md §11 A19).
 pub const DEFAULT_FIELDS: [f64; 6] = [1e-4, 1e-3, 1e-2, 0.05, 0.1, 0.2];
 
 /// Magnetisation on the stable branch: Newton on g(m) = m - tanh(beta (J z_c m + h)) from
-/// m0 = sign(h) (spec §7).
+/// m0 = sign(h) (docs/model.md §7).
 pub fn magnetization(beta: f64, h: f64) -> f64 {
     let mut m = if h >= 0.0 { 1.0 } else { -1.0 };
     for _ in 0..200 {
@@ -69,7 +69,7 @@ pub fn peak(h: f64, beta_min: f64, beta_max: f64, dbeta: f64) -> Peak {
 mod tests {
     use super::*;
 
-    /// spec §7 table (beta grid step 1e-5): beta at chi max, chi max, m there, m(beta_c).
+    /// docs/model.md §7 table (beta grid step 1e-5): beta at chi max, chi max, m there, m(beta_c).
     const TABLE: [(f64, f64, f64, f64, f64); 6] = [
         (1e-4, 0.16658, 154.6, 0.0236, 0.0368),
         (1e-3, 0.16625, 33.27, 0.0499, 0.0793),

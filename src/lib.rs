@@ -1,20 +1,22 @@
 //! # softshear
 //!
 //! Molecular dynamics and analysis for the rheology of dense soft athermal spheres near
-//! jamming, after Oyama, Kawasaki & Saitoh, *Front. Phys.* 9, 667103 (2021). The implementation
-//! spec is `physics.md` (cited as "spec §n" throughout).
+//! jamming, after Oyama, Kawasaki & Saitoh, *Front. Phys.* 9, 667103 (2021). The model, the
+//! protocols and the choices made where the paper is silent are in `docs/model.md`, cited as
+//! "docs/model.md §n" throughout.
 //!
 //! ## Model, units and signs
 //! 3D, 50:50 bidisperse spheres of diameters d and 1.4 d, equal mass, linear spring-dashpot
 //! normal contacts at zero restitution. Units d = k = eta = 1, so t0 = eta/k = 1 and
-//! m = eta^2/(2k) = 1/2 (spec §1, §13). Rates are in 1/t0, stresses and pressures in k/d.
+//! m = eta^2/(2k) = 1/2 (docs/model.md §1, §13). Rates are in 1/t0, stresses and pressures in k/d.
 //! Flow is along +x with gradient along +y; sigma = -P_xy > 0 under positive shear, pressure
 //! > 0 for repulsion.
 //!
 //! ## Layout
 //! Data flows one way: [`config`] -> [`prepare`] -> a protocol loop ([`neighbor`] ->
 //! [`forces`] -> [`integrate`] / [`minimize`] -> [`observe`], [`stats`]) -> outputs ([`io`],
-//! [`run`]). The library prints nothing.
+//! [`run`]) -> analysis ([`sweep`], [`widom`], [`fit`]) -> figures and the report ([`plot`],
+//! [`reproduce`]). Thread blocks are in [`parallel`]. The library prints nothing.
 //!
 //! ## Determinism
 //! The same config and seed give the same bits for any thread count: every particle sums its
@@ -36,6 +38,7 @@ pub mod ising;
 pub mod minimize;
 pub mod neighbor;
 pub mod observe;
+pub mod parallel;
 pub mod plot;
 pub mod prepare;
 pub mod protocol;

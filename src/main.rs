@@ -332,10 +332,10 @@ fn cmd_run(a: RunArgs, protocol: Protocol) -> Result<i32> {
         .progress_chars("=> "),
     );
     let mut progress = |p: Progress| {
-        if p.phase == "relax" {
+        if p.phase == run::Phase::Relax {
             bar.set_message("relaxing (FIRE)");
             bar.tick();
-        } else if p.phase == "samples" {
+        } else if p.phase == run::Phase::Samples {
             bar.set_length(p.total_steps);
             bar.set_position(p.step);
             bar.set_message("AQS steps over all samples");

@@ -1,5 +1,5 @@
 //! Energy minimisation at fixed box and strain: FIRE (Bitzek et al., PRL 97, 170201 (2006);
-//! spec §5.1) and FIRE 2.0 (Guénolé et al., Comput. Mater. Sci. 175, 109584 (2020); spec §5.2).
+//! docs/model.md §5.1) and FIRE 2.0 (Guénolé et al., Comput. Mater. Sci. 175, 109584 (2020); docs/model.md §5.2).
 //!
 //! The minimiser follows the elastic force -dU/dr only (no dashpot) with unit fictitious mass.
 //! Its velocities live in `state.vel`, so that the neighbour list's re-sorting carries them
@@ -15,14 +15,14 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 use std::ops::{Add, Mul};
 
-/// Convergence tolerance on max_i |F_i| (the paper's AQS criterion, units k d; spec §4.1).
+/// Convergence tolerance on max_i |F_i| (the paper's AQS criterion, units k d; docs/model.md §4.1).
 pub const DEFAULT_FORCE_TOL: f64 = 1e-9;
-/// Iteration cap (spec §5.1).
+/// Iteration cap (docs/model.md §5.1).
 pub const DEFAULT_MAX_ITER: u64 = 10_000_000;
 /// Initial FIRE time step (ambiguity A15).
 pub const DEFAULT_DT_START: f64 = 0.01;
 /// Largest FIRE time step. Spec A15 recommends 0.1 as safe; the velocity-Verlet bound of these
-/// contacts is 2/omega_max ~ 0.5 (spec §5.1). Measured (`softshear bench --sections fire`:
+/// contacts is 2/omega_max ~ 0.5 (docs/model.md §5.1). Measured (`softshear bench --sections fire`:
 /// random N = 1000, phi = 0.65 packings to max|F| < 1e-9, median force evaluations): 50147 at
 /// 0.1, 13784 at 0.3, 10158 at 0.4, 9776 at 0.45, 11647 at 0.5 (past the bound). In the
 /// jamming-point protocol (N = 1000, P_t = 1e-5, first 50 AQS steps of one sample) 0.4 takes
@@ -114,12 +114,12 @@ pub struct FireReport {
 }
 
 /// Pressure control for [`fire_at_pressure`]: minimise the enthalpy H = U + P_t V over the
-/// particle positions and epsilon = ln L (spec §4.3 (a)).
+/// particle positions and epsilon = ln L (docs/model.md §4.3 (a)).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PressureTarget {
     /// P_t (k/d).
     pub pressure: f64,
-    /// Converged when |P - P_t| < tolerance * P_t (spec §4.3: 1e-3).
+    /// Converged when |P - P_t| < tolerance * P_t (docs/model.md §4.3: 1e-3).
     pub tolerance: f64,
 }
 
@@ -194,7 +194,7 @@ fn evaluate(
 }
 
 /// [`minimise_here`], with the other workers kept awake when the loop runs in blocks
-/// ([`forces::with_workers_awake`]).
+/// ([`crate::parallel::with_workers_awake`]).
 fn minimise(
     state: &mut State,
     nl: &mut NeighborList,
@@ -203,7 +203,7 @@ fn minimise(
     target: Option<PressureTarget>,
 ) -> Result<FireReport, Error> {
     let n = state.len();
-    forces::with_workers_awake(n, || minimise_here(state, nl, law, params, target))
+    crate::parallel::with_workers_awake(n, || minimise_here(state, nl, law, params, target))
 }
 
 fn minimise_here(
@@ -253,7 +253,7 @@ fn minimise_here(
                 // Velocity-Verlet MD step, then the FIRE mixing and step control, in two passes
                 // over the particles: the last step's mixing (or zeroing), the half kick, the
                 // drift and the box rescaling before the force evaluation; the second half kick
-                // and the norms after it. The arithmetic is that of spec §5.1 in its order.
+                // and the norms after it. The arithmetic is that of docs/model.md §5.1 in its order.
                 let h = 0.5 * dt;
                 kick_and_drift(state, nl, &mut bx, turn, h, dt);
                 nl.update(state)?;
@@ -489,7 +489,7 @@ fn drift(state: &mut State, nl: &mut NeighborList, bx: &mut Option<BoxDof>, dt: 
 }
 
 /// Isotropic rescaling L -> lambda L, r -> lambda r (and with them the Lees-Edwards offset;
-/// the strain is unchanged), keeping the neighbour list valid (spec §4.3 step 3).
+/// the strain is unchanged), keeping the neighbour list valid (docs/model.md §4.3 step 3).
 pub fn rescale(state: &mut State, nl: &mut NeighborList, lambda: f64) {
     state.space.l *= lambda;
     for p in state.pos.iter_mut() {

@@ -1,5 +1,5 @@
 //! Verlet neighbour list with a skin, built through a Lees-Edwards-aware cell list
-//! (spec §3.4, sliding-brick variant), and the rebuild criterion that accounts for affine drift.
+//! (docs/model.md §3.4, sliding-brick variant), and the rebuild criterion that accounts for affine drift.
 //!
 //! The list is a *half* list in CSR form: row i holds the neighbours j > i, nearest first,
 //! one `u32` per entry with the neighbour index and its image code; an entry's position is the
@@ -27,7 +27,7 @@
 //! and the list is rebuilt as soon as that fails.
 
 use crate::error::Error;
-use crate::forces::{block_bounds, parallel_blocks};
+use crate::parallel::{block_bounds, parallel_blocks};
 use crate::space::{image_code, LeesEdwardsBox};
 use crate::state::State;
 use glam::DVec3;
@@ -43,7 +43,7 @@ pub fn max_length_squared(disp: &[DVec3]) -> f64 {
     f64::from_bits(disp.iter().map(|d| d.length_squared().to_bits()).max().unwrap_or(0))
 }
 
-/// Default skin, 0.3 d as in the LAMMPS reference input (spec §3.4: 0.2–0.3 d).
+/// Default skin, 0.3 d as in the LAMMPS reference input (docs/model.md §3.4: 0.2–0.3 d).
 pub const DEFAULT_SKIN: f64 = 0.3;
 
 const INDEX_BITS: u32 = 26;

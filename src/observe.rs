@@ -1,6 +1,6 @@
-//! Instantaneous observables from one observing force evaluation (paper Eq. 1; spec §6.1–§6.3).
+//! Instantaneous observables from one observing force evaluation (paper Eq. 1; docs/model.md §6.1–§6.3).
 //!
-//! Conventions (spec §13): sigma = -P_xy, positive for flow along +x increasing with +y;
+//! Conventions (docs/model.md §13): sigma = -P_xy, positive for flow along +x increasing with +y;
 //! pressure positive for repulsion. Stresses in k/d, energies in k d^2.
 
 use crate::forces::{PairSums, Scratch};
@@ -23,7 +23,7 @@ pub struct Observables {
     pub pressure_kin: f64,
     /// Potential energy per particle U/N, U = sum_{i<j} (k/2) xi^2.
     pub energy: f64,
-    /// Mean contact number z = (1/N) sum_i z_i, rattlers included (spec §6.3).
+    /// Mean contact number z = (1/N) sum_i z_i, rattlers included (docs/model.md §6.3).
     pub z: f64,
     /// (1/N) sum_i sigma_i^2 with sigma_i = -(N/2V) sum_j f^el_x r_y (paper, per-particle stress).
     pub sigma_local_sq: f64,
@@ -66,7 +66,7 @@ impl Observables {
     }
 }
 
-/// Mean contact number without rattlers, z_nr (spec §6.3, diagnostic): particles with fewer
+/// Mean contact number without rattlers, z_nr (docs/model.md §6.3, diagnostic): particles with fewer
 /// than d + 1 = 4 contacts are removed repeatedly until none is left, then z is taken over the
 /// remaining particles and their remaining contacts. Returns (z_nr, number of rattlers).
 pub fn z_without_rattlers(state: &State, nl: &crate::neighbor::NeighborList) -> (f64, usize) {

@@ -1,4 +1,4 @@
-//! Sample preparation: random placement at a target volume fraction (spec §4.1 step 1) and the
+//! Sample preparation: random placement at a target volume fraction (docs/model.md §4.1 step 1) and the
 //! FIRE relaxation to mechanical equilibrium (step 2) done by the protocols.
 
 use crate::rng::Stream;

@@ -23,7 +23,7 @@ pub const PAPER_PHI_J: f64 = 0.6461;
 pub const PAPER_HB_N: f64 = 0.62;
 
 /// The low-rate preset's phi grid: the paper's range, dense between the quick preset's 1e-4
-/// peak (about 0.635) and phi_J, where physics.md §9 expects the slow-rate peaks.
+/// peak (about 0.635) and phi_J, where docs/model.md §9 expects the slow-rate peaks.
 pub const LOWRATE_PHIS: [f64; 7] = [0.62, 0.63, 0.635, 0.64, 0.643, 0.646, 0.65];
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -34,7 +34,7 @@ pub enum Preset {
     /// Down to the paper's slow rates (1e-6) on a reduced grid: about 11 core-hours, a night on a
     /// 16-core workstation, days on 2 cores.
     Lowrate,
-    /// The paper's grid (physics.md §8).
+    /// The paper's grid (docs/model.md §8).
     Paper,
     /// Seconds: for tests of the whole chain.
     Tiny,
@@ -120,7 +120,7 @@ pub fn plan(preset: Preset) -> Plan {
                     "N = 1000, 7 phi values in [0.62, 0.65], dense near the peak (paper grid: 23 values, 0.001 apart near the peak)".into(),
                     "4 samples per (phi, rate) point (paper: >= 20)".into(),
                     "strain 3 with the window 1 < gamma <= 3 (paper: 5 and 1 < gamma < 5)".into(),
-                    "AQS: strain 3, window 1-3 (spec §4.2 allows it), one sample (paper: >= 20)".into(),
+                    "AQS: strain 3, window 1-3 (docs/model.md §4.2 allows it), one sample (paper: >= 20)".into(),
                     "jamming point: 20 samples (paper 60)".into(),
                 ],
             }

@@ -1,7 +1,7 @@
 //! Lees-Edwards simple-shear box (Lees & Edwards, J. Phys. C 5, 1921 (1972)), sliding-brick form.
 //!
 //! Owns the geometry of a cubic box of side `L` sheared along x with gradient along y:
-//! the accumulated strain, the image offset, wrapping and the minimum image (spec §3.3).
+//! the accumulated strain, the image offset, wrapping and the minimum image (docs/model.md §3.3).
 //! It owns no particles; the neighbour list and force loop use it only through
 //! [`LeesEdwardsBox::min_image`], [`LeesEdwardsBox::wrap`] and [`ImageShifts`].
 
@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 
 /// The sheared periodic box. Flow along +x, gradient along +y, vorticity along z.
 ///
-/// `strain` is the accumulated strain gamma, a state variable of its own (spec §13): it is never
+/// `strain` is the accumulated strain gamma, a state variable of its own (docs/model.md §13): it is never
 /// recovered from the wrapped offset.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LeesEdwardsBox {
@@ -29,13 +29,13 @@ impl LeesEdwardsBox {
         self.l * self.l * self.l
     }
 
-    /// Image offset Delta_x = (gamma L) mod L, in [0, L) (spec §3.3).
+    /// Image offset Delta_x = (gamma L) mod L, in [0, L) (docs/model.md §3.3).
     pub fn offset(&self) -> f64 {
         rem_unit(self.strain * self.l, self.l)
     }
 
     /// Minimum-image separation of d = r_i - r_j: y first, then the offset, then x and z
-    /// (spec §3.3). Used where speed matters less than in the force loop
+    /// (docs/model.md §3.3). Used where speed matters less than in the force loop
     /// (brute-force checks, diagnostics). The force loop uses [`ImageShifts`] instead.
     pub fn min_image(&self, d: DVec3) -> DVec3 {
         let (ny, nx, nz) = self.image_of(d);
@@ -70,7 +70,7 @@ impl LeesEdwardsBox {
     }
 
     /// Wrap a position into [0, L)^3 with the Lees-Edwards rule: crossing y moves x by the
-    /// offset (spec §3.3). Peculiar velocities need no correction. Idempotent.
+    /// offset (docs/model.md §3.3). Peculiar velocities need no correction. Idempotent.
     pub fn wrap(&self, r: DVec3) -> DVec3 {
         let l = self.l;
         let ny = (r.y / l).floor();

@@ -10,17 +10,17 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 /// Small diameter d = 1 (the length unit) and large diameter 1.4 d: the O'Hern et al. (2003)
-/// 50:50 mixture used by the paper (spec §1).
+/// 50:50 mixture used by the paper (docs/model.md §1).
 pub const SMALL_DIAMETER: f64 = 1.0;
 pub const LARGE_DIAMETER: f64 = 1.4;
 
 /// Mean particle volume of the 50:50 mixture, (pi/12)(d^3 + (1.4 d)^3) = 0.9801769 d^3
-/// (spec §1), so phi = N * MEAN_PARTICLE_VOLUME / L^3.
+/// (docs/model.md §1), so phi = N * MEAN_PARTICLE_VOLUME / L^3.
 pub const MEAN_PARTICLE_VOLUME: f64 = std::f64::consts::PI / 12.0
     * (SMALL_DIAMETER * SMALL_DIAMETER * SMALL_DIAMETER
         + LARGE_DIAMETER * LARGE_DIAMETER * LARGE_DIAMETER);
 
-/// Radius of particle `id`: even ids are small, odd ids large (spec §1, exactly N/2 each).
+/// Radius of particle `id`: even ids are small, odd ids large (docs/model.md §1, exactly N/2 each).
 pub fn radius_of(id: u32) -> f64 {
     if id % 2 == 0 {
         0.5 * SMALL_DIAMETER
@@ -39,7 +39,7 @@ pub struct State {
     pub space: LeesEdwardsBox,
     /// Positions; wrapped into the box at each neighbour-list build, free in between.
     pub pos: Vec<DVec3>,
-    /// Peculiar (non-affine) velocities u_i (spec §3.2).
+    /// Peculiar (non-affine) velocities u_i (docs/model.md §3.2).
     pub vel: Vec<DVec3>,
     /// Total contact forces from the last force evaluation.
     pub force: Vec<DVec3>,
@@ -108,7 +108,7 @@ mod tests {
 
     #[test]
     fn box_length_matches_spec_table() {
-        // spec §1 table: N = 1000 at phi = 0.64 gives L = 11.527, at 0.65 L = 11.467.
+        // docs/model.md §1 table: N = 1000 at phi = 0.64 gives L = 11.527, at 0.65 L = 11.467.
         assert!((box_length(1000, 0.64) - 11.527).abs() < 5e-4);
         assert!((box_length(1000, 0.65) - 11.467).abs() < 5e-4);
         assert!((MEAN_PARTICLE_VOLUME - 0.9801769).abs() < 1e-7);

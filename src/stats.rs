@@ -1,5 +1,5 @@
 //! Steady-state statistics of one run: time averages over the strain window with block
-//! standard errors, and the susceptibilities chi_sigma and chi_z (paper Eq. 2; spec §6.4).
+//! standard errors, and the susceptibilities chi_sigma and chi_z (paper Eq. 2; docs/model.md §6.4).
 //!
 //! chi = N (S2 - S1^2) / (Q2 - S1^2) with S1 = mean_t x(t), S2 = mean_t x(t)^2 and
 //! Q2 = mean_t (1/N) sum_i x_i(t)^2: numerator and denominator differ only in the order of the

@@ -117,7 +117,7 @@ fn list_follows_affine_drift() {
 fn the_list_built_in_blocks_is_the_serial_list() {
     // Above the parallel threshold each thread builds its block's rows; joined in row order,
     // they must give the list of one thread, entry for entry (rows sorted, images coded).
-    let n = 3 * forces::PARALLEL_MIN_PARTICLES;
+    let n = 3 * softshear::parallel::PARALLEL_MIN_PARTICLES;
     let build = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {

@@ -1,6 +1,9 @@
 //! File formats and atomic writes. Everything here round-trips: what softshear writes, it reads.
 
+pub mod table;
 pub mod xyz;
+
+pub use table::{csv_err, read_rows, read_series, SeriesRow, Table};
 
 use crate::error::Error;
 use std::io::Write;
@@ -25,3 +28,11 @@ pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), Erro
     let text = serde_json::to_string_pretty(value).expect("serialisable");
     write_atomic(path, text.as_bytes())
 }
+
+/// Read a JSON file into `T`.
+pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, Error> {
+    let text = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    serde_json::from_slice(&text)
+        .map_err(|e| Error::Format { path: path.display().to_string(), what: e.to_string() })
+}
+

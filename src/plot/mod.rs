@@ -1,6 +1,8 @@
 //! Figures as PNG and SVG with an embedded font (DejaVu Sans), so no system fonts are needed.
-//! One generic chart (lines, points, error bars, reference lines) drawn on either backend;
-//! log axes are drawn as log10 of the data with ticks labelled 1eK.
+//! One generic chart (lines, points, error bars, reference lines) drawn on either backend.
+//! Log axes are drawn as log10 of the data, labelled at the decades (10⁻³) with minor ticks at
+//! 2…9 times each decade; every series has its own colour and marker shape, and the legend
+//! goes into the corner with the fewest points.
 
 use crate::error::Error;
 use plotters::coord::Shift;
@@ -78,6 +80,65 @@ fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// `10` with `k` in superscript digits: the label of a decade.
+pub fn decade(k: i32) -> String {
+    const SUP: [char; 10] = ['⁰', '¹', '²', '³', '⁴', '⁵', '⁶', '⁷', '⁸', '⁹'];
+    let digits: String =
+        k.unsigned_abs().to_string().chars().map(|d| SUP[d as usize - '0' as usize]).collect();
+    format!("10{}{digits}", if k < 0 { "⁻" } else { "" })
+}
+
+/// The tick label of `v` on a log axis (a decade, else nothing) or a linear one.
+fn tick_label(v: f64, log: bool) -> String {
+    if log {
+        let k = v.round();
+        if (v - k).abs() < 1e-9 {
+            decade(k as i32)
+        } else {
+            String::new()
+        }
+    } else {
+        format!("{:.4}", v).trim_end_matches('0').trim_end_matches('.').to_string()
+    }
+}
+
+/// Minor tick positions (log10 of m 10^k, m = 2…9) inside [lo, hi].
+fn minor_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let mut v = Vec::new();
+    for k in (lo.floor() as i32)..=(hi.ceil() as i32) {
+        for m in 2..10 {
+            let t = k as f64 + (m as f64).log10();
+            if t > lo && t < hi {
+                v.push(t);
+            }
+        }
+    }
+    v
+}
+
+/// The legend corner with the fewest data points near it.
+fn legend_corner(pts: &[(f64, f64)], x: (f64, f64), y: (f64, f64)) -> SeriesLabelPosition {
+    let near = |fx: f64, fy: f64| {
+        pts.iter()
+            .filter(|p| {
+                let u = (p.0 - x.0) / (x.1 - x.0);
+                let w = (p.1 - y.0) / (y.1 - y.0);
+                (u - fx).abs() < 0.45 && (w - fy).abs() < 0.4
+            })
+            .count()
+    };
+    [
+        (near(0.0, 1.0), SeriesLabelPosition::UpperLeft),
+        (near(1.0, 1.0), SeriesLabelPosition::UpperRight),
+        (near(0.0, 0.0), SeriesLabelPosition::LowerLeft),
+        (near(1.0, 0.0), SeriesLabelPosition::LowerRight),
+    ]
+    .into_iter()
+    .min_by_key(|c| c.0)
+    .map(|c| c.1)
+    .unwrap_or(SeriesLabelPosition::UpperLeft)
+}
+
 fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, c: &Chart) -> Result<(), String> {
     root.fill(&WHITE).map_err(|e| e.to_string())?;
     let xs = c.series.iter().flat_map(|s| s.points.iter().filter_map(|p| tx(p.0, c.xlog)));
@@ -99,18 +160,18 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, c: &Chart) -> Result<(
         .y_label_area_size(78)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(|e| e.to_string())?;
-    let fmt = |log: bool| {
-        move |v: &f64| {
-            if log {
-                format!("1e{:.1}", v).replace(".0", "")
-            } else {
-                format!("{:.4}", v).trim_end_matches('0').trim_end_matches('.').to_string()
-            }
-        }
-    };
-    let (fx, fy) = (fmt(c.xlog), fmt(c.ylog));
-    chart
-        .configure_mesh()
+    let (xlog, ylog) = (c.xlog, c.ylog);
+    let fx = move |v: &f64| tick_label(*v, xlog);
+    let fy = move |v: &f64| tick_label(*v, ylog);
+    let mut mesh = chart.configure_mesh();
+    // On a log axis ask for a label at least at every decade (the formatter blanks the rest).
+    if c.xlog {
+        mesh.x_labels((((x1 - x0) * 2.0).ceil() as usize).clamp(2, 40));
+    }
+    if c.ylog {
+        mesh.y_labels((((y1 - y0) * 2.0).ceil() as usize).clamp(2, 40));
+    }
+    mesh
         .x_desc(&c.xlabel)
         .y_desc(&c.ylabel)
         .label_style((FONT, 14))
@@ -120,35 +181,68 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, c: &Chart) -> Result<(
         .light_line_style(WHITE.mix(0.0))
         .draw()
         .map_err(|e| e.to_string())?;
+    // Minor ticks on log axes: short marks along the bottom and left edges.
+    let tick = ShapeStyle::from(&BLACK.mix(0.7)).stroke_width(1);
+    let (tx_len, ty_len) = (0.012 * (y1 - y0), 0.008 * (x1 - x0));
+    if c.xlog {
+        let marks = minor_ticks(x0, x1)
+            .into_iter()
+            .map(|t| PathElement::new(vec![(t, y0), (t, y0 + tx_len)], tick));
+        chart.draw_series(marks).map_err(|e| e.to_string())?;
+    }
+    if c.ylog {
+        let marks = minor_ticks(y0, y1)
+            .into_iter()
+            .map(|t| PathElement::new(vec![(x0, t), (x0 + ty_len, t)], tick));
+        chart.draw_series(marks).map_err(|e| e.to_string())?;
+    }
+    let mut all_points = Vec::new();
     for (k, s) in c.series.iter().enumerate() {
         let color = Palette99::pick(k).to_rgba();
         let pts: Vec<(f64, f64)> =
             s.points.iter().filter_map(|p| Some((tx(p.0, c.xlog)?, tx(p.1, c.ylog)?))).collect();
-        let style = ShapeStyle::from(&color).stroke_width(2);
+        all_points.extend(pts.iter().copied());
+        let style = ShapeStyle::from(&color).stroke_width(if s.markers { 1 } else { 2 });
         if s.line {
-            chart
+            let a = chart
                 .draw_series(LineSeries::new(pts.clone(), style))
                 .map_err(|e| e.to_string())?
-                .label(s.label.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
-        }
-        if s.markers {
-            let a = chart
-                .draw_series(pts.iter().map(|p| Circle::new(*p, 3, style.filled())))
-                .map_err(|e| e.to_string())?;
-            if !s.line {
-                a.label(s.label.clone())
-                    .legend(move |(x, y)| Circle::new((x + 9, y), 3, style.filled()));
+                .label(s.label.clone());
+            if s.markers {
+                a.legend(move |(x, y)| {
+                    EmptyElement::at((x, y))
+                        + PathElement::new(vec![(0, 0), (18, 0)], style)
+                        + Circle::new((9, 0), 3, style.filled())
+                });
+            } else {
+                a.legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
             }
         }
+        if s.markers {
+            // Circle, triangle, square, cross, in turn.
+            let r = match k % 4 {
+                0 => chart.draw_series(pts.iter().map(|p| Circle::new(*p, 4, style.filled()))),
+                1 => chart
+                    .draw_series(pts.iter().map(|p| TriangleMarker::new(*p, 5, style.filled()))),
+                2 => chart.draw_series(pts.iter().map(|p| {
+                    EmptyElement::at(*p) + Rectangle::new([(-4, -4), (4, 4)], style.filled())
+                })),
+                _ => chart.draw_series(pts.iter().map(|p| Cross::new(*p, 4, style))),
+            };
+            r.map_err(|e| e.to_string())?;
+        }
         if let Some(b) = &s.bars {
+            let cap = 0.006 * (x1 - x0);
             for (p, (lo, hi)) in s.points.iter().zip(b) {
                 if let (Some(x), Some(l), Some(h)) =
                     (tx(p.0, c.xlog), tx(*lo, c.ylog), tx(*hi, c.ylog))
                 {
-                    chart
-                        .draw_series(std::iter::once(PathElement::new(vec![(x, l), (x, h)], style)))
-                        .map_err(|e| e.to_string())?;
+                    let bar = [
+                        PathElement::new(vec![(x, l), (x, h)], style),
+                        PathElement::new(vec![(x - cap, l), (x + cap, l)], style),
+                        PathElement::new(vec![(x - cap, h), (x + cap, h)], style),
+                    ];
+                    chart.draw_series(bar).map_err(|e| e.to_string())?;
                 }
             }
         }
@@ -176,7 +270,7 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, c: &Chart) -> Result<(
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK.mix(0.3))
         .label_font((FONT, 13))
-        .position(SeriesLabelPosition::UpperLeft)
+        .position(legend_corner(&all_points, (x0, x1), (y0, y1)))
         .draw()
         .map_err(|e| e.to_string())?;
     root.present().map_err(|e| e.to_string())
@@ -201,6 +295,26 @@ pub fn render(chart: &Chart, stem: &Path) -> Result<(), Error> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn log_axes_are_labelled_at_decades_only() {
+        assert_eq!(decade(-3), "10⁻³");
+        assert_eq!(decade(12), "10¹²");
+        assert_eq!(tick_label(-6.0, true), "10⁻⁶");
+        assert_eq!(tick_label(-5.5, true), "");
+        assert_eq!(tick_label(0.635, false), "0.635");
+        let m = minor_ticks(-2.0, 0.0);
+        assert_eq!(m.len(), 16);
+        assert!((m[0] - (-2.0 + 2f64.log10())).abs() < 1e-12);
+    }
+
+    #[test]
+    fn legend_avoids_the_data() {
+        // Points crowd the upper left: the legend goes elsewhere.
+        let pts: Vec<(f64, f64)> = (0..20).map(|k| (0.01 * k as f64, 1.0 - 0.01 * k as f64)).collect();
+        let pos = legend_corner(&pts, (0.0, 1.0), (0.0, 1.0));
+        assert!(!matches!(pos, SeriesLabelPosition::UpperLeft));
+    }
 
     #[test]
     fn renders_png_and_svg_of_the_expected_size() {

@@ -1,6 +1,6 @@
-//! Athermal quasistatic shear (spec §4.2; Heussinger & Barrat 2009): each step applies the
+//! Athermal quasistatic shear (docs/model.md §4.2; Heussinger & Barrat 2009): each step applies the
 //! affine strain Delta gamma to all particles and the Lees-Edwards offset, then FIRE-minimises
-//! the energy, at fixed volume or, for the jamming protocol, at fixed pressure (spec §4.3).
+//! the energy, at fixed volume or, for the jamming protocol, at fixed pressure (docs/model.md §4.3).
 //!
 //! A step whose minimisation fails ends the run with an error naming the step; nothing
 //! unconverged is kept. Stress drops (plastic events) are recorded with strain and size.
@@ -154,7 +154,7 @@ impl AqsRun {
         let s = self.settings;
         let strain0 = self.state.space.strain - self.state.step as f64 * s.strain_step;
         while self.state.step < until.min(s.total_steps) {
-            // Affine step of all particles and the offset (spec §4.2), about y = L/2.
+            // Affine step of all particles and the offset (docs/model.md §4.2), about y = L/2.
             let y0 = 0.5 * self.state.space.l;
             for p in self.state.pos.iter_mut() {
                 p.x += s.strain_step * (p.y - y0);

@@ -1,4 +1,4 @@
-//! Finite-rate simple shear (the paper's Sec. 2; spec §3, §4.1 step 3): velocity Verlet with
+//! Finite-rate simple shear (the paper's Sec. 2; docs/model.md §3, §4.1 step 3): velocity Verlet with
 //! the affine shift each step under Lees-Edwards boundaries, observing on a schedule and
 //! accumulating the steady-state window statistics.
 //!
@@ -118,7 +118,7 @@ pub struct ShearRun {
 }
 
 impl ShearRun {
-    /// Start shearing `state` (relaxed, u = 0 by the protocol of spec §4.1) at step 0.
+    /// Start shearing `state` (relaxed, u = 0 by the protocol of docs/model.md §4.1) at step 0.
     pub fn new(
         mut state: State,
         nl: NeighborList,
@@ -163,7 +163,7 @@ impl ShearRun {
         obs: &mut (impl ShearObserver + Send),
     ) -> Result<(), Error> {
         let n = self.state.len();
-        forces::with_workers_awake(n, || self.steps(until, obs))
+        crate::parallel::with_workers_awake(n, || self.steps(until, obs))
     }
 
     fn steps(&mut self, until: u64, obs: &mut impl ShearObserver) -> Result<(), Error> {

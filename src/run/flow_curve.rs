@@ -1,10 +1,11 @@
-//! The flow curve at one volume fraction (`softshear flow-curve`; spec §6.5, §9): one shear run
+//! The flow curve at one volume fraction (`softshear flow-curve`; docs/model.md §6.5, §9): one shear run
 //! per rate in `flow_curve.rates` (each a resumable run directory `rate_<r>/`), an AQS run in
 //! `aqs/` for sigma_Y, then `flow_curve.csv` and `summary.json` with the Herschel-Bulkley fits,
 //! sigma_Y fixed to AQS and all three free. sigma/gammadot and sigma/gammadot^2 are listed per
 //! rate so the Newtonian and Bagnold regimes can be told apart.
 
-use super::{aqs, read_json, run_shear, Control, Outcome, Summary, Table, SUMMARY};
+use super::{aqs, read_json, run_shear, Control, Outcome, Summary, SUMMARY};
+use crate::io::Table;
 use crate::config::Config;
 use crate::error::Error;
 use crate::fit::{herschel_bulkley_fixed, herschel_bulkley_free, HerschelBulkley};

@@ -1,9 +1,9 @@
 //! The jamming point phi_J by the Kawasaki & Miyazaki (2020) protocol of the paper's appendix
-//! (spec §4.3; `softshear jamming-point`): for each sample a random start, enthalpy-FIRE to the
+//! (docs/model.md §4.3; `softshear jamming-point`): for each sample a random start, enthalpy-FIRE to the
 //! target pressure P_t = 1e-5, then AQS with Delta gamma = 1e-3 to gamma = 1 under the same
 //! pressure control, recording phi(gamma). phi_J is the mean of phi over gamma >= 0.5 and over
 //! samples. The gamma = 0 value (isotropic compression alone) is reported for comparison: it
-//! must come out lower (spec §10).
+//! must come out lower (docs/model.md §10).
 //!
 //! Samples run in parallel across cores, and a run can be split over processes or cluster
 //! nodes by sample ([`run_jamming_samples`]). Each finished sample writes `samples/NNN.csv`
@@ -12,23 +12,21 @@
 //! killed run loses at most one interval per sample, and a resumed sample gives the same bits
 //! as an uninterrupted one (an N = 1000 sample is hours of FIRE).
 
-use super::{
-    in_pool, read_checkpoint, read_json, Control, Outcome, Progress, RunLock, Table, SUMMARY,
-};
+use super::{execute, in_pool, initial_state, read_json, Control, Job, Outcome, Phase, Place};
+use super::{Progress, CHECKPOINT_FORMAT, SUMMARY};
 use crate::config::Config;
 use crate::error::Error;
-use crate::io;
+use crate::io::{self, Table};
 use crate::minimize::{self, PressureTarget};
 use crate::neighbor::NeighborList;
 use crate::observe::z_without_rattlers;
-use crate::prepare::random_packing;
 use crate::protocol::aqs::{AqsRow, AqsRun, AqsSettings};
 use crate::stats::Estimate;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::Ordering;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
@@ -118,21 +116,14 @@ pub fn run_jamming_samples(
         *d += steps;
         let mut p = progress.lock().expect("lock");
         (*p)(Progress {
-            phase: "samples",
+            phase: Phase::Samples,
             step: *d,
             total_steps: which.len() as u64 * per_sample,
             strain: 0.0,
         });
     };
     let results: Vec<Result<(), Error>> = in_pool(cfg, || {
-        Ok(pending
-            .par_iter()
-            .map(|&k| {
-                let should_stop =
-                    |step: u64| stop.load(Ordering::SeqCst) || halt.is_some_and(|h| step >= h);
-                one_sample(cfg, k, &samples_dir, &should_stop, &advanced)
-            })
-            .collect())
+        Ok(pending.par_iter().map(|&k| one_sample(cfg, k, &samples_dir, stop, halt, &advanced)).collect())
     })?;
     for r in results {
         match r {
@@ -197,15 +188,20 @@ struct SampleCheckpoint {
     /// FIRE iterations of the initial (isotropic) minimisation.
     start_iterations: u64,
     wall_s: f64,
+    /// Which sample, its seed and where phi_J averages from (set when the job starts or
+    /// resumes; not part of the checkpoint).
+    #[serde(skip)]
+    id: (usize, u64, f64),
 }
 
-/// The start of one sample (spec §4.3 steps 1–2): a random packing at `system.phi` from `seed`,
+/// The start of one sample (docs/model.md §4.3 steps 1–2): the initial configuration of
+/// `cfg` (a random packing at `system.phi` from `seed`, or `system.init_file`),
 /// pressure-controlled FIRE to `jamming.pressure`, and the pressure-controlled AQS run that
 /// follows, with the FIRE iterations the start took.
 pub fn start_sample(cfg: &Config, seed: u64) -> Result<(AqsRun, u64), Error> {
     let j = &cfg.jamming;
     let target = PressureTarget { pressure: j.pressure, tolerance: j.pressure_tol };
-    let mut state = random_packing(cfg.system.n, cfg.system.phi, seed);
+    let (mut state, _) = initial_state(cfg, seed)?;
     let mut nl = NeighborList::new(&mut state, cfg.neighbor.skin)?;
     let rep = minimize::fire_at_pressure(&mut state, &mut nl, &cfg.contact, &cfg.fire, &target)?;
     let settings = AqsSettings {
@@ -218,100 +214,122 @@ pub fn start_sample(cfg: &Config, seed: u64) -> Result<(AqsRun, u64), Error> {
     Ok((AqsRun::new(state, nl, settings, [0.0, j.strain], &rep), rep.iterations))
 }
 
-/// AQS steps between stop and checkpoint checks.
-const CHUNK_STEPS: u64 = 10;
-
 /// Sample `k`'s file `NNN.ext` in the samples directory (result, table, checkpoint, lock).
 fn sample_file(dir: &Path, k: usize, ext: &str) -> PathBuf {
     dir.join(format!("{k:03}.{ext}"))
 }
 
-/// One sample of the protocol, under its lock (left alone when another live process holds
-/// it); checkpoints while in flight, writes its table and result file when complete.
-/// `stop(step)` says whether to stop after AQS step `step`; `advanced(n)` is told of every n
-/// AQS steps done (those of a resumed checkpoint first).
+impl Job for SampleCheckpoint {
+    type Files = ();
+    type Summary = JammingSample;
+    const PHASE: Phase = Phase::Samples;
+    const CHUNK_STEPS: u64 = 10;
+
+    fn step(&self) -> u64 {
+        self.run.state.step
+    }
+    fn total_steps(&self) -> u64 {
+        self.run.settings.total_steps
+    }
+    fn strain(&self) -> f64 {
+        self.run.last.strain
+    }
+    fn done(&self) -> bool {
+        self.run.done()
+    }
+    fn open(&mut self, _dir: &Path, _fresh: bool) -> Result<(), Error> {
+        Ok(())
+    }
+    fn advance(&mut self, until: u64, _: &mut ()) -> Result<(), Error> {
+        let rows = &mut self.rows;
+        self.run.advance(until, &mut |r| {
+            rows.push(*r);
+            Ok(())
+        })
+    }
+    fn add_wall(&mut self, seconds: f64) {
+        self.wall_s += seconds;
+    }
+    fn sync(&mut self, _: &mut ()) -> Result<(), Error> {
+        Ok(())
+    }
+
+    /// Writes the sample's phi(gamma) table; the driver writes `NNN.json`.
+    fn finish(&mut self, dir: &Path, _: ()) -> Result<JammingSample, Error> {
+        let (k, seed, average_from) = self.id;
+        let rows = &self.rows;
+        let late: Vec<&AqsRow> = rows.iter().filter(|r| r.strain >= average_from - 1e-12).collect();
+        let (z_nr, rattlers) = z_without_rattlers(&self.run.state, &self.run.nl);
+        let mut table = Table::open(sample_file(dir, k, "csv"), &AqsRow::COLUMNS, true, 0)?;
+        for r in rows {
+            table.row(&r.values())?;
+        }
+        table.flush()?;
+        Ok(JammingSample {
+            sample: k,
+            seed,
+            phi_isotropic: rows[0].phi,
+            phi_j: late.iter().map(|r| r.phi).sum::<f64>() / late.len() as f64,
+            z: late.iter().map(|r| r.z).sum::<f64>() / late.len() as f64,
+            z_nr_final: z_nr,
+            rattlers_final: rattlers,
+            fire_iterations: self.start_iterations + self.run.fire_iterations,
+            wall_s: self.wall_s,
+        })
+    }
+}
+
+/// One sample of the protocol through the run driver, under its own lock (left alone when
+/// another live process holds it): `NNN.lock`, `NNN.ckpt.json` while in flight, `NNN.csv`
+/// and `NNN.json` when complete. `advanced(n)` is told of every n AQS steps done (those of a
+/// resumed checkpoint first).
 fn one_sample(
     cfg: &Config,
     k: usize,
     dir: &Path,
-    stop: &(dyn Fn(u64) -> bool + Sync),
+    stop: &AtomicBool,
+    halt: Option<u64>,
     advanced: &(dyn Fn(u64) + Sync),
 ) -> Result<(), Error> {
-    let j = &cfg.jamming;
     let seed = cfg.system.seed + k as u64;
-    let _lock = match RunLock::file(sample_file(dir, k, "lock"), &dir.join(format!("{k:03}"))) {
-        Ok(l) => l,
-        // Another live process is computing this sample.
-        Err(Error::Busy(_)) => return Ok(()),
-        Err(e) => return Err(e),
+    let place = Place {
+        dir: dir.to_path_buf(),
+        lock: sample_file(dir, k, "lock"),
+        checkpoint: sample_file(dir, k, "ckpt.json"),
+        summary: sample_file(dir, k, "json"),
     };
-    if sample_file(dir, k, "json").exists() {
-        // Finished by another process since the pending list was made.
-        return Ok(());
-    }
-    let ckpt_path = sample_file(dir, k, "ckpt.json");
-    let mut ck = if ckpt_path.exists() {
-        read_checkpoint::<SampleCheckpoint>(&ckpt_path)?
-    } else if stop(0) {
-        // Stopped before this sample began: leave it for the resumed run.
-        return Err(Error::Interrupted { step: 0 });
-    } else {
+    // AQS steps reported so far (a resumed sample reports its checkpoint's steps first).
+    let reported = AtomicU64::new(0);
+    let mut progress = |p: Progress| {
+        advanced(p.step - reported.swap(p.step, Ordering::Relaxed));
+    };
+    let mut ctl = Control { stop, progress: &mut progress, halt_after_steps: halt };
+    let id = (k, seed, cfg.jamming.average_from);
+    let fresh = |ctl: &mut Control| {
+        if ctl.should_stop(0) {
+            // Stopped before this sample began: leave it for the resumed run.
+            return Err(Error::Interrupted { step: 0 });
+        }
         let t = Instant::now();
         let (run, start_iterations) = start_sample(cfg, seed)?;
-        SampleCheckpoint {
-            format: super::CHECKPOINT_FORMAT,
+        Ok(SampleCheckpoint {
+            format: CHECKPOINT_FORMAT,
             rows: vec![run.last],
             run,
             start_iterations,
             wall_s: t.elapsed().as_secs_f64(),
-        }
+            id,
+        })
     };
-    advanced(ck.run.state.step);
-    let save = |ck: &SampleCheckpoint| {
-        io::write_atomic(&ckpt_path, &serde_json::to_vec(ck).expect("serialisable"))
+    let resumed = |j: &mut SampleCheckpoint| {
+        j.id = id;
+        advanced(j.run.state.step);
+        reported.store(j.run.state.step, Ordering::Relaxed);
+        Ok(())
     };
-    let mut last_ckpt = Instant::now();
-    while !ck.run.done() {
-        if stop(ck.run.state.step) {
-            save(&ck)?;
-            return Err(Error::Interrupted { step: ck.run.state.step });
-        }
-        let t = Instant::now();
-        let (from, next) = (ck.run.state.step, ck.run.state.step + CHUNK_STEPS);
-        let rows = &mut ck.rows;
-        ck.run.advance(next, &mut |r| {
-            rows.push(*r);
-            Ok(())
-        })?;
-        ck.wall_s += t.elapsed().as_secs_f64();
-        advanced(ck.run.state.step - from);
-        if last_ckpt.elapsed().as_secs_f64() >= cfg.output.checkpoint_interval {
-            save(&ck)?;
-            last_ckpt = Instant::now();
-        }
+    match execute(&place, cfg.output.checkpoint_interval, &mut ctl, fresh, resumed) {
+        Ok(Outcome::Interrupted { step }) => Err(Error::Interrupted { step }),
+        Ok(_) | Err(Error::Busy(_)) => Ok(()),
+        Err(e) => Err(e),
     }
-    let rows = &ck.rows;
-    let late: Vec<&AqsRow> = rows.iter().filter(|r| r.strain >= j.average_from - 1e-12).collect();
-    let (z_nr, rattlers) = z_without_rattlers(&ck.run.state, &ck.run.nl);
-    let result = JammingSample {
-        sample: k,
-        seed,
-        phi_isotropic: rows[0].phi,
-        phi_j: late.iter().map(|r| r.phi).sum::<f64>() / late.len() as f64,
-        z: late.iter().map(|r| r.z).sum::<f64>() / late.len() as f64,
-        z_nr_final: z_nr,
-        rattlers_final: rattlers,
-        fire_iterations: ck.start_iterations + ck.run.fire_iterations,
-        wall_s: ck.wall_s,
-    };
-    let mut table = Table::open(sample_file(dir, k, "csv"), &AqsRow::COLUMNS, true, 0)?;
-    for r in rows {
-        table.row(&r.values())?;
-    }
-    table.flush()?;
-    io::write_json(&sample_file(dir, k, "json"), &result)?;
-    if ckpt_path.exists() {
-        std::fs::remove_file(&ckpt_path).map_err(|e| Error::io(&ckpt_path, e))?;
-    }
-    Ok(())
 }

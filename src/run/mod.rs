@@ -1,59 +1,68 @@
-//! One shear run end to end in a run directory: prepare (random packing or file, FIRE),
-//! shear, checkpoint, resume, and write the outputs. Used by `softshear run` and by sweeps.
+//! Run directories: a computation that lives in a directory, advances in chunks, checkpoints,
+//! resumes with the same bits, and ends with a summary written last (so that its presence
+//! marks a finished run). One driver ([`execute`]) owns locking, resume, chunking, progress,
+//! signals, checkpoints and the summary write; each protocol is one [`Job`]: the shear run
+//! ([`shear`]), AQS ([`aqs`]) and a jamming-point sample ([`jamming`]). The flow curve
+//! ([`flow_curve`]) is a sequence of shear and AQS directories.
 //!
-//! Directory contents: `config.toml` (resolved config), `timeseries.csv`, `summary.json`
-//! (written last: its presence marks a finished run), `final.xyz`, optional
-//! `trajectory.xyz`, and `checkpoint.json` while the run is unfinished.
-//!
-//! Resuming: a directory with a checkpoint continues from it (the config must be the same);
-//! the series files are cut back to the length they had at the checkpoint, so a killed and
-//! resumed run ends with the same bits as an uninterrupted one.
+//! A run directory holds `config.toml` (the resolved config, written once the preparation has
+//! succeeded), `checkpoint.json` while unfinished, the protocol's own outputs and
+//! `summary.json`. Resuming: a directory with a checkpoint continues from it (the config must
+//! describe the same physics, [`same_physics`]); output files are cut back to the length they
+//! had at the checkpoint, so a killed and resumed run ends with the same bits as an
+//! uninterrupted one.
+
+pub mod aqs;
+pub mod flow_curve;
+pub mod jamming;
+pub mod shear;
+
+pub use crate::io::read_json;
+pub use shear::{run_shear, Performance, Schedule, Summary, SERIES, SERIES_COLUMNS};
 
 use crate::config::Config;
 use crate::error::Error;
 use crate::io::{self, xyz};
 use crate::minimize::{self, FireReport};
 use crate::neighbor::NeighborList;
-use crate::observe::Observables;
 use crate::prepare::random_packing;
-use crate::protocol::shear::{ShearObserver, ShearRun, ShearSettings, StageTimers};
 use crate::state::State;
-use crate::stats::WindowSummary;
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
-use std::fs::{File, OpenOptions};
-use std::io::{BufWriter, Write};
+use std::fs::OpenOptions;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 pub const CHECKPOINT: &str = "checkpoint.json";
 pub const SUMMARY: &str = "summary.json";
-pub const SERIES: &str = "timeseries.csv";
 pub const TRAJECTORY: &str = "trajectory.xyz";
 pub const FINAL: &str = "final.xyz";
 pub const CONFIG: &str = "config.toml";
+pub const LOCK: &str = "run.lock";
 
-/// Columns of timeseries.csv.
-pub const SERIES_COLUMNS: [&str; 10] = [
-    "strain",
-    "sigma_el",
-    "sigma_dis",
-    "sigma_kin",
-    "pressure_el",
-    "pressure_dis",
-    "pressure_kin",
-    "energy",
-    "z",
-    "max_overlap",
-];
+/// Version of the checkpoint layout; a checkpoint of another layout is refused with a clear
+/// message rather than misread. Bump it whenever a serialised state type changes meaning.
+pub const CHECKPOINT_FORMAT: u32 = 2;
 
-/// Steps between progress reports and checkpoint checks.
-const CHUNK_STEPS: u64 = 1000;
+/// What a run is doing, for progress displays.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Phase {
+    /// Preparing the start (FIRE).
+    Relax,
+    /// Finite-rate shear steps.
+    Shear,
+    /// AQS steps.
+    Aqs,
+    /// AQS steps summed over the samples of a jamming-point run.
+    Samples,
+}
 
 /// Where the run stands, for progress displays.
 #[derive(Clone, Copy, Debug)]
 pub struct Progress {
-    pub phase: &'static str,
+    pub phase: Phase,
     pub step: u64,
     pub total_steps: u64,
     pub strain: f64,
@@ -63,7 +72,7 @@ pub struct Progress {
 pub struct Control<'a> {
     pub stop: &'a AtomicBool,
     pub progress: &'a mut (dyn FnMut(Progress) + Send),
-    /// Testing hook: behave as if stopped once this many shear steps are done.
+    /// Testing hook: behave as if stopped once this many steps are done.
     pub halt_after_steps: Option<u64>,
 }
 
@@ -96,16 +105,147 @@ pub enum Outcome<S = Summary> {
     },
 }
 
-/// What a run directory holds when a run starts.
-enum Start<C> {
-    Done,
-    Resume(Box<C>),
-    Fresh,
+/// A resumable computation: its serialised form is the checkpoint; the files it appends to
+/// are opened beside it ([`Job::Files`]) and cut back to the lengths it recorded.
+pub trait Job: Serialize + DeserializeOwned {
+    /// The output files written while the job advances.
+    type Files;
+    /// What the finished job reports (written as its summary file).
+    type Summary: Serialize;
+    const PHASE: Phase;
+    /// Steps between progress reports, stop checks and checkpoint checks.
+    const CHUNK_STEPS: u64;
+    fn step(&self) -> u64;
+    fn total_steps(&self) -> u64;
+    fn strain(&self) -> f64;
+    fn done(&self) -> bool;
+    /// Open the output files in `dir`: fresh (and write the start's outputs), or cut back to
+    /// the lengths recorded by [`Job::sync`] in this checkpoint.
+    fn open(&mut self, dir: &Path, fresh: bool) -> Result<Self::Files, Error>;
+    /// Advance to step `until` (or the end).
+    fn advance(&mut self, until: u64, files: &mut Self::Files) -> Result<(), Error>;
+    /// Account `seconds` of wall time spent advancing.
+    fn add_wall(&mut self, seconds: f64);
+    /// Flush the output files and record their lengths, before the job is saved.
+    fn sync(&mut self, files: &mut Self::Files) -> Result<(), Error>;
+    /// Write the final outputs into `dir` and return the summary.
+    fn finish(&mut self, dir: &Path, files: Self::Files) -> Result<Self::Summary, Error>;
 }
 
-/// Version of the checkpoint layout; a checkpoint of another layout is refused with a clear
-/// message rather than misread. Bump it whenever a serialised state type changes meaning.
-pub const CHECKPOINT_FORMAT: u32 = 2;
+/// The files of one job: its directory, lock, checkpoint and summary.
+pub struct Place {
+    pub dir: PathBuf,
+    pub lock: PathBuf,
+    pub checkpoint: PathBuf,
+    pub summary: PathBuf,
+}
+
+impl Place {
+    /// A run directory: `run.lock`, `checkpoint.json`, `summary.json`.
+    pub fn run_dir(dir: &Path) -> Self {
+        Self {
+            dir: dir.to_path_buf(),
+            lock: dir.join(LOCK),
+            checkpoint: dir.join(CHECKPOINT),
+            summary: dir.join(SUMMARY),
+        }
+    }
+}
+
+/// Run `J` in `place`, the one driver of every protocol: take the lock, skip a finished job,
+/// resume a checkpoint (`check` vets it) or start one (`fresh`), advance chunk by chunk with
+/// progress, stop on request with a checkpoint, checkpoint every `interval` seconds, then
+/// write the final outputs and the summary, and remove the checkpoint.
+pub fn execute<J: Job>(
+    place: &Place,
+    interval: f64,
+    ctl: &mut Control,
+    fresh: impl FnOnce(&mut Control) -> Result<J, Error>,
+    check: impl FnOnce(&mut J) -> Result<(), Error>,
+) -> Result<Outcome<J::Summary>, Error> {
+    let _lock = RunLock::file(place.lock.clone(), &place.dir)?;
+    if place.summary.exists() {
+        // Finished by another process since the caller looked.
+        return Ok(Outcome::AlreadyDone);
+    }
+    let resumed = place.checkpoint.exists();
+    let mut job = if resumed {
+        let mut j: J = read_checkpoint(&place.checkpoint)?;
+        check(&mut j)?;
+        j
+    } else {
+        fresh(ctl)?
+    };
+    let mut files = job.open(&place.dir, !resumed)?;
+    if !resumed {
+        save(&mut job, &mut files, &place.checkpoint)?;
+    }
+    let mut last_save = Instant::now();
+    while !job.done() {
+        if ctl.should_stop(job.step()) {
+            save(&mut job, &mut files, &place.checkpoint)?;
+            return Ok(Outcome::Interrupted { step: job.step() });
+        }
+        let t = Instant::now();
+        job.advance(ctl.chunk_end(job.step(), J::CHUNK_STEPS), &mut files)?;
+        job.add_wall(t.elapsed().as_secs_f64());
+        (ctl.progress)(Progress {
+            phase: J::PHASE,
+            step: job.step(),
+            total_steps: job.total_steps(),
+            strain: job.strain(),
+        });
+        if !job.done() && last_save.elapsed().as_secs_f64() >= interval {
+            save(&mut job, &mut files, &place.checkpoint)?;
+            last_save = Instant::now();
+        }
+    }
+    job.sync(&mut files)?;
+    let summary = job.finish(&place.dir, files)?;
+    io::write_json(&place.summary, &summary)?;
+    std::fs::remove_file(&place.checkpoint).map_err(|e| Error::io(&place.checkpoint, e))?;
+    Ok(Outcome::Completed(Box::new(summary)))
+}
+
+fn save<J: Job>(job: &mut J, files: &mut J::Files, path: &Path) -> Result<(), Error> {
+    job.sync(files)?;
+    io::write_atomic(path, &serde_json::to_vec(job).expect("a checkpoint serialises"))
+}
+
+/// [`execute`] in a run directory of `protocol` for `cfg`: a finished run or a checkpoint of
+/// another config is refused, a resumed checkpoint continues under `cfg` (the same physics;
+/// the summary records the config of the command that finished the run), and `config.toml`
+/// is written once `fresh` has prepared the start.
+pub fn execute_in_dir<J: Job>(
+    protocol: Protocol,
+    cfg: &Config,
+    dir: &Path,
+    ctl: &mut Control,
+    config_of: impl FnOnce(&mut J) -> &mut Config,
+    fresh: impl FnOnce(&mut Control) -> Result<J, Error>,
+) -> Result<Outcome<J::Summary>, Error> {
+    if finished(protocol, cfg, dir)? {
+        return Ok(Outcome::AlreadyDone);
+    }
+    let check = |j: &mut J| {
+        let c = config_of(j);
+        if same_physics(protocol, c, cfg) {
+            *c = cfg.clone();
+            Ok(())
+        } else {
+            Err(Error::Config(format!(
+                "{} holds a checkpoint of a different config; choose another --out or delete it",
+                dir.display()
+            )))
+        }
+    };
+    let fresh = |ctl: &mut Control| {
+        let j = fresh(ctl)?;
+        io::write_atomic(&dir.join(CONFIG), cfg.to_toml().as_bytes())?;
+        Ok(j)
+    };
+    execute(&Place::run_dir(dir), cfg.output.checkpoint_interval, ctl, fresh, check)
+}
 
 /// Exclusive use of a run directory by one process (`run.lock` holding host and pid), so two
 /// processes never write the same files. A lock left by a dead process on this host is taken
@@ -114,7 +254,7 @@ pub struct RunLock(PathBuf);
 
 impl RunLock {
     pub fn acquire(dir: &Path) -> Result<Self, Error> {
-        Self::file(dir.join("run.lock"), dir)
+        Self::file(dir.join(LOCK), dir)
     }
 
     /// The lock file `p` guarding `what` (named in the error when it is busy).
@@ -154,37 +294,9 @@ impl Drop for RunLock {
     }
 }
 
-/// Decide whether `dir` holds a finished run, a checkpoint to resume, or nothing yet (then it
-/// is created with the resolved config), and lock it for this process. A finished run or
-/// checkpoint of another config, or a checkpoint of another layout, is refused.
-fn start<C: serde::de::DeserializeOwned>(
-    protocol: Protocol,
-    cfg: &Config,
-    dir: &Path,
-    config_of: impl Fn(&C) -> &Config,
-) -> Result<(Start<C>, Option<RunLock>), Error> {
-    if finished(protocol, cfg, dir)? {
-        return Ok((Start::Done, None));
-    }
-    let lock = RunLock::acquire(dir)?;
-    let ckpt_path = dir.join(CHECKPOINT);
-    if ckpt_path.exists() {
-        let ck: C = read_checkpoint(&ckpt_path)?;
-        if !same_physics(protocol, config_of(&ck), cfg) {
-            return Err(Error::Config(format!(
-                "{} holds a checkpoint of a different config; choose another --out or delete it",
-                dir.display()
-            )));
-        }
-        return Ok((Start::Resume(Box::new(ck)), Some(lock)));
-    }
-    io::write_atomic(&dir.join(CONFIG), cfg.to_toml().as_bytes())?;
-    Ok((Start::Fresh, Some(lock)))
-}
-
-/// [`start`] for a directory that several processes work in at once, each locking the parts
-/// it computes (the samples of a jamming-point run): true when the run is finished, else the
-/// directory exists and holds the config.
+/// [`finished`] for a directory that several processes work in at once, each locking the
+/// parts it computes (the samples of a jamming-point run): true when the run is finished,
+/// else the directory exists and holds the config.
 fn start_shared(protocol: Protocol, cfg: &Config, dir: &Path) -> Result<bool, Error> {
     if finished(protocol, cfg, dir)? {
         return Ok(true);
@@ -228,7 +340,7 @@ fn finished(protocol: Protocol, cfg: &Config, dir: &Path) -> Result<bool, Error>
 
 /// Read a checkpoint file, refusing one of another layout. The layout is read first, so that a
 /// foreign checkpoint is named as such rather than misparsed.
-fn read_checkpoint<C: serde::de::DeserializeOwned>(path: &Path) -> Result<C, Error> {
+fn read_checkpoint<C: DeserializeOwned>(path: &Path) -> Result<C, Error> {
     #[derive(Deserialize)]
     struct Format {
         format: Option<u32>,
@@ -255,115 +367,6 @@ pub fn in_pool<T: Send>(
         .build()
         .map_err(|e| Error::Config(format!("run.threads = {}: {e}", cfg.run.threads)))?
         .install(f)
-}
-
-/// How the start was prepared.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Preparation {
-    pub source: String,
-    pub n: usize,
-    pub phi: f64,
-    pub l: f64,
-    pub fire: Option<FireReport>,
-    pub wall_s: f64,
-}
-
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Performance {
-    /// Wall time of the shear loop alone.
-    pub shear_wall_s: f64,
-    pub particle_steps_per_s: f64,
-    pub stages_s: StageTimers,
-    pub list_builds: u64,
-    pub mean_neighbors: f64,
-    pub threads: usize,
-}
-
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Schedule {
-    pub rate: f64,
-    pub dt: f64,
-    pub dgamma: f64,
-    pub steps: u64,
-    pub strain: f64,
-    pub window: [f64; 2],
-}
-
-/// summary.json.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Summary {
-    pub softshear_version: String,
-    pub protocol: String,
-    pub seed: u64,
-    pub config: Config,
-    pub preparation: Preparation,
-    pub schedule: Schedule,
-    pub steady_state: WindowSummary,
-    /// Raw window moments (sample count, sums, sums of squares, local mean squares), so that
-    /// ensembles can pool samples (empty in summaries of builds that did not record them).
-    #[serde(default)]
-    pub window_totals: crate::stats::Block,
-    pub performance: Performance,
-}
-
-#[derive(Serialize, Deserialize)]
-struct Checkpoint {
-    format: u32,
-    softshear_version: String,
-    config: Config,
-    preparation: Preparation,
-    run: ShearRun,
-    series_bytes: u64,
-    trajectory_bytes: u64,
-    shear_wall_s: f64,
-}
-
-/// Run (or resume, or skip if finished) the shear run of `cfg` in `dir`.
-pub fn run_shear(cfg: &Config, dir: &Path, ctl: &mut Control) -> Result<Outcome, Error> {
-    in_pool(cfg, || run_in_pool(cfg, dir, ctl))
-}
-
-fn run_in_pool(cfg: &Config, dir: &Path, ctl: &mut Control) -> Result<Outcome, Error> {
-    let summary_path = dir.join(SUMMARY);
-    let ckpt_path = dir.join(CHECKPOINT);
-    let (start, _lock) = start::<Checkpoint>(Protocol::Shear, cfg, dir, |c| &c.config)?;
-    let (mut ck, fresh) = match start {
-        Start::Done => return Ok(Outcome::AlreadyDone),
-        Start::Resume(ck) => (*ck, false),
-        Start::Fresh => (prepare(cfg, ctl)?, true),
-    };
-    let mut out = RunFiles::open(dir, fresh, ck.series_bytes, ck.trajectory_bytes, cfg)?;
-    if fresh {
-        ck.run.observe_start(&mut out)?;
-        save(&ckpt_path, &mut ck, &mut out)?;
-    }
-    let total = ck.run.settings.total_steps;
-    let mut last_ckpt = Instant::now();
-    while !ck.run.done() {
-        let t = Instant::now();
-        ck.run.advance(ctl.chunk_end(ck.run.state.step, CHUNK_STEPS), &mut out)?;
-        ck.shear_wall_s += t.elapsed().as_secs_f64();
-        (ctl.progress)(Progress {
-            phase: "shear",
-            step: ck.run.state.step,
-            total_steps: total,
-            strain: ck.run.last.strain,
-        });
-        if !ck.run.done() && ctl.should_stop(ck.run.state.step) {
-            save(&ckpt_path, &mut ck, &mut out)?;
-            return Ok(Outcome::Interrupted { step: ck.run.state.step });
-        }
-        if last_ckpt.elapsed().as_secs_f64() >= cfg.output.checkpoint_interval {
-            save(&ckpt_path, &mut ck, &mut out)?;
-            last_ckpt = Instant::now();
-        }
-    }
-    out.flush()?;
-    io::write_atomic(&dir.join(FINAL), xyz::frame(&ck.run.state, None).as_bytes())?;
-    let summary = summarize(cfg, &ck);
-    io::write_json(&summary_path, &summary)?;
-    std::fs::remove_file(&ckpt_path).map_err(|e| Error::io(&ckpt_path, e))?;
-    Ok(Outcome::Completed(Box::new(summary)))
 }
 
 /// Which protocol a run directory holds: it decides which config sections matter.
@@ -398,25 +401,40 @@ fn same_physics(protocol: Protocol, a: &Config, b: &Config) -> bool {
     norm(a) == norm(b)
 }
 
-/// The initial configuration of `cfg`: a random packing or the init file.
-pub fn initial_state(cfg: &Config) -> Result<(State, String), Error> {
+/// How the start was prepared.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Preparation {
+    pub source: String,
+    pub n: usize,
+    pub phi: f64,
+    pub l: f64,
+    pub fire: Option<FireReport>,
+    pub wall_s: f64,
+}
+
+/// The initial configuration of `cfg`: a random packing (from `seed`) or the init file.
+pub fn initial_state(cfg: &Config, seed: u64) -> Result<(State, String), Error> {
     match &cfg.system.init_file {
         Some(p) => {
             let s = xyz::read(p)?;
             Ok((s, p.display().to_string()))
         }
         None => Ok((
-            random_packing(cfg.system.n, cfg.system.phi, cfg.system.seed),
-            format!("random packing, seed {}", cfg.system.seed),
+            random_packing(cfg.system.n, cfg.system.phi, seed),
+            format!("random packing, seed {seed}"),
         )),
     }
 }
 
-/// Spec §4.1 steps 1–2: place (or read) the start and relax it with FIRE at fixed volume,
-/// leaving u = 0.
-pub fn relaxed_start(cfg: &Config) -> Result<(State, NeighborList, Preparation), Error> {
+/// docs/model.md §4.1 steps 1–2: place (or read) the start and relax it with FIRE at fixed
+/// volume, leaving u = 0.
+pub fn relaxed_start(
+    cfg: &Config,
+    ctl: &mut Control,
+) -> Result<(State, NeighborList, Preparation), Error> {
+    (ctl.progress)(Progress { phase: Phase::Relax, step: 0, total_steps: 0, strain: 0.0 });
     let t = Instant::now();
-    let (mut state, source) = initial_state(cfg)?;
+    let (mut state, source) = initial_state(cfg, cfg.system.seed)?;
     let mut nl = NeighborList::new(&mut state, cfg.neighbor.skin)?;
     let fire = if cfg.system.relax {
         Some(minimize::fire(&mut state, &mut nl, &cfg.contact, &cfg.fire)?)
@@ -436,184 +454,3 @@ pub fn relaxed_start(cfg: &Config) -> Result<(State, NeighborList, Preparation),
     };
     Ok((state, nl, preparation))
 }
-
-/// Spec §4.1 steps 1–3: the relaxed start, then the shear run set up at gamma = 0.
-fn prepare(cfg: &Config, ctl: &mut Control) -> Result<Checkpoint, Error> {
-    (ctl.progress)(Progress { phase: "relax", step: 0, total_steps: 0, strain: 0.0 });
-    let (state, nl, preparation) = relaxed_start(cfg)?;
-    let settings = ShearSettings::from_config(cfg, state.space.strain);
-    let run = ShearRun::new(state, nl, settings, cfg.shear.window);
-    Ok(Checkpoint {
-        format: CHECKPOINT_FORMAT,
-        softshear_version: env!("CARGO_PKG_VERSION").into(),
-        config: cfg.clone(),
-        preparation,
-        run,
-        series_bytes: 0,
-        trajectory_bytes: 0,
-        shear_wall_s: 0.0,
-    })
-}
-
-fn save(path: &Path, ck: &mut Checkpoint, out: &mut RunFiles) -> Result<(), Error> {
-    let (s, t) = out.flush()?;
-    ck.series_bytes = s;
-    ck.trajectory_bytes = t;
-    let text = serde_json::to_vec(ck).expect("checkpoint serialises");
-    io::write_atomic(path, &text)
-}
-
-fn summarize(cfg: &Config, ck: &Checkpoint) -> Summary {
-    let r = &ck.run;
-    let s = &r.settings;
-    let n = r.state.len();
-    Summary {
-        softshear_version: env!("CARGO_PKG_VERSION").into(),
-        protocol: "shear".into(),
-        seed: cfg.system.seed,
-        config: cfg.clone(),
-        preparation: ck.preparation.clone(),
-        schedule: Schedule {
-            rate: s.integrator.rate,
-            dt: s.integrator.dt,
-            dgamma: s.integrator.dgamma(),
-            steps: s.total_steps,
-            strain: r.last.strain,
-            window: cfg.shear.window,
-        },
-        steady_state: r.stats.summary(),
-        window_totals: r.stats.totals(),
-        performance: Performance {
-            shear_wall_s: ck.shear_wall_s,
-            particle_steps_per_s: n as f64 * s.total_steps as f64 / ck.shear_wall_s,
-            stages_s: r.timers,
-            list_builds: r.nl.builds,
-            mean_neighbors: r.nl.mean_neighbors(),
-            threads: rayon::current_num_threads(),
-        },
-    }
-}
-
-pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, Error> {
-    let text = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    serde_json::from_slice(&text)
-        .map_err(|e| Error::Format { path: path.display().to_string(), what: e.to_string() })
-}
-
-/// An append-only CSV table of numbers that can be cut back to a checkpointed length.
-pub struct Table {
-    w: csv::Writer<File>,
-    path: PathBuf,
-}
-
-impl Table {
-    /// Open `path`: fresh (truncated, header written) or resumed (cut back to `len` bytes).
-    pub fn open(path: PathBuf, columns: &[&str], fresh: bool, len: u64) -> Result<Self, Error> {
-        let file = open_at(&path, fresh, len)?;
-        let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(file);
-        if fresh {
-            w.write_record(columns).map_err(|e| csv_err(&path, e))?;
-        }
-        Ok(Self { w, path })
-    }
-
-    /// One row, numbers in shortest round-trip form.
-    pub fn row(&mut self, values: &[f64]) -> Result<(), Error> {
-        self.w
-            .write_record(values.iter().map(|v| format!("{v:e}")))
-            .map_err(|e| csv_err(&self.path, e))
-    }
-
-    /// Flush and return the file length.
-    pub fn flush(&mut self) -> Result<u64, Error> {
-        self.w.flush().map_err(|e| Error::io(&self.path, e))?;
-        Ok(self.w.get_ref().metadata().map_err(|e| Error::io(&self.path, e))?.len())
-    }
-}
-
-/// The series and trajectory files of a shear run directory.
-struct RunFiles {
-    series: Table,
-    traj: Option<(BufWriter<File>, PathBuf)>,
-}
-
-impl RunFiles {
-    fn open(
-        dir: &Path,
-        fresh: bool,
-        series_len: u64,
-        traj_len: u64,
-        cfg: &Config,
-    ) -> Result<Self, Error> {
-        let series = Table::open(dir.join(SERIES), &SERIES_COLUMNS, fresh, series_len)?;
-        let traj = if cfg.output.trajectory_every > 0.0 {
-            let p = dir.join(TRAJECTORY);
-            Some((BufWriter::new(open_at(&p, fresh, traj_len)?), p))
-        } else {
-            None
-        };
-        Ok(Self { series, traj })
-    }
-
-    /// Flush both files and return their lengths.
-    fn flush(&mut self) -> Result<(u64, u64), Error> {
-        let s = self.series.flush()?;
-        let t = match &mut self.traj {
-            Some((w, p)) => {
-                w.flush().map_err(|e| Error::io(&*p, e))?;
-                w.get_ref().metadata().map_err(|e| Error::io(&*p, e))?.len()
-            }
-            None => 0,
-        };
-        Ok((s, t))
-    }
-}
-
-/// Open for appending: fresh files are truncated, resumed ones cut back to `len` bytes.
-fn open_at(path: &Path, fresh: bool, len: u64) -> Result<File, Error> {
-    let mut f = OpenOptions::new()
-        .create(true)
-        .write(true)
-        .truncate(fresh)
-        .open(path)
-        .map_err(|e| Error::io(path, e))?;
-    if !fresh {
-        f.set_len(len).map_err(|e| Error::io(path, e))?;
-    }
-    std::io::Seek::seek(&mut f, std::io::SeekFrom::End(0)).map_err(|e| Error::io(path, e))?;
-    Ok(f)
-}
-
-pub(crate) fn csv_err(path: &Path, e: csv::Error) -> Error {
-    Error::Format { path: path.display().to_string(), what: e.to_string() }
-}
-
-impl ShearObserver for RunFiles {
-    fn series(&mut self, o: &Observables) -> Result<(), Error> {
-        let row = [
-            o.strain,
-            o.sigma_el,
-            o.sigma_dis,
-            o.sigma_kin,
-            o.pressure_el,
-            o.pressure_dis,
-            o.pressure_kin,
-            o.energy,
-            o.z,
-            o.max_overlap,
-        ];
-        self.series.row(&row)
-    }
-
-    fn frame(&mut self, state: &State, sigma_i: &[f64], z_i: &[u32]) -> Result<(), Error> {
-        if let Some((w, p)) = &mut self.traj {
-            let text = xyz::frame(state, Some(xyz::Extras { sigma_i, z_i }));
-            w.write_all(text.as_bytes()).map_err(|e| Error::io(&*p, e))?;
-        }
-        Ok(())
-    }
-}
-
-pub mod aqs;
-pub mod flow_curve;
-pub mod jamming;

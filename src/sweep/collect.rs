@@ -1,4 +1,4 @@
-//! Ensemble analysis of a finished (or partly finished) sweep (spec §6.4, §6.5):
+//! Ensemble analysis of a finished (or partly finished) sweep (docs/model.md §6.4, §6.5):
 //!
 //! - `ensemble.csv`/`.json`: per parameter point (all parameters but the seed) the means over
 //!   samples of <sigma_el>, <z>, chi_sigma and chi_z (per-sample chi, then the mean, as the
@@ -15,9 +15,10 @@ use super::{load, state_of, task_dir, Task, TaskState};
 use crate::error::Error;
 use crate::io;
 use crate::rng::Stream;
-use crate::run::{csv_err, read_json, Summary, Table, SERIES};
+use crate::io::{csv_err, read_json, read_series, Table};
+use crate::run::Summary;
 use crate::stats::{Block, Estimate};
-use crate::widom::{widom_point, WidomPoint};
+use crate::widom::{widom_bootstrap, WidomPoint};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -63,6 +64,9 @@ pub struct EnsembleRow {
     pub chi_z: Stat,
     pub chi_sigma_pooled: f64,
     pub chi_z_pooled: f64,
+    /// The per-sample values behind chi_sigma and chi_z (in seed order), for the peak bootstrap.
+    pub chi_sigma_samples: Vec<f64>,
+    pub chi_z_samples: Vec<f64>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -135,20 +139,19 @@ pub fn collect(dir: &Path) -> Result<Collected, Error> {
             chi_z: stat(&col(|s| s.steady_state.chi_z.mean), &mut rng),
             chi_sigma_pooled: cs,
             chi_z_pooled: cz,
+            chi_sigma_samples: col(|s| s.steady_state.chi_sigma.mean),
+            chi_z_samples: col(|s| s.steady_state.chi_z.mean),
         });
         // Steady-state sigma_el series of all samples of this point.
         let mut sig = Vec::new();
         for (t, s) in members {
             let [lo, hi] = s.config.shear.window;
-            let text = std::fs::read_to_string(task_dir(dir, t).join(SERIES))
-                .map_err(|e| Error::io(task_dir(dir, t).join(SERIES), e))?;
-            for line in text.lines().skip(1) {
-                let mut it = line.split(',').map(|v| v.parse::<f64>().unwrap_or(f64::NAN));
-                let (g, sg) = (it.next().unwrap_or(f64::NAN), it.next().unwrap_or(f64::NAN));
-                if g > lo && g <= hi && sg.is_finite() {
-                    sig.push(sg);
-                }
-            }
+            let rows = read_series(&task_dir(dir, t))?;
+            sig.extend(
+                rows.iter()
+                    .filter(|r| r.strain > lo && r.strain <= hi && r.sigma_el.is_finite())
+                    .map(|r| r.sigma_el),
+            );
         }
         for (log, bins) in [(false, histogram(&sig, false)), (true, histogram(&sig, true))] {
             for (a, b, d, c) in bins {
@@ -163,13 +166,14 @@ pub fn collect(dir: &Path) -> Result<Collected, Error> {
         curves.entry(point_key(members[0].0, &["system.seed", "system.phi"])).or_default().push(r);
     }
     let mut widom = Vec::new();
+    let mut rng = Stream::new(BOOTSTRAP_SEED);
     for (curve, pts) in &curves {
         let phi: Vec<f64> = pts.iter().map(|r| r.phi).collect();
         for (name, chi) in [
-            ("chi_sigma", pts.iter().map(|r| r.chi_sigma.mean).collect::<Vec<_>>()),
-            ("chi_z", pts.iter().map(|r| r.chi_z.mean).collect::<Vec<_>>()),
+            ("chi_sigma", pts.iter().map(|r| r.chi_sigma_samples.clone()).collect::<Vec<_>>()),
+            ("chi_z", pts.iter().map(|r| r.chi_z_samples.clone()).collect::<Vec<_>>()),
         ] {
-            if let Some(point) = widom_point(&phi, &chi) {
+            if let Some(point) = widom_bootstrap(&phi, &chi, &mut rng) {
                 widom.push(WidomRow {
                     curve: curve.clone(),
                     rate: pts[0].rate,
@@ -236,8 +240,15 @@ fn write_tables(out: &Path, rows: &[EnsembleRow], widom: &[WidomRow]) -> Result<
         "observable",
         "phi_max",
         "chi_max",
+        "phi_peak",
+        "chi_peak",
         "phi_lo90",
         "phi_hi90",
+        "phi_peak_lo",
+        "phi_peak_hi",
+        "chi_peak_lo",
+        "chi_peak_hi",
+        "p_interior",
         "at_edge",
         "flat",
     ])
@@ -250,8 +261,15 @@ fn write_tables(out: &Path, rows: &[EnsembleRow], widom: &[WidomRow]) -> Result<
             r.observable.clone(),
             format!("{:e}", p.phi_max),
             format!("{:e}", p.chi_max),
+            format!("{:e}", p.phi_peak),
+            format!("{:e}", p.chi_peak),
             format!("{:e}", p.phi_lo),
             format!("{:e}", p.phi_hi),
+            format!("{:e}", p.phi_peak_ci[0]),
+            format!("{:e}", p.phi_peak_ci[1]),
+            format!("{:e}", p.chi_peak_ci[0]),
+            format!("{:e}", p.chi_peak_ci[1]),
+            format!("{:e}", p.p_interior),
             p.at_edge.to_string(),
             p.flat.to_string(),
         ])

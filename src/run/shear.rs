@@ -1,0 +1,252 @@
+//! One shear run in a run directory (`softshear run`, each sweep task): the relaxed start,
+//! the shear protocol, `timeseries.csv` (and `trajectory.xyz` when asked), `final.xyz` and
+//! `summary.json` with the steady-state window statistics.
+
+use super::{execute_in_dir, in_pool, relaxed_start, Control, Job, Outcome, Phase, Preparation};
+use super::{Protocol, CHECKPOINT_FORMAT, FINAL, TRAJECTORY};
+use crate::config::Config;
+use crate::error::Error;
+use crate::io::{self, xyz, Table};
+use crate::observe::Observables;
+use crate::protocol::shear::{ShearObserver, ShearRun, ShearSettings, StageTimers};
+use crate::state::State;
+use crate::stats::WindowSummary;
+use serde::{Deserialize, Serialize};
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+pub const SERIES: &str = "timeseries.csv";
+
+/// Columns of timeseries.csv.
+pub const SERIES_COLUMNS: [&str; 10] = [
+    "strain",
+    "sigma_el",
+    "sigma_dis",
+    "sigma_kin",
+    "pressure_el",
+    "pressure_dis",
+    "pressure_kin",
+    "energy",
+    "z",
+    "max_overlap",
+];
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Performance {
+    /// Wall time of the shear loop alone.
+    pub shear_wall_s: f64,
+    pub particle_steps_per_s: f64,
+    pub stages_s: StageTimers,
+    pub list_builds: u64,
+    pub mean_neighbors: f64,
+    pub threads: usize,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Schedule {
+    pub rate: f64,
+    pub dt: f64,
+    pub dgamma: f64,
+    pub steps: u64,
+    pub strain: f64,
+    pub window: [f64; 2],
+}
+
+/// summary.json.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Summary {
+    pub softshear_version: String,
+    pub protocol: String,
+    pub seed: u64,
+    pub config: Config,
+    pub preparation: Preparation,
+    pub schedule: Schedule,
+    pub steady_state: WindowSummary,
+    /// Raw window moments (sample count, sums, sums of squares, local mean squares), so that
+    /// ensembles can pool samples (empty in summaries of builds that did not record them).
+    #[serde(default)]
+    pub window_totals: crate::stats::Block,
+    pub performance: Performance,
+}
+
+/// The shear run in flight (`checkpoint.json`).
+#[derive(Serialize, Deserialize)]
+struct Checkpoint {
+    format: u32,
+    softshear_version: String,
+    config: Config,
+    preparation: Preparation,
+    run: ShearRun,
+    series_bytes: u64,
+    trajectory_bytes: u64,
+    shear_wall_s: f64,
+}
+
+/// Run (or resume, or skip if finished) the shear run of `cfg` in `dir`.
+pub fn run_shear(cfg: &Config, dir: &Path, ctl: &mut Control) -> Result<Outcome, Error> {
+    in_pool(cfg, || {
+        execute_in_dir(Protocol::Shear, cfg, dir, ctl, |c: &mut Checkpoint| &mut c.config, |ctl| {
+            prepare(cfg, ctl)
+        })
+    })
+}
+
+/// docs/model.md §4.1 steps 1–3: the relaxed start, then the shear run set up at gamma = 0.
+fn prepare(cfg: &Config, ctl: &mut Control) -> Result<Checkpoint, Error> {
+    let (state, nl, preparation) = relaxed_start(cfg, ctl)?;
+    let settings = ShearSettings::from_config(cfg, state.space.strain);
+    let run = ShearRun::new(state, nl, settings, cfg.shear.window);
+    Ok(Checkpoint {
+        format: CHECKPOINT_FORMAT,
+        softshear_version: env!("CARGO_PKG_VERSION").into(),
+        config: cfg.clone(),
+        preparation,
+        run,
+        series_bytes: 0,
+        trajectory_bytes: 0,
+        shear_wall_s: 0.0,
+    })
+}
+
+impl Job for Checkpoint {
+    type Files = RunFiles;
+    type Summary = Summary;
+    const PHASE: Phase = Phase::Shear;
+    const CHUNK_STEPS: u64 = 1000;
+
+    fn step(&self) -> u64 {
+        self.run.state.step
+    }
+    fn total_steps(&self) -> u64 {
+        self.run.settings.total_steps
+    }
+    fn strain(&self) -> f64 {
+        self.run.last.strain
+    }
+    fn done(&self) -> bool {
+        self.run.done()
+    }
+
+    fn open(&mut self, dir: &Path, fresh: bool) -> Result<RunFiles, Error> {
+        let mut files =
+            RunFiles::open(dir, fresh, self.series_bytes, self.trajectory_bytes, &self.config)?;
+        if fresh {
+            self.run.observe_start(&mut files)?;
+        }
+        Ok(files)
+    }
+
+    fn advance(&mut self, until: u64, files: &mut RunFiles) -> Result<(), Error> {
+        self.run.advance(until, files)
+    }
+
+    fn add_wall(&mut self, seconds: f64) {
+        self.shear_wall_s += seconds;
+    }
+
+    fn sync(&mut self, files: &mut RunFiles) -> Result<(), Error> {
+        (self.series_bytes, self.trajectory_bytes) = files.flush()?;
+        Ok(())
+    }
+
+    fn finish(&mut self, dir: &Path, _files: RunFiles) -> Result<Summary, Error> {
+        io::write_atomic(&dir.join(FINAL), xyz::frame(&self.run.state, None).as_bytes())?;
+        Ok(summarize(&self.config, self))
+    }
+}
+
+fn summarize(cfg: &Config, ck: &Checkpoint) -> Summary {
+    let r = &ck.run;
+    let s = &r.settings;
+    let n = r.state.len();
+    Summary {
+        softshear_version: env!("CARGO_PKG_VERSION").into(),
+        protocol: "shear".into(),
+        seed: cfg.system.seed,
+        config: cfg.clone(),
+        preparation: ck.preparation.clone(),
+        schedule: Schedule {
+            rate: s.integrator.rate,
+            dt: s.integrator.dt,
+            dgamma: s.integrator.dgamma(),
+            steps: s.total_steps,
+            strain: r.last.strain,
+            window: cfg.shear.window,
+        },
+        steady_state: r.stats.summary(),
+        window_totals: r.stats.totals(),
+        performance: Performance {
+            shear_wall_s: ck.shear_wall_s,
+            particle_steps_per_s: n as f64 * s.total_steps as f64 / ck.shear_wall_s,
+            stages_s: r.timers,
+            list_builds: r.nl.builds,
+            mean_neighbors: r.nl.mean_neighbors(),
+            threads: rayon::current_num_threads(),
+        },
+    }
+}
+
+/// The series and trajectory files of a shear run directory.
+struct RunFiles {
+    series: Table,
+    traj: Option<(BufWriter<File>, PathBuf)>,
+}
+
+impl RunFiles {
+    fn open(
+        dir: &Path,
+        fresh: bool,
+        series_len: u64,
+        traj_len: u64,
+        cfg: &Config,
+    ) -> Result<Self, Error> {
+        let series = Table::open(dir.join(SERIES), &SERIES_COLUMNS, fresh, series_len)?;
+        let traj = if cfg.output.trajectory_every > 0.0 {
+            let p = dir.join(TRAJECTORY);
+            Some((BufWriter::new(io::table::open_at(&p, fresh, traj_len)?), p))
+        } else {
+            None
+        };
+        Ok(Self { series, traj })
+    }
+
+    /// Flush both files and return their lengths.
+    fn flush(&mut self) -> Result<(u64, u64), Error> {
+        let s = self.series.flush()?;
+        let t = match &mut self.traj {
+            Some((w, p)) => {
+                w.flush().map_err(|e| Error::io(&*p, e))?;
+                w.get_ref().metadata().map_err(|e| Error::io(&*p, e))?.len()
+            }
+            None => 0,
+        };
+        Ok((s, t))
+    }
+}
+
+impl ShearObserver for RunFiles {
+    fn series(&mut self, o: &Observables) -> Result<(), Error> {
+        let row = [
+            o.strain,
+            o.sigma_el,
+            o.sigma_dis,
+            o.sigma_kin,
+            o.pressure_el,
+            o.pressure_dis,
+            o.pressure_kin,
+            o.energy,
+            o.z,
+            o.max_overlap,
+        ];
+        self.series.row(&row)
+    }
+
+    fn frame(&mut self, state: &State, sigma_i: &[f64], z_i: &[u32]) -> Result<(), Error> {
+        if let Some((w, p)) = &mut self.traj {
+            let text = xyz::frame(state, Some(xyz::Extras { sigma_i, z_i }));
+            w.write_all(text.as_bytes()).map_err(|e| Error::io(&*p, e))?;
+        }
+        Ok(())
+    }
+}
