@@ -18,10 +18,10 @@
 
 use crate::contact::SpringDashpot;
 use crate::neighbor::{unpack, CrossPairs, NeighborList};
+use crate::parallel::{parallel_blocks, split_at, Balance, CHUNK};
 use crate::space::ImageShifts;
 use crate::state::State;
 use glam::DVec3;
-use crate::parallel::{parallel_blocks, split_at, Balance, CHUNK};
 use rayon::prelude::*;
 use std::time::Instant;
 

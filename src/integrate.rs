@@ -6,8 +6,8 @@
 //! caller, and (5) the second half kick. In SLLOD mode (docs/model.md §3.2) the term -gammadot u_y e_x is
 //! added, split symmetrically over the two half kicks.
 
-use crate::parallel::{block_bounds, parallel_blocks, split_at};
 use crate::neighbor::{max_length_squared, NeighborList};
+use crate::parallel::{block_bounds, parallel_blocks, split_at};
 use crate::state::State;
 use glam::DVec3;
 use rayon::prelude::*;

@@ -136,4 +136,3 @@ pub fn split_at<T>(mut buf: &mut [T], cuts: impl Iterator<Item = usize>) -> Vec<
     }
     out
 }
-

@@ -96,7 +96,11 @@ fn crossing(x: &[f64], y: &[f64], pk: &Peak, cut: f64, dir: i32) -> f64 {
             // Solve a x^2 + b x + (c - cut) = 0 on the side of the vertex.
             let disc = (b * b - 4.0 * a * (c - cut)).max(0.0);
             let r = (-b - dir as f64 * disc.sqrt()) / (2.0 * a);
-            return if r.is_finite() { r.clamp(x[end].min(pk.phi), x[end].max(pk.phi)) } else { x[end] };
+            return if r.is_finite() {
+                r.clamp(x[end].min(pk.phi), x[end].max(pk.phi))
+            } else {
+                x[end]
+            };
         }
         j = end as i64;
     }

@@ -65,6 +65,28 @@ fn tiny_reproduction_draws_every_figure_and_reports() {
     assert!(report.contains("Headline numbers") && report.contains("figures/fig3_widom.png"));
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert_eq!(html.matches("data:image/png;base64,").count(), names.len());
+    // A real page: Markdown rendered to HTML (no raw '#' headings or pipe tables left), the
+    // scorecard and the other tables as <table>, each figure inline in its own section.
+    assert!(!html.contains("<pre>") && !html.contains("\n## ") && !html.contains("|---|"));
+    for heading in ["Claims scorecard", "Headline numbers", "Fig. 1: stress", "Fig. 3: Widom lines"]
+    {
+        assert!(html.contains(&format!("<h2>{heading}")), "no <h2> {heading}");
+    }
+    assert!(html.matches("<table>").count() >= 5, "tables: {}", html.matches("<table>").count());
+    assert_eq!(html.matches("<table>").count(), html.matches("</table>").count());
+    let fig1 = html.find("<h2>Fig. 1:").unwrap();
+    let fig3 = html.find("<h2>Fig. 3:").unwrap();
+    let img = html.find("<img src=\"data:image/png;base64,").unwrap();
+    assert!(fig1 < img && img < fig3, "the first figure sits in its section");
+    // The scorecard has a verdict for every claim.
+    assert!(h.scorecard.len() >= 14);
+    for c in &h.scorecard {
+        assert!(
+            html.contains(&c.claim.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")),
+            "{}",
+            c.claim
+        );
+    }
     // Redrawing from the collected data alone works and gives the same headline.
     let again = reproduce::figures_and_report(out).unwrap();
     assert_eq!(serde_json::to_string(&again).unwrap(), serde_json::to_string(&*h).unwrap());

@@ -35,4 +35,3 @@ pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, Error
     serde_json::from_slice(&text)
         .map_err(|e| Error::Format { path: path.display().to_string(), what: e.to_string() })
 }
-

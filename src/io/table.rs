@@ -56,7 +56,6 @@ pub fn csv_err(path: &Path, e: csv::Error) -> Error {
     Error::Format { path: path.display().to_string(), what: e.to_string() }
 }
 
-
 /// Every row of the CSV file `path` as a `T`, matched by column name (extra columns are
 /// ignored, so a reader names only the columns it needs).
 pub fn read_rows<T: DeserializeOwned>(path: &Path) -> Result<Vec<T>, Error> {
@@ -93,11 +92,9 @@ pub fn read_series(dir: &Path) -> Result<Vec<SeriesRow>, Error> {
         return read_rows(&plain);
     }
     let gz = dir.join(format!("{}.gz", crate::run::SERIES));
-    let file = File::open(&gz).map_err(|_| {
-        Error::Format {
-            path: plain.display().to_string(),
-            what: "missing (and no timeseries.csv.gz beside it)".into(),
-        }
+    let file = File::open(&gz).map_err(|_| Error::Format {
+        path: plain.display().to_string(),
+        what: "missing (and no timeseries.csv.gz beside it)".into(),
     })?;
     read_rows_from(flate2::read::GzDecoder::new(file), &gz)
 }

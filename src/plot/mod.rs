@@ -171,8 +171,7 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, c: &Chart) -> Result<(
     if c.ylog {
         mesh.y_labels((((y1 - y0) * 2.0).ceil() as usize).clamp(2, 40));
     }
-    mesh
-        .x_desc(&c.xlabel)
+    mesh.x_desc(&c.xlabel)
         .y_desc(&c.ylabel)
         .label_style((FONT, 14))
         .axis_desc_style((FONT, 16))
@@ -311,7 +310,8 @@ mod tests {
     #[test]
     fn legend_avoids_the_data() {
         // Points crowd the upper left: the legend goes elsewhere.
-        let pts: Vec<(f64, f64)> = (0..20).map(|k| (0.01 * k as f64, 1.0 - 0.01 * k as f64)).collect();
+        let pts: Vec<(f64, f64)> =
+            (0..20).map(|k| (0.01 * k as f64, 1.0 - 0.01 * k as f64)).collect();
         let pos = legend_corner(&pts, (0.0, 1.0), (0.0, 1.0));
         assert!(!matches!(pos, SeriesLabelPosition::UpperLeft));
     }

@@ -56,9 +56,14 @@ struct Checkpoint {
 
 pub fn run_aqs(cfg: &Config, dir: &Path, ctl: &mut Control) -> Result<Outcome<AqsSummary>, Error> {
     in_pool(cfg, || {
-        execute_in_dir(Protocol::Aqs, cfg, dir, ctl, |c: &mut Checkpoint| &mut c.config, |ctl| {
-            prepare(cfg, ctl)
-        })
+        execute_in_dir(
+            Protocol::Aqs,
+            cfg,
+            dir,
+            ctl,
+            |c: &mut Checkpoint| &mut c.config,
+            |ctl| prepare(cfg, ctl),
+        )
     })
 }
 

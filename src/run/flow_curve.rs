@@ -5,11 +5,11 @@
 //! rate so the Newtonian and Bagnold regimes can be told apart.
 
 use super::{aqs, read_json, run_shear, Control, Outcome, Summary, SUMMARY};
-use crate::io::Table;
 use crate::config::Config;
 use crate::error::Error;
 use crate::fit::{herschel_bulkley_fixed, herschel_bulkley_free, HerschelBulkley};
 use crate::io;
+use crate::io::Table;
 use crate::stats::Estimate;
 use serde::{Deserialize, Serialize};
 use std::path::Path;

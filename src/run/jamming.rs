@@ -97,6 +97,12 @@ pub fn run_jamming_samples(
             total.saturating_sub(1)
         )));
     }
+    if cfg.system.init_file.is_some() && total > 1 {
+        return Err(Error::Config(format!(
+            "system.init_file with jamming.samples = {total}: every sample would start from the \
+             same configuration; use jamming.samples = 1 (or random starts)"
+        )));
+    }
     if super::start_shared(super::Protocol::Jamming, cfg, dir)? {
         return Ok(Outcome::AlreadyDone);
     }
@@ -123,7 +129,10 @@ pub fn run_jamming_samples(
         });
     };
     let results: Vec<Result<(), Error>> = in_pool(cfg, || {
-        Ok(pending.par_iter().map(|&k| one_sample(cfg, k, &samples_dir, stop, halt, &advanced)).collect())
+        Ok(pending
+            .par_iter()
+            .map(|&k| one_sample(cfg, k, &samples_dir, stop, halt, &advanced))
+            .collect())
     })?;
     for r in results {
         match r {

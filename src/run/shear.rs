@@ -86,9 +86,14 @@ struct Checkpoint {
 /// Run (or resume, or skip if finished) the shear run of `cfg` in `dir`.
 pub fn run_shear(cfg: &Config, dir: &Path, ctl: &mut Control) -> Result<Outcome, Error> {
     in_pool(cfg, || {
-        execute_in_dir(Protocol::Shear, cfg, dir, ctl, |c: &mut Checkpoint| &mut c.config, |ctl| {
-            prepare(cfg, ctl)
-        })
+        execute_in_dir(
+            Protocol::Shear,
+            cfg,
+            dir,
+            ctl,
+            |c: &mut Checkpoint| &mut c.config,
+            |ctl| prepare(cfg, ctl),
+        )
     })
 }
 

@@ -14,8 +14,8 @@
 use super::{load, state_of, task_dir, Task, TaskState};
 use crate::error::Error;
 use crate::io;
-use crate::rng::Stream;
 use crate::io::{csv_err, read_json, read_series, Table};
+use crate::rng::Stream;
 use crate::run::Summary;
 use crate::stats::{Block, Estimate};
 use crate::widom::{widom_bootstrap, WidomPoint};

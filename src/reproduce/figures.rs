@@ -1,0 +1,508 @@
+//! Every figure of the report as a specification (name, the report section it belongs to,
+//! caption, chart), built from the finished stages of a reproduction and drawn by one loop; the
+//! report places each figure in its section from the same table.
+
+use super::{report, scorecard, Headline, Plan, PAPER_PHI_J};
+use crate::error::Error;
+use crate::fit::{herschel_bulkley_fixed, herschel_bulkley_free, HerschelBulkley};
+use crate::io::{read_json, read_rows, read_series, SeriesRow};
+use crate::ising;
+use crate::plot::{self, Chart, Series};
+use crate::run::{aqs, jamming, SUMMARY};
+use crate::stats::Estimate;
+use crate::sweep::{self, collect};
+use serde::Deserialize;
+use std::collections::BTreeSet;
+use std::path::Path;
+
+/// A figure: drawn to `figures/<name>.{png,svg}` and shown in report section `section`.
+pub struct Figure {
+    pub name: String,
+    pub section: &'static str,
+    pub caption: String,
+    pub chart: Chart,
+}
+
+/// A row of `pdf.csv` (collect).
+#[derive(Clone, Copy, Debug, Deserialize)]
+pub struct PdfRow {
+    pub phi: f64,
+    pub rate: f64,
+    /// 1 for log bins, 0 for linear ones (written as numbers, 1e0).
+    pub log_bins: f64,
+    pub sigma_lo: f64,
+    pub sigma_hi: f64,
+    pub density: f64,
+    pub count: f64,
+}
+
+/// A row of the jamming run's `phi_gamma.csv`.
+#[derive(Clone, Copy, Debug, Deserialize)]
+struct PhiGammaRow {
+    sample: f64,
+    strain: f64,
+    phi: f64,
+}
+
+/// What the figures and the scorecard are computed from.
+pub struct Data {
+    pub plan: Plan,
+    pub col: collect::Collected,
+    pub rates: Vec<f64>,
+    pub phis: Vec<f64>,
+    pub jam: Option<jamming::JammingSummary>,
+    pub aqs: Option<aqs::AqsSummary>,
+    pub pdf: Vec<PdfRow>,
+    /// (rate, phi, first seed's series) of the stress-strain cases: the lowest phi, the
+    /// chi_sigma peak's grid point and the highest phi at each rate.
+    pub curves: Vec<(f64, f64, Vec<SeriesRow>)>,
+    /// The phi of the flow curve (nearest the AQS phi) and its fits.
+    pub flow_phi: f64,
+    pub hb_fixed: Option<HerschelBulkley>,
+    pub hb_free: Option<HerschelBulkley>,
+    /// The steady-state window of the sweep's shear runs.
+    pub window: [f64; 2],
+}
+
+impl Data {
+    /// (rate, <sigma_el>) at `phi`, slowest first.
+    pub fn by_rate_phi(&self, phi: f64) -> Vec<(f64, f64)> {
+        let mut v: Vec<(f64, f64)> = self
+            .col
+            .ensemble
+            .iter()
+            .filter(|r| r.phi == phi)
+            .map(|r| (r.rate, r.sigma_el.mean))
+            .collect();
+        v.sort_by(|a, b| a.0.total_cmp(&b.0));
+        v
+    }
+
+    pub fn plan_window(&self) -> [f64; 2] {
+        self.window
+    }
+
+    pub fn by_rate(&self, rate: f64) -> Vec<&collect::EnsembleRow> {
+        let mut v: Vec<_> = self.col.ensemble.iter().filter(|r| r.rate == rate).collect();
+        v.sort_by(|a, b| a.phi.total_cmp(&b.phi));
+        v
+    }
+
+    pub fn peak(&self, rate: f64, observable: &str) -> Option<&crate::widom::WidomPoint> {
+        self.col
+            .widom
+            .iter()
+            .find(|w| w.rate == rate && w.observable == observable)
+            .map(|w| &w.point)
+    }
+
+    /// Our phi_J where the reproduction has one, else the paper's.
+    pub fn phi_j(&self) -> f64 {
+        self.jam.as_ref().map_or(PAPER_PHI_J, |j| j.phi_j.mean)
+    }
+}
+
+fn sorted(v: impl Iterator<Item = f64>) -> Vec<f64> {
+    let s: BTreeSet<u64> = v.map(f64::to_bits).collect();
+    let mut v: Vec<f64> = s.into_iter().map(f64::from_bits).collect();
+    v.sort_by(|a, b| a.total_cmp(b));
+    v
+}
+
+fn load(out: &Path) -> Result<Data, Error> {
+    let plan: Plan = read_json(&out.join("plan.json"))?;
+    let sdir = out.join("sweep");
+    let col = collect::collect(&sdir)?;
+    if col.ensemble.is_empty() {
+        return Err(Error::Format {
+            path: sdir.display().to_string(),
+            what: "no finished sweep task to draw".into(),
+        });
+    }
+    let jam: Option<jamming::JammingSummary> = read_json(&out.join("jamming").join(SUMMARY)).ok();
+    let aqs: Option<aqs::AqsSummary> = read_json(&out.join("aqs").join(SUMMARY)).ok();
+    let rates = sorted(col.ensemble.iter().map(|r| r.rate));
+    let phis = sorted(col.ensemble.iter().map(|r| r.phi));
+    let pdf = read_rows(&sdir.join(collect::OUT).join("pdf.csv"))?;
+    let table = sweep::load(&sdir)?;
+    let mut curves = Vec::new();
+    for &g in &rates {
+        let peak = col
+            .widom
+            .iter()
+            .find(|w| w.rate == g && w.observable == "chi_sigma")
+            .map(|w| w.point.phi_max);
+        let cases = sorted([Some(phis[0]), peak, phis.last().copied()].into_iter().flatten());
+        for phi in cases {
+            let t = table.tasks.iter().find(|t| {
+                t.config.system.phi == phi
+                    && t.config.shear.rate == g
+                    && sweep::state_of(&sdir, t) == sweep::TaskState::Done
+            });
+            if let Some(t) = t {
+                curves.push((g, phi, read_series(&sweep::task_dir(&sdir, t))?));
+            }
+        }
+    }
+    let flow_phi = phis
+        .iter()
+        .cloned()
+        .min_by(|a, b| (a - plan.aqs.system.phi).abs().total_cmp(&(b - plan.aqs.system.phi).abs()))
+        .unwrap_or(plan.aqs.system.phi);
+    let flow: Vec<&collect::EnsembleRow> = {
+        let mut v: Vec<_> = col.ensemble.iter().filter(|r| r.phi == flow_phi).collect();
+        v.sort_by(|a, b| a.rate.total_cmp(&b.rate));
+        v
+    };
+    let fr: Vec<f64> = flow.iter().map(|r| r.rate).collect();
+    let fs: Vec<f64> = flow.iter().map(|r| r.sigma_el.mean).collect();
+    let fe: Vec<f64> =
+        flow.iter().map(|r| r.sigma_el.se.max(1e-12 * r.sigma_el.mean.abs())).collect();
+    let sigma_y = aqs.as_ref().map(|a| a.sigma_y);
+    let hb_fixed = sigma_y.and_then(|y| herschel_bulkley_fixed(&fr, &fs, &fe, y.mean, y.se));
+    let hb_free = herschel_bulkley_free(&fr, &fs, &fe, sigma_y.map_or(0.5 * fs[0], |y| y.mean));
+    let window = table.tasks.first().map_or([0.0, f64::INFINITY], |t| t.config.shear.window);
+    Ok(Data { plan, col, rates, phis, jam, aqs, pdf, curves, flow_phi, hb_fixed, hb_free, window })
+}
+
+/// The dotted phi_J lines: ours (when the reproduction has it) and the paper's.
+fn phi_j_lines(d: &Data) -> Vec<(f64, String)> {
+    let mut v = Vec::new();
+    if let Some(j) = &d.jam {
+        v.push((j.phi_j.mean, format!("phi_J = {:.4} (ours)", j.phi_j.mean)));
+    }
+    v.push((PAPER_PHI_J, format!("phi_J = {PAPER_PHI_J} (paper)")));
+    v
+}
+
+/// The four ensemble figures: (name, section, caption, y label, log y, statistic).
+type StatOf = fn(&collect::EnsembleRow) -> collect::Stat;
+const ENSEMBLE: [(&str, &str, &str, &str, bool, StatOf); 4] = [
+    (
+        "fig1a_sigma",
+        "Fig. 1",
+        "Fig. 1(a): mean shear stress vs phi per rate",
+        "<sigma_el> (k/d)",
+        true,
+        |r| r.sigma_el,
+    ),
+    (
+        "fig1b_chi_sigma",
+        "Fig. 1",
+        "Fig. 1(b): stress susceptibility vs phi per rate",
+        "chi_sigma",
+        false,
+        |r| r.chi_sigma,
+    ),
+    ("fig4a_z", "Fig. 4", "Fig. 4(a): mean contact number vs phi per rate", "<z>", false, |r| r.z),
+    (
+        "fig4b_chi_z",
+        "Fig. 4",
+        "Fig. 4(b): contact-number susceptibility vs phi per rate",
+        "chi_z",
+        false,
+        |r| r.chi_z,
+    ),
+];
+
+fn ensemble_figures(d: &Data) -> Vec<Figure> {
+    ENSEMBLE
+        .iter()
+        .map(|&(name, section, caption, ylabel, ylog, f)| Figure {
+            name: name.into(),
+            section,
+            caption: caption.into(),
+            chart: Chart {
+                title: caption.split(':').next().unwrap_or(caption).to_string(),
+                xlabel: "phi".into(),
+                ylabel: ylabel.into(),
+                ylog,
+                series: d
+                    .rates
+                    .iter()
+                    .map(|&g| {
+                        let rows = d.by_rate(g);
+                        Series::markers(
+                            format!("rate {}", plot::decade(g.log10().round() as i32)),
+                            rows.iter().map(|r| (r.phi, f(r).mean)).collect(),
+                        )
+                        .with_bars(
+                            rows.iter()
+                                .map(|r| (f(r).mean - f(r).se, f(r).mean + f(r).se))
+                                .collect(),
+                        )
+                    })
+                    .collect(),
+                vlines: phi_j_lines(d),
+                ..Default::default()
+            },
+        })
+        .collect()
+}
+
+fn widom_figure(d: &Data) -> Figure {
+    let series = |obs: &str, label: &str| {
+        let pts: Vec<&collect::WidomRow> =
+            d.col.widom.iter().filter(|w| w.observable == obs).collect();
+        Series::markers(label, pts.iter().map(|w| (w.rate, w.point.phi_peak)).collect())
+            .with_bars(pts.iter().map(|w| (w.point.phi_lo, w.point.phi_hi)).collect())
+    };
+    Figure {
+        name: "fig3_widom".into(),
+        section: "Fig. 3",
+        caption: "Fig. 3: Widom lines, fitted peak position of chi vs rate with the 90 % range"
+            .into(),
+        chart: Chart {
+            title: "Fig. 3 Widom lines".into(),
+            xlabel: "shear rate (1/t0)".into(),
+            ylabel: "phi at chi max".into(),
+            xlog: true,
+            series: vec![series("chi_sigma", "chi_sigma"), series("chi_z", "chi_z")],
+            hlines: phi_j_lines(d),
+            ..Default::default()
+        },
+    }
+}
+
+/// Fig. 2, A3, A4 at each rate: stress-strain curves (log and linear) and P(sigma).
+fn per_rate_figures(d: &Data) -> Vec<Figure> {
+    let mut v = Vec::new();
+    for &g in &d.rates {
+        let tag = format!("{g:e}");
+        let curves: Vec<Series> = d
+            .curves
+            .iter()
+            .filter(|c| c.0 == g)
+            .map(|(_, phi, rows)| {
+                Series::line(
+                    format!("phi {phi}"),
+                    rows.iter().map(|r| (r.strain, r.sigma_el)).collect(),
+                )
+            })
+            .collect();
+        let pdfs: Vec<Series> = d
+            .curves
+            .iter()
+            .filter(|c| c.0 == g)
+            .map(|(_, phi, _)| {
+                let pts = d
+                    .pdf
+                    .iter()
+                    .filter(|r| {
+                        r.phi == *phi && r.rate == g && r.log_bins == 1.0 && r.density > 0.0
+                    })
+                    .map(|r| ((r.sigma_lo * r.sigma_hi).sqrt(), r.density))
+                    .collect();
+                Series::markers(format!("phi {phi}"), pts)
+            })
+            .collect();
+        for (name, section, caption, ylog, series) in [
+            (
+                "fig2_stress_strain_rate_",
+                "Fig. 2",
+                "Fig. 2: stress-strain curves (log y)",
+                true,
+                &curves,
+            ),
+            (
+                "figA3_stress_strain_linear_rate_",
+                "Fig. A3",
+                "Fig. A3: stress-strain curves (linear)",
+                false,
+                &curves,
+            ),
+        ] {
+            v.push(Figure {
+                name: format!("{name}{tag}"),
+                section,
+                caption: format!("{caption} at rate {tag}"),
+                chart: Chart {
+                    title: format!("{} sigma(gamma), rate {tag}", section),
+                    xlabel: "strain".into(),
+                    ylabel: "sigma_el (k/d)".into(),
+                    ylog,
+                    series: series.clone(),
+                    ..Default::default()
+                },
+            });
+        }
+        v.push(Figure {
+            name: format!("figA4_pdf_rate_{tag}"),
+            section: "Fig. A4",
+            caption: format!("Fig. A4: P(sigma) pooled over samples (log bins) at rate {tag}"),
+            chart: Chart {
+                title: format!("Fig. A4 P(sigma), rate {tag}"),
+                xlabel: "sigma_el (k/d)".into(),
+                ylabel: "P(sigma)".into(),
+                xlog: true,
+                ylog: true,
+                series: pdfs,
+                ..Default::default()
+            },
+        });
+    }
+    v
+}
+
+fn flow_curve_figure(d: &Data) -> Figure {
+    let flow: Vec<&collect::EnsembleRow> = {
+        let mut v: Vec<_> = d.col.ensemble.iter().filter(|r| r.phi == d.flow_phi).collect();
+        v.sort_by(|a, b| a.rate.total_cmp(&b.rate));
+        v
+    };
+    let mut series = vec![Series::markers(
+        format!("MD, phi {}", d.flow_phi),
+        flow.iter().map(|r| (r.rate, r.sigma_el.mean)).collect(),
+    )
+    .with_bars(
+        flow.iter()
+            .map(|r| (r.sigma_el.mean - r.sigma_el.se, r.sigma_el.mean + r.sigma_el.se))
+            .collect(),
+    )];
+    if let (Some(h), Some(first), Some(last)) = (&d.hb_fixed, flow.first(), flow.last()) {
+        let (a, b) = (first.rate.log10() - 1.0, last.rate.log10() + 0.3);
+        let pts = (0..=60)
+            .map(|k| 10f64.powf(a + (b - a) * k as f64 / 60.0))
+            .map(|g| (g, h.sigma_y + h.a * g.powf(h.n)))
+            .collect();
+        series
+            .push(Series::line(format!("HB, sigma_Y fixed: n = {:.3} ± {:.3}", h.n, h.n_err), pts));
+    }
+    let hlines = d
+        .aqs
+        .as_ref()
+        .map(|a| vec![(a.sigma_y.mean, format!("AQS sigma_Y = {:.3e}", a.sigma_y.mean))])
+        .unwrap_or_default();
+    Figure {
+        name: "figA1_flow_curve".into(),
+        section: "Fig. A1",
+        caption: "Fig. A1: flow curve at the AQS phi with the AQS yield stress and the HB fit"
+            .into(),
+        chart: Chart {
+            title: format!("Fig. A1 flow curve, phi {}", d.flow_phi),
+            xlabel: "shear rate (1/t0)".into(),
+            ylabel: "<sigma_el> (k/d)".into(),
+            xlog: true,
+            ylog: true,
+            series,
+            hlines,
+            ..Default::default()
+        },
+    }
+}
+
+fn jamming_figure(d: &Data, out: &Path) -> Result<Option<Figure>, Error> {
+    let Some(j) = &d.jam else { return Ok(None) };
+    let rows: Vec<PhiGammaRow> = read_rows(&out.join("jamming").join(jamming::TABLE))?;
+    let series = (0..j.samples.len())
+        .map(|k| {
+            Series::line(
+                format!("sample {k}"),
+                rows.iter().filter(|r| r.sample == k as f64).map(|r| (r.strain, r.phi)).collect(),
+            )
+        })
+        .collect();
+    Ok(Some(Figure {
+        name: "figA2_jamming".into(),
+        section: "Fig. A2",
+        caption: "Fig. A2: phi(gamma) of the pressure-controlled AQS protocol with phi_J".into(),
+        chart: Chart {
+            title: "Fig. A2 phi(gamma) at P = P_t".into(),
+            xlabel: "strain".into(),
+            ylabel: "phi".into(),
+            series,
+            hlines: vec![
+                (j.phi_j.mean, format!("phi_J = {:.4} (ours)", j.phi_j.mean)),
+                (PAPER_PHI_J, format!("phi_J = {PAPER_PHI_J} (paper)")),
+            ],
+            ..Default::default()
+        },
+    }))
+}
+
+fn ising_figures() -> Vec<Figure> {
+    let betas: Vec<f64> = (0..=700).map(|k| 0.05 + 0.0005 * k as f64).collect();
+    let bc = vec![(1.0 / (ising::J * ising::Z_C), "beta_c = 1/6".to_string())];
+    let curves = |f: fn(f64, f64) -> f64| {
+        ising::DEFAULT_FIELDS
+            .iter()
+            .map(|&h| {
+                Series::line(format!("h = {h}"), betas.iter().map(|&b| (b, f(b, h))).collect())
+            })
+            .collect::<Vec<_>>()
+    };
+    [
+        (
+            "figA5a_ising_m",
+            "Fig. A5(a): mean-field magnetisation m(beta)",
+            "m",
+            false,
+            curves(ising::magnetization),
+        ),
+        (
+            "figA5b_ising_chi",
+            "Fig. A5(b): mean-field susceptibility chi(beta)",
+            "chi",
+            true,
+            curves(ising::susceptibility),
+        ),
+    ]
+    .into_iter()
+    .map(|(name, caption, ylabel, ylog, series)| Figure {
+        name: name.into(),
+        section: "Fig. A5",
+        caption: caption.into(),
+        chart: Chart {
+            title: caption.split(':').next().unwrap_or(caption).to_string(),
+            xlabel: "beta".into(),
+            ylabel: ylabel.into(),
+            ylog,
+            series,
+            vlines: bc.clone(),
+            ..Default::default()
+        },
+    })
+    .collect()
+}
+
+/// Build every figure and the report from the finished stages in `out` (no simulation).
+pub fn figures_and_report(out: &Path) -> Result<Headline, Error> {
+    let d = load(out)?;
+    let mut figs = ensemble_figures(&d);
+    figs.push(widom_figure(&d));
+    figs.extend(per_rate_figures(&d));
+    figs.push(flow_curve_figure(&d));
+    figs.extend(jamming_figure(&d, out)?);
+    figs.extend(ising_figures());
+    let dir = out.join("figures");
+    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    for f in &figs {
+        plot::render(&f.chart, &dir.join(&f.name))?;
+    }
+    let low = d.phis[0];
+    let low_phi_scaling: Vec<(f64, f64, f64)> = d
+        .col
+        .ensemble
+        .iter()
+        .filter(|r| r.phi == low)
+        .map(|r| (r.rate, r.sigma_el.mean / r.rate, r.sigma_el.mean / (r.rate * r.rate)))
+        .collect();
+    let h = Headline {
+        phi_j: d.jam.as_ref().map(|j| j.phi_j),
+        phi_j_isotropic: d.jam.as_ref().map(|j| j.phi_isotropic),
+        sigma_y: d.aqs.as_ref().map(|a| a.sigma_y),
+        hb_fixed: d.hb_fixed.clone(),
+        hb_free: d.hb_free.clone(),
+        peaks: d.col.widom.clone(),
+        low_phi_scaling,
+        scorecard: scorecard::score(&d),
+    };
+    crate::io::write_json(&out.join("headline.json"), &h)?;
+    report::write(out, &d, &h, &figs)?;
+    Ok(h)
+}
+
+/// (Estimate for `report`.)
+pub(super) fn est(e: &Option<Estimate>) -> String {
+    e.map_or("n/a".to_string(), |e| e.show(4))
+}

@@ -1,0 +1,256 @@
+//! `softshear reproduce`: the paper's study end to end: the phi x rate x seed sweep, the AQS
+//! yield stress, the jamming point, the mean-field Ising appendix, every figure (PNG and SVG)
+//! and a report (`report.md`, self-contained `report.html`). Every stage is a resumable run
+//! directory, so a rerun reuses finished work and a kill loses at most the work since the last
+//! checkpoint.
+
+mod figures;
+mod report;
+pub mod scorecard;
+
+pub use figures::figures_and_report;
+
+use crate::config::Config;
+use crate::error::Error;
+use crate::fit::HerschelBulkley;
+use crate::run::{self, aqs, jamming, Control, Outcome};
+use crate::stats::Estimate;
+use crate::sweep::{self, collect};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+
+/// The paper's jamming point (for comparison and for the dotted lines before ours exists).
+pub const PAPER_PHI_J: f64 = 0.6461;
+/// The paper's Herschel-Bulkley exponent at phi = 0.65, and the tolerance of docs/model.md §10.
+pub const PAPER_HB_N: f64 = 0.62;
+pub const PAPER_HB_N_TOL: f64 = 0.08;
+
+/// The low-rate preset's phi grid: the paper's range, dense between the quick preset's 1e-4
+/// peak (about 0.635) and phi_J, where docs/model.md §9 expects the slow-rate peaks.
+pub const LOWRATE_PHIS: [f64; 7] = [0.62, 0.63, 0.635, 0.64, 0.643, 0.646, 0.65];
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Preset {
+    /// About 15 minutes on 2 cores.
+    Quick,
+    /// Down to the paper's slow rates (1e-6) on a reduced grid: about 11 core-hours, a night on a
+    /// 16-core workstation, days on 2 cores.
+    Lowrate,
+    /// The paper's grid (docs/model.md §8).
+    Paper,
+    /// Seconds: for tests of the whole chain.
+    Tiny,
+}
+
+/// What a preset runs.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Plan {
+    pub preset: Preset,
+    pub sweep_toml: String,
+    pub aqs: Config,
+    pub jamming: Config,
+    /// Every reduction from the paper's protocol, for the report.
+    pub reductions: Vec<String>,
+}
+
+fn sweep_text(
+    n: usize,
+    phis: &[f64],
+    rates: &[f64],
+    seeds: usize,
+    strain: f64,
+    lo: f64,
+    step: f64,
+) -> String {
+    let list = |v: &[f64]| v.iter().map(|x| format!("{x:e}")).collect::<Vec<_>>().join(", ");
+    format!(
+        "[set]\n\"system.n\" = {n}\n\"shear.strain\" = {strain:?}\n\"shear.window\" = [{lo:?}, {strain:?}]\n\
+         \"shear.max_strain_step\" = {step:e}\n\n[grid]\n\"system.phi\" = [{}]\n\"shear.rate\" = [{}]\n\
+         \"system.seed\" = {{ from = 1, count = {seeds} }}\n",
+        list(phis),
+        list(rates)
+    )
+}
+
+pub fn plan(preset: Preset) -> Plan {
+    let mut aqs = Config::default();
+    aqs.system.phi = 0.65;
+    let mut jam = Config::default();
+    jam.system.phi = 0.64;
+    match preset {
+        Preset::Paper => {
+            let mut phis = vec![0.62, 0.625, 0.63];
+            phis.extend((1..=20).map(|k| 0.63 + 0.001 * k as f64));
+            aqs.system.n = 1000;
+            jam.system.n = 1000;
+            Plan {
+                preset,
+                sweep_toml: sweep_text(
+                    1000,
+                    &phis,
+                    &[1e-6, 1e-5, 1e-4, 1e-3, 1e-2],
+                    20,
+                    5.0,
+                    1.0,
+                    1e-6,
+                ),
+                aqs,
+                jamming: jam,
+                reductions: vec!["one AQS sample for sigma_Y (the paper averages >= 20)".into()],
+            }
+        }
+        Preset::Lowrate => {
+            aqs.system.n = 1000;
+            aqs.aqs.strain = 3.0;
+            aqs.aqs.window = [1.0, 3.0];
+            jam.system.n = 1000;
+            jam.jamming.samples = 20;
+            Plan {
+                preset,
+                sweep_toml: sweep_text(
+                    1000,
+                    &LOWRATE_PHIS,
+                    &[1e-6, 1e-5, 1e-4, 1e-3, 1e-2],
+                    4,
+                    3.0,
+                    1.0,
+                    1e-6,
+                ),
+                aqs,
+                jamming: jam,
+                reductions: vec![
+                    "N = 1000, 7 phi values in [0.62, 0.65], dense near the peak (paper grid: 23 values, 0.001 apart near the peak)".into(),
+                    "4 samples per (phi, rate) point (paper: >= 20)".into(),
+                    "strain 3 with the window 1 < gamma <= 3 (paper: 5 and 1 < gamma < 5)".into(),
+                    "AQS: strain 3, window 1-3 (docs/model.md §4.2 allows it), one sample (paper: >= 20)".into(),
+                    "jamming point: 20 samples (paper 60)".into(),
+                ],
+            }
+        }
+        Preset::Quick => {
+            aqs.system.n = 500;
+            aqs.aqs.strain_step = 5e-4;
+            aqs.aqs.strain = 0.6;
+            aqs.aqs.window = [0.2, 0.6];
+            jam.system.n = 256;
+            jam.jamming.samples = 4;
+            jam.jamming.strain = 0.2;
+            jam.jamming.average_from = 0.1;
+            Plan {
+                preset,
+                sweep_toml: sweep_text(
+                    1000,
+                    &[0.62, 0.63, 0.635, 0.64, 0.645, 0.65, 0.655],
+                    &[1e-4, 1e-3, 1e-2],
+                    3,
+                    3.0,
+                    1.0,
+                    1e-4,
+                ),
+                aqs,
+                jamming: jam,
+                reductions: vec![
+                    "N = 1000, 7 phi values in [0.62, 0.655] (paper grid: 23 values, 0.001 apart near the peak)".into(),
+                    "rates 1e-4 ... 1e-2 (paper: down to 1e-6), 3 samples per point (paper: >= 20)".into(),
+                    "strain 3 with the window 1 < gamma <= 3 (paper: 5 and 1 < gamma < 5)".into(),
+                    "max_strain_step 1e-4 (paper: 1e-6), so Delta t = 0.1 t0 for rates <= 1e-3".into(),
+                    "AQS: N = 500, Delta gamma = 5e-4 (paper 5e-5), gamma to 0.6, window 0.2-0.6, one sample".into(),
+                    "jamming point: N = 256, 4 samples (paper 60), gamma to 0.2 averaged over gamma >= 0.1 (paper: to 1, over >= 0.5)".into(),
+                ],
+            }
+        }
+        Preset::Tiny => {
+            aqs.system.n = 64;
+            aqs.aqs.strain_step = 2e-3;
+            aqs.aqs.strain = 0.06;
+            aqs.aqs.window = [0.02, 0.06];
+            jam.system.n = 64;
+            jam.jamming.samples = 2;
+            jam.jamming.strain = 0.01;
+            jam.jamming.average_from = 0.0;
+            jam.jamming.pressure = 1e-3;
+            Plan {
+                preset,
+                sweep_toml: sweep_text(64, &[0.62, 0.64, 0.66], &[1e-3, 1e-2], 2, 0.3, 0.1, 1e-3),
+                aqs,
+                jamming: jam,
+                reductions: vec!["tiny test preset: N = 64, seconds".into()],
+            }
+        }
+    }
+}
+
+/// Headline numbers next to the paper's.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Headline {
+    pub phi_j: Option<Estimate>,
+    pub phi_j_isotropic: Option<Estimate>,
+    pub sigma_y: Option<Estimate>,
+    pub hb_fixed: Option<HerschelBulkley>,
+    pub hb_free: Option<HerschelBulkley>,
+    pub peaks: Vec<collect::WidomRow>,
+    /// sigma/rate and sigma/rate^2 at the lowest phi, per rate.
+    pub low_phi_scaling: Vec<(f64, f64, f64)>,
+    /// One verdict per claim of the paper.
+    pub scorecard: Vec<scorecard::Claim>,
+}
+
+pub struct Stages<'a> {
+    pub jobs: usize,
+    pub stop: &'a AtomicBool,
+    pub progress: &'a (dyn Fn(&str) + Sync),
+}
+
+pub enum Done {
+    Finished(Box<Headline>),
+    Interrupted,
+}
+
+/// Run every stage of `plan` in `out` (reusing finished work), then draw and report.
+pub fn reproduce(p: &Plan, out: &Path, st: &Stages) -> Result<Done, Error> {
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    crate::io::write_json(&out.join("plan.json"), p)?;
+    let sweep_file = out.join("sweep_input.toml");
+    crate::io::write_atomic(&sweep_file, p.sweep_toml.as_bytes())?;
+    let sdir = out.join("sweep");
+    let table = sweep::create(&sweep_file, &sdir)?;
+    (st.progress)(&format!("sweep: {} tasks", table.tasks.len()));
+    let report = |q: sweep::SweepProgress| {
+        (st.progress)(&format!(
+            "sweep: {}/{} done, {} running, {} failed",
+            q.done, q.total, q.running, q.failed
+        ))
+    };
+    let r = sweep::run_local(&sdir, st.jobs, st.stop, &report)?;
+    if r.failed > 0 {
+        return Err(Error::Config(format!(
+            "{} sweep tasks failed; see softshear sweep status {}",
+            r.failed,
+            sdir.display()
+        )));
+    }
+    if r.done < r.total {
+        return Ok(Done::Interrupted);
+    }
+    let mut noop = |_p: run::Progress| {};
+    let mut ctl = Control { stop: st.stop, progress: &mut noop, halt_after_steps: None };
+    (st.progress)("AQS");
+    let mut acfg = p.aqs.clone();
+    acfg.run.threads = 1;
+    if let Outcome::Interrupted { .. } = aqs::run_aqs(&acfg, &out.join("aqs"), &mut ctl)? {
+        return Ok(Done::Interrupted);
+    }
+    (st.progress)("jamming point");
+    let mut jcfg = p.jamming.clone();
+    jcfg.run.threads = st.jobs;
+    // Partial: some sample is being computed by another process in the same directory.
+    if let Outcome::Interrupted { .. } | Outcome::Partial { .. } =
+        jamming::run_jamming_point(&jcfg, &out.join("jamming"), &mut ctl)?
+    {
+        return Ok(Done::Interrupted);
+    }
+    (st.progress)("figures and report");
+    Ok(Done::Finished(Box::new(figures_and_report(out)?)))
+}

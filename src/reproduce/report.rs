@@ -1,0 +1,177 @@
+//! The report: `report.md`, and `report.html`, the same Markdown rendered by pulldown-cmark into
+//! one self-contained page (every figure inline in its section as a data URI).
+
+use super::figures::{est, Data, Figure};
+use super::{Headline, PAPER_HB_N, PAPER_PHI_J};
+use crate::error::Error;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Report sections with figures, in order, and their headings.
+const SECTIONS: [(&str, &str); 9] = [
+    ("Fig. 1", "Fig. 1: stress and its susceptibility"),
+    ("Fig. 2", "Fig. 2: stress-strain curves"),
+    ("Fig. 3", "Fig. 3: Widom lines"),
+    ("Fig. 4", "Fig. 4: contact number and its susceptibility"),
+    ("Fig. A1", "Fig. A1: flow curve and Herschel-Bulkley"),
+    ("Fig. A2", "Fig. A2: the jamming point"),
+    ("Fig. A3", "Fig. A3: stress-strain curves, linear"),
+    ("Fig. A4", "Fig. A4: stress distributions"),
+    ("Fig. A5", "Fig. A5: the mean-field Ising model"),
+];
+
+fn fnum(v: f64) -> String {
+    format!("{v:.4e}")
+}
+
+/// The Markdown of the report; `image(name)` gives the source of figure `name`'s picture.
+fn markdown(d: &Data, h: &Headline, figs: &[Figure], image: &dyn Fn(&str) -> String) -> String {
+    let mut md = String::new();
+    let _ = writeln!(md, "# softshear reproduction report ({:?} preset)\n", d.plan.preset);
+    let _ = writeln!(
+        md,
+        "Oyama, Kawasaki & Saitoh, Front. Phys. 9, 667103 (2021). softshear {}. {} of {} sweep \
+         tasks finished.\n",
+        env!("CARGO_PKG_VERSION"),
+        d.col.tasks_done,
+        d.col.tasks_total
+    );
+    let _ = writeln!(md, "## Reductions from the paper's protocol\n");
+    for r in &d.plan.reductions {
+        let _ = writeln!(md, "- {r}");
+    }
+    let _ = writeln!(md, "\n## Claims scorecard\n");
+    let _ = writeln!(md, "Each of the paper's claims (docs/model.md §9, §10) against the data of this run; the verdicts are computed, not written. Peak positions are parabola fits in log chi with central 90 % bootstrap intervals over samples.\n");
+    let _ = writeln!(md, "| claim | measured | criterion | verdict |\n|---|---|---|---|");
+    for c in &h.scorecard {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | **{}**{} |",
+            c.claim,
+            c.measured,
+            c.criterion,
+            c.verdict.text(),
+            if c.reason.is_empty() { String::new() } else { format!(": {}", c.reason) }
+        );
+    }
+    let _ = writeln!(md, "\n## Headline numbers\n\n| quantity | measured | paper |\n|---|---|---|");
+    let _ = writeln!(
+        md,
+        "| phi_J (sheared, pressure-controlled AQS) | {} | {PAPER_PHI_J} |",
+        est(&h.phi_j)
+    );
+    let _ = writeln!(
+        md,
+        "| phi_J isotropic (no shear) | {} | below the sheared value (O'Hern: 0.639) |",
+        est(&h.phi_j_isotropic)
+    );
+    let _ = writeln!(
+        md,
+        "| sigma_Y (AQS, phi = {}) | {} | ~1e-4 (order of magnitude) |",
+        d.plan.aqs.system.phi,
+        h.sigma_y.map_or("n/a".into(), |e| format!("{:.3e} ± {:.1e}", e.mean, e.se))
+    );
+    for (name, f) in
+        [("HB exponent n, sigma_Y from AQS", &h.hb_fixed), ("HB exponent n, all free", &h.hb_free)]
+    {
+        let _ = writeln!(
+            md,
+            "| {name} | {} | {PAPER_HB_N} |",
+            f.as_ref().map_or("n/a".into(), |f| format!(
+                "{:.3} ± {:.3} (chi2/dof {:.1}/{})",
+                f.n, f.n_err, f.chi2, f.dof
+            ))
+        );
+    }
+    let _ = writeln!(md, "\n## Peaks of the susceptibilities\n");
+    let _ = writeln!(md, "| observable | rate | grid max (phi, chi) | fitted peak phi [90 % bootstrap] | height [90 % bootstrap] | 90 % range | P(interior) |\n|---|---|---|---|---|---|---|");
+    for w in &h.peaks {
+        let p = &w.point;
+        let _ = writeln!(
+            md,
+            "| {} | {:e} | {}, {:.3} | {:.4} [{:.4}, {:.4}] | {:.3} [{:.3}, {:.3}] | {:.4}–{:.4} | {:.2}{} |",
+            w.observable,
+            w.rate,
+            p.phi_max,
+            p.chi_max,
+            p.phi_peak,
+            p.phi_peak_ci[0],
+            p.phi_peak_ci[1],
+            p.chi_peak,
+            p.chi_peak_ci[0],
+            p.chi_peak_ci[1],
+            p.phi_lo,
+            p.phi_hi,
+            p.p_interior,
+            if p.at_edge { " (grid maximum on the edge)" } else { "" }
+        );
+    }
+    let _ = writeln!(md, "\nLowest phi, Newtonian (sigma/rate constant) vs Bagnold (sigma/rate² constant):\n\n| rate | sigma/rate | sigma/rate² |\n|---|---|---|");
+    for (g, a, b) in &h.low_phi_scaling {
+        let _ = writeln!(md, "| {g:e} | {} | {} |", fnum(*a), fnum(*b));
+    }
+    for (section, heading) in SECTIONS {
+        let here: Vec<&Figure> = figs.iter().filter(|f| f.section == section).collect();
+        if here.is_empty() {
+            continue;
+        }
+        let _ = writeln!(md, "\n## {heading}\n");
+        for f in here {
+            let _ = writeln!(
+                md,
+                "### {}\n\n![{}]({})\n\n[SVG](figures/{}.svg)\n",
+                f.caption,
+                f.caption,
+                image(&f.name),
+                f.name
+            );
+        }
+    }
+    let _ = writeln!(md, "## Tables\n\n- [ensemble.csv](sweep/collect/ensemble.csv): {} points\n- [widom.csv](sweep/collect/widom.csv)\n- [pdf.csv](sweep/collect/pdf.csv)\n- [aqs.csv](aqs/aqs.csv), [phi_gamma.csv](jamming/phi_gamma.csv)\n- [plan.json](plan.json) and each task's `config.toml`/`summary.json` under `sweep/tasks/`\n", d.col.ensemble.len());
+    let _ = writeln!(md, "## Ensemble table\n\n| phi | rate | samples | ⟨sigma_el⟩ | chi_sigma | ⟨z⟩ | chi_z |\n|---|---|---|---|---|---|---|");
+    for r in &d.col.ensemble {
+        let _ = writeln!(
+            md,
+            "| {} | {:e} | {} | {} ± {:.1e} | {:.3} ± {:.3} | {:.4} ± {:.4} | {:.3} ± {:.3} |",
+            r.phi,
+            r.rate,
+            r.samples,
+            fnum(r.sigma_el.mean),
+            r.sigma_el.se,
+            r.chi_sigma.mean,
+            r.chi_sigma.se,
+            r.z.mean,
+            r.z.se,
+            r.chi_z.mean,
+            r.chi_z.se
+        );
+    }
+    md
+}
+
+const STYLE: &str = "body{font-family:sans-serif;max-width:960px;margin:auto;padding:0 1em;line-height:1.4}\
+table{border-collapse:collapse;margin:1em 0;font-size:90%}td,th{border:1px solid #bbb;padding:3px 6px}\
+th{background:#eee}img{max-width:100%}h3{font-size:105%}";
+
+/// Write `report.md` (figures linked) and `report.html` (figures inline).
+pub fn write(out: &Path, d: &Data, h: &Headline, figs: &[Figure]) -> Result<(), Error> {
+    let md = markdown(d, h, figs, &|name| format!("figures/{name}.png"));
+    crate::io::write_atomic(&out.join("report.md"), md.as_bytes())?;
+    use base64::Engine as _;
+    let mut pngs = std::collections::BTreeMap::new();
+    for f in figs {
+        let p = out.join("figures").join(format!("{}.png", f.name));
+        let bytes = std::fs::read(&p).map_err(|e| Error::io(&p, e))?;
+        pngs.insert(f.name.clone(), base64::engine::general_purpose::STANDARD.encode(bytes));
+    }
+    let inline = markdown(d, h, figs, &|name| format!("data:image/png;base64,{}", pngs[name]));
+    let mut opts = pulldown_cmark::Options::empty();
+    opts.insert(pulldown_cmark::Options::ENABLE_TABLES);
+    let mut body = String::new();
+    pulldown_cmark::html::push_html(&mut body, pulldown_cmark::Parser::new_ext(&inline, opts));
+    let html = format!(
+        "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>softshear report</title>\
+         <style>{STYLE}</style></head><body>\n{body}</body></html>\n"
+    );
+    crate::io::write_atomic(&out.join("report.html"), html.as_bytes())
+}

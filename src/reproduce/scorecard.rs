@@ -1,0 +1,544 @@
+//! The claims scorecard: one row per qualitative claim of the paper (docs/model.md §9 and the
+//! physics rows of §10), each with the numbers it rests on, the criterion, and a verdict
+//! computed from the data. Peak claims use the fitted peaks and their bootstrap intervals
+//! ([`crate::widom`]): a difference counts only when the 90 % intervals are disjoint.
+
+use super::figures::Data;
+use super::{PAPER_HB_N, PAPER_HB_N_TOL, PAPER_PHI_J};
+use crate::widom::WidomPoint;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    Reproduced,
+    NotReproduced,
+    Inconclusive,
+    /// The preset does not run what the claim needs.
+    NotRun,
+}
+
+impl Verdict {
+    pub fn text(self) -> &'static str {
+        match self {
+            Verdict::Reproduced => "reproduced",
+            Verdict::NotReproduced => "not reproduced",
+            Verdict::Inconclusive => "inconclusive",
+            Verdict::NotRun => "not run at this preset",
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Claim {
+    pub claim: String,
+    pub measured: String,
+    pub criterion: String,
+    pub verdict: Verdict,
+    pub reason: String,
+}
+
+fn claim(claim: &str, criterion: &str, measured: String, verdict: Verdict, reason: &str) -> Claim {
+    Claim {
+        claim: claim.into(),
+        measured,
+        criterion: criterion.into(),
+        verdict,
+        reason: reason.into(),
+    }
+}
+
+/// The rate closest to `target` among those run, if within a factor 2.
+fn rate_near(d: &Data, target: f64) -> Option<f64> {
+    d.rates.iter().copied().find(|&g| (g / target).log10().abs() < 0.3)
+}
+
+/// Disjoint 90 % intervals: a above b (1), below (-1), or overlapping (0).
+fn order(a: [f64; 2], b: [f64; 2]) -> i32 {
+    if a[0] > b[1] {
+        1
+    } else if a[1] < b[0] {
+        -1
+    } else {
+        0
+    }
+}
+
+fn show_peak(g: f64, p: &WidomPoint) -> String {
+    format!("{g:e}: {:.4} [{:.4}, {:.4}]", p.phi_peak, p.phi_peak_ci[0], p.phi_peak_ci[1])
+}
+
+fn show_height(g: f64, p: &WidomPoint) -> String {
+    format!("{g:e}: {:.2} [{:.2}, {:.2}]", p.chi_peak, p.chi_peak_ci[0], p.chi_peak_ci[1])
+}
+
+/// Least-squares slope of log sigma against log rate, with its standard error.
+fn log_slope(pts: &[(f64, f64)]) -> Option<(f64, f64)> {
+    let v: Vec<(f64, f64)> =
+        pts.iter().filter(|p| p.1 > 0.0).map(|p| (p.0.log10(), p.1.log10())).collect();
+    if v.len() < 2 {
+        return None;
+    }
+    let n = v.len() as f64;
+    let (mx, my) = (v.iter().map(|p| p.0).sum::<f64>() / n, v.iter().map(|p| p.1).sum::<f64>() / n);
+    let sxx: f64 = v.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let b = v.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>() / sxx;
+    let res: f64 = v.iter().map(|p| (p.1 - my - b * (p.0 - mx)).powi(2)).sum();
+    let se = if v.len() > 2 { (res / (n - 2.0) / sxx).sqrt() } else { f64::NAN };
+    Some((b, se))
+}
+
+fn low_phi_rate_law(d: &Data) -> Claim {
+    let c = "Low phi: Newtonian, sigma ∝ rate (the model's normal-only damping suggests Bagnold, sigma ∝ rate²)";
+    let crit = "log-log slope of ⟨sigma⟩ vs rate at the lowest phi over rates <= 1e-4 (all rates if fewer than two): 1 ± 0.15 Newtonian, 2 ± 0.15 Bagnold";
+    let rows = d.by_rate_phi(d.phis[0]);
+    let slow: Vec<(f64, f64)> = rows.iter().filter(|r| r.0 <= 1.01e-4).copied().collect();
+    let use_rows = if slow.len() >= 2 { slow } else { rows.clone() };
+    let Some((b, se)) = log_slope(&use_rows) else {
+        return claim(c, crit, "fewer than two rates".into(), Verdict::NotRun, "");
+    };
+    let ratios: Vec<String> =
+        rows.iter().map(|(g, s)| format!("{g:e}: {:.2e} / {:.2e}", s / g, s / (g * g))).collect();
+    let measured = format!(
+        "phi = {}: slope {b:.2} ± {se:.2} over {} rates; sigma/rate / sigma/rate² = {}",
+        d.phis[0],
+        use_rows.len(),
+        ratios.join("; ")
+    );
+    let (v, why) = if (b - 1.0).abs() <= 0.15 {
+        (Verdict::Reproduced, "Newtonian")
+    } else if (b - 2.0).abs() <= 0.15 {
+        (Verdict::NotReproduced, "Bagnold: sigma/rate² is the constant one")
+    } else {
+        (Verdict::Inconclusive, "slope neither 1 nor 2 within 0.15")
+    };
+    claim(c, crit, measured, v, why)
+}
+
+fn peaks_interior(d: &Data) -> Claim {
+    let c = "chi_sigma has a peak inside the phi range for every rate <= 1e-3";
+    let crit = "bootstrap probability that the maximum is interior >= 0.9 at each rate (<= 0.1: on the edge)";
+    let pts: Vec<(f64, &WidomPoint)> = d
+        .rates
+        .iter()
+        .filter(|&&g| g <= 1.01e-3)
+        .filter_map(|&g| d.peak(g, "chi_sigma").map(|p| (g, p)))
+        .collect();
+    if pts.is_empty() {
+        return claim(c, crit, "no rate <= 1e-3".into(), Verdict::NotRun, "");
+    }
+    let measured = pts
+        .iter()
+        .map(|(g, p)| format!("{g:e}: P = {:.2}", p.p_interior))
+        .collect::<Vec<_>>()
+        .join("; ");
+    let (v, why) = if pts.iter().all(|(_, p)| p.interior()) {
+        (Verdict::Reproduced, "")
+    } else if pts.iter().any(|(_, p)| p.p_interior <= 0.1) {
+        (Verdict::NotReproduced, "a maximum sits on the grid edge")
+    } else {
+        (Verdict::Inconclusive, "the bootstrap puts some maxima on the edge too often")
+    };
+    claim(c, crit, measured, v, why)
+}
+
+fn no_peak_fast(d: &Data) -> Claim {
+    let c = "No chi_sigma peak in [0.62, 0.65] at rate 1e-2";
+    let crit = "bootstrap probability of an interior maximum <= 0.1 (>= 0.9: a peak)";
+    let Some(p) = rate_near(d, 1e-2).and_then(|g| d.peak(g, "chi_sigma")) else {
+        return claim(c, crit, "rate 1e-2 not run".into(), Verdict::NotRun, "");
+    };
+    let measured =
+        format!("P(interior) = {:.2}, grid maximum at phi = {}", p.p_interior, p.phi_max);
+    let v = if p.p_interior <= 0.1 {
+        Verdict::Reproduced
+    } else if p.p_interior >= 0.9 {
+        Verdict::NotReproduced
+    } else {
+        Verdict::Inconclusive
+    };
+    claim(
+        c,
+        crit,
+        measured,
+        v,
+        if v == Verdict::Inconclusive { "decided by noise at these samples" } else { "" },
+    )
+}
+
+/// The interior peaks of `obs`, slowest rate first.
+fn interior_peaks<'a>(d: &'a Data, obs: &str) -> Vec<(f64, &'a WidomPoint)> {
+    d.rates
+        .iter()
+        .filter_map(|&g| d.peak(g, obs).filter(|p| p.interior()).map(|p| (g, p)))
+        .collect()
+}
+
+fn peak_moves(d: &Data, obs: &str, name: &str) -> Claim {
+    let c = format!("{name} peak moves to higher phi as the rate falls, staying below phi_J");
+    let crit = "consecutive rates: no reversal with disjoint 90 % intervals, slowest and fastest interior peaks disjoint; every upper bound < phi_J";
+    let pts = interior_peaks(d, obs);
+    if pts.len() < 2 {
+        return claim(
+            &c,
+            crit,
+            format!("{} interior peaks", pts.len()),
+            Verdict::NotRun,
+            "needs two rates with interior peaks",
+        );
+    }
+    let measured = pts.iter().map(|(g, p)| show_peak(*g, p)).collect::<Vec<_>>().join("; ");
+    // pts are slowest first: a falling rate is going from pts[k+1] to pts[k].
+    let reversed = pts.windows(2).any(|w| order(w[0].1.phi_peak_ci, w[1].1.phi_peak_ci) < 0);
+    let ends = order(pts[0].1.phi_peak_ci, pts[pts.len() - 1].1.phi_peak_ci);
+    let below = pts.iter().all(|(_, p)| p.phi_peak_ci[1] < d.phi_j());
+    let (v, why) = if reversed || ends < 0 {
+        (Verdict::NotReproduced, "the peak moves down as the rate falls")
+    } else if !below {
+        (Verdict::NotReproduced, "a peak reaches phi_J")
+    } else if ends > 0 {
+        (Verdict::Reproduced, "")
+    } else {
+        (Verdict::Inconclusive, "the intervals of the slowest and fastest peaks overlap")
+    };
+    claim(&c, crit, measured, v, why)
+}
+
+fn peak_grows(d: &Data) -> Claim {
+    let c = "chi_sigma peak height grows as the rate falls";
+    let crit = "no reversal with disjoint 90 % intervals; slowest and fastest heights disjoint";
+    let pts = interior_peaks(d, "chi_sigma");
+    if pts.len() < 2 {
+        return claim(
+            c,
+            crit,
+            format!("{} interior peaks", pts.len()),
+            Verdict::NotRun,
+            "needs two rates with interior peaks",
+        );
+    }
+    let measured = pts.iter().map(|(g, p)| show_height(*g, p)).collect::<Vec<_>>().join("; ");
+    let reversed = pts.windows(2).any(|w| order(w[0].1.chi_peak_ci, w[1].1.chi_peak_ci) < 0);
+    let ends = order(pts[0].1.chi_peak_ci, pts[pts.len() - 1].1.chi_peak_ci);
+    let v = if reversed || ends < 0 {
+        Verdict::NotReproduced
+    } else if ends > 0 {
+        Verdict::Reproduced
+    } else {
+        Verdict::Inconclusive
+    };
+    claim(
+        c,
+        crit,
+        measured,
+        v,
+        if v == Verdict::Inconclusive { "the intervals overlap" } else { "" },
+    )
+}
+
+/// Saturation below 1e-6 (chi_sigma) or its absence (chi_z), judged on the step from 1e-5 to
+/// 1e-6 since 1e-7 is not run: `saturates` says which the paper claims.
+fn slow_step(d: &Data, obs: &str, saturates: bool) -> Claim {
+    let (c, crit) = if saturates {
+        ("chi_sigma peak position and height almost constant for rates <= 1e-6", "proxy without 1e-7: between 1e-5 and 1e-6 the 90 % intervals of position and height overlap")
+    } else {
+        (
+            "chi_z peak still moves below 1e-6",
+            "proxy without 1e-7: between 1e-5 and 1e-6 the 90 % position intervals are disjoint",
+        )
+    };
+    let (Some(a), Some(b)) = (rate_near(d, 1e-6), rate_near(d, 1e-5)) else {
+        return claim(c, crit, "rates 1e-6 and 1e-5 not both run".into(), Verdict::NotRun, "");
+    };
+    let (Some(p6), Some(p5)) = (d.peak(a, obs), d.peak(b, obs)) else {
+        return claim(c, crit, "no peak".into(), Verdict::Inconclusive, "");
+    };
+    let moved = order(p6.phi_peak_ci, p5.phi_peak_ci) != 0;
+    let grew = order(p6.chi_peak_ci, p5.chi_peak_ci) != 0;
+    let measured = format!(
+        "{}; {}; {}; {}",
+        show_peak(a, p6),
+        show_peak(b, p5),
+        show_height(a, p6),
+        show_height(b, p5)
+    );
+    let v = match (saturates, moved || (saturates && grew)) {
+        (true, false) => Verdict::Reproduced,
+        (true, true) => Verdict::NotReproduced,
+        (false, true) => Verdict::Reproduced,
+        (false, false) => Verdict::Inconclusive,
+    };
+    let why = if v == Verdict::Inconclusive {
+        "no resolved move at 4 samples"
+    } else {
+        "a two-rate proxy; 1e-7 would decide it"
+    };
+    claim(c, crit, measured, v, why)
+}
+
+fn widom_distinct(d: &Data) -> Claim {
+    let c = "The Widom lines of sigma and z follow different paths";
+    let crit = "at one or more rates the 90 % intervals of the chi_sigma and chi_z peak positions are disjoint";
+    let both: Vec<(f64, &WidomPoint, &WidomPoint)> = d
+        .rates
+        .iter()
+        .filter_map(|&g| Some((g, d.peak(g, "chi_sigma")?, d.peak(g, "chi_z")?)))
+        .filter(|(_, s, z)| s.interior() && z.interior())
+        .collect();
+    if both.is_empty() {
+        return claim(
+            c,
+            crit,
+            "no rate with both peaks interior".into(),
+            Verdict::Inconclusive,
+            "",
+        );
+    }
+    let measured = both
+        .iter()
+        .map(|(g, s, z)| format!("{g:e}: sigma {:.4}, z {:.4}", s.phi_peak, z.phi_peak))
+        .collect::<Vec<_>>()
+        .join("; ");
+    let distinct = both.iter().filter(|(_, s, z)| order(s.phi_peak_ci, z.phi_peak_ci) != 0).count();
+    let v = if distinct > 0 { Verdict::Reproduced } else { Verdict::Inconclusive };
+    claim(c, crit, format!("{measured} ({distinct} of {} rates distinct)", both.len()), v, "")
+}
+
+fn aqs_limit(d: &Data) -> Claim {
+    let c = "⟨sigma⟩ at phi = 0.65 meets the AQS yield stress for rates <= 1e-6";
+    let crit = "|⟨sigma⟩(1e-6) - sigma_Y| <= 10 % of sigma_Y (docs/model.md §10)";
+    let Some(a) = &d.aqs else {
+        return claim(c, crit, "no AQS run".into(), Verdict::NotRun, "");
+    };
+    let Some(g) = rate_near(d, 1e-6) else {
+        return claim(
+            c,
+            crit,
+            format!("sigma_Y = {:.3e}; rate 1e-6 not run", a.sigma_y.mean),
+            Verdict::NotRun,
+            "",
+        );
+    };
+    let Some(r) = d.by_rate(g).into_iter().find(|r| r.phi == d.flow_phi) else {
+        return claim(c, crit, "no point at the AQS phi".into(), Verdict::NotRun, "");
+    };
+    let rel = (r.sigma_el.mean - a.sigma_y.mean) / a.sigma_y.mean;
+    let measured = format!(
+        "phi = {}: ⟨sigma⟩(1e-6) = {:.3e} ± {:.1e}, sigma_Y = {:.3e} ± {:.1e} ({:+.1} %)",
+        d.flow_phi,
+        r.sigma_el.mean,
+        r.sigma_el.se,
+        a.sigma_y.mean,
+        a.sigma_y.se,
+        100.0 * rel
+    );
+    let v = if rel.abs() <= 0.1 { Verdict::Reproduced } else { Verdict::NotReproduced };
+    claim(c, crit, measured, v, "")
+}
+
+fn hb_exponent(d: &Data) -> Claim {
+    let c = "Herschel-Bulkley exponent n ≈ 0.62 at phi = 0.65";
+    let crit = "n (sigma_Y fixed to AQS) within 0.62 ± 0.08; outside by more than 2 errors: not reproduced";
+    let Some(h) = &d.hb_fixed else {
+        return claim(c, crit, "no fit (needs AQS and two rates)".into(), Verdict::NotRun, "");
+    };
+    let off = (h.n - PAPER_HB_N).abs();
+    let v = if off <= PAPER_HB_N_TOL {
+        Verdict::Reproduced
+    } else if off > PAPER_HB_N_TOL + 2.0 * h.n_err {
+        Verdict::NotReproduced
+    } else {
+        Verdict::Inconclusive
+    };
+    claim(c, crit, format!("n = {:.3} ± {:.3} over {} rates", h.n, h.n_err, h.rates.len()), v, "")
+}
+
+fn jamming_claims(d: &Data) -> Vec<Claim> {
+    let Some(j) = &d.jam else {
+        return vec![claim("phi_J = 0.6461", "", "no jamming run".into(), Verdict::NotRun, "")];
+    };
+    let dphi = j.phi_j.mean - PAPER_PHI_J;
+    let n = j.n;
+    vec![
+        claim(
+            "phi_J ≈ 0.6461 (pressure-controlled AQS)",
+            "within ± 0.001 (docs/model.md §10; small N jams lower)",
+            format!("{} at N = {n} ({:+.5})", j.phi_j.show(5), dphi),
+            if dphi.abs() <= 0.001 { Verdict::Reproduced } else { Verdict::NotReproduced },
+            "",
+        ),
+        claim(
+            "The isotropic (unsheared) jamming point lies below the sheared one",
+            "phi_iso + 2 se < phi_J - 2 se",
+            format!("{} vs {}", j.phi_isotropic.show(5), j.phi_j.show(5)),
+            if j.phi_isotropic.mean + 2.0 * j.phi_isotropic.se < j.phi_j.mean - 2.0 * j.phi_j.se {
+                Verdict::Reproduced
+            } else {
+                Verdict::Inconclusive
+            },
+            "",
+        ),
+        claim(
+            "Isostatic contact network at phi_J",
+            "z without rattlers in 6.0–6.15",
+            j.z_nr_final.show(3),
+            if (6.0..=6.15).contains(&j.z_nr_final.mean) {
+                Verdict::Reproduced
+            } else {
+                Verdict::NotReproduced
+            },
+            "",
+        ),
+    ]
+}
+
+fn pdf_broad(d: &Data) -> Claim {
+    let c = "P(sigma) at phi_chimax is broad (power-law-like) for rates <= 1e-5, narrow at 1e-4";
+    let crit = "ratio of the 95th to the 5th percentile of sigma at the chi_sigma grid maximum: >= 10 (a decade) at the slowest rate, and larger than at 1e-4";
+    let spread = |g: f64| -> Option<(f64, f64)> {
+        let phi = d.peak(g, "chi_sigma")?.phi_max;
+        let bins: Vec<_> =
+            d.pdf.iter().filter(|r| r.rate == g && r.phi == phi && r.log_bins == 1.0).collect();
+        let total: f64 = bins.iter().map(|b| b.count).sum();
+        if total <= 0.0 {
+            return None;
+        }
+        let q = |f: f64| {
+            let mut acc = 0.0;
+            for b in &bins {
+                acc += b.count;
+                if acc >= f * total {
+                    return (b.sigma_lo * b.sigma_hi).sqrt();
+                }
+            }
+            bins.last().map_or(f64::NAN, |b| b.sigma_hi)
+        };
+        Some((phi, q(0.95) / q(0.05)))
+    };
+    let slow = d.rates.first().copied().filter(|&g| g <= 1.01e-5);
+    let Some(g) = slow else {
+        return claim(c, crit, "no rate <= 1e-5".into(), Verdict::NotRun, "");
+    };
+    let (Some((phi, r)), fast) = (spread(g), rate_near(d, 1e-4).and_then(spread)) else {
+        return claim(c, crit, "no distribution".into(), Verdict::Inconclusive, "");
+    };
+    let measured = format!(
+        "rate {g:e}, phi {phi}: {r:.1}{}",
+        fast.map_or(String::new(), |(p, f)| format!("; rate 1e-4, phi {p}: {f:.1}"))
+    );
+    let v = if r >= 10.0 && fast.is_none_or(|(_, f)| f < r) {
+        Verdict::Reproduced
+    } else if r < 3.0 {
+        Verdict::NotReproduced
+    } else {
+        Verdict::Inconclusive
+    };
+    claim(c, crit, measured, v, "")
+}
+
+fn spikes(d: &Data) -> Claim {
+    let c = "Stress-strain at phi_chimax: intermittent spikes at 1e-6 (up to ~100x the baseline), fewer at 1e-5";
+    let crit = "max / median of sigma over the window of one sample at the chi_sigma grid maximum: >= 10 at the slowest rate, decreasing with rate";
+    let ratio = |g: f64| -> Option<f64> {
+        let phi = d.peak(g, "chi_sigma")?.phi_max;
+        let (_, _, rows) = d.curves.iter().find(|c| c.0 == g && c.1 == phi)?;
+        let w = d.plan_window();
+        let mut v: Vec<f64> = rows
+            .iter()
+            .filter(|r| r.strain > w[0] && r.strain <= w[1])
+            .map(|r| r.sigma_el)
+            .collect();
+        if v.is_empty() {
+            return None;
+        }
+        v.sort_by(|a, b| a.total_cmp(b));
+        Some(v[v.len() - 1] / v[v.len() / 2])
+    };
+    let Some(g) = d.rates.first().copied().filter(|&g| g <= 1.01e-6) else {
+        return claim(c, crit, "rate 1e-6 not run".into(), Verdict::NotRun, "");
+    };
+    let rs: Vec<(f64, f64)> = d.rates.iter().filter_map(|&r| ratio(r).map(|x| (r, x))).collect();
+    let Some(&(_, slow)) = rs.iter().find(|x| x.0 == g) else {
+        return claim(c, crit, "no series".into(), Verdict::Inconclusive, "");
+    };
+    let measured = rs.iter().map(|(r, x)| format!("{r:e}: {x:.1}")).collect::<Vec<_>>().join("; ");
+    let decreasing = rs.windows(2).all(|w| w[0].1 >= w[1].1);
+    let v = if slow >= 10.0 && decreasing {
+        Verdict::Reproduced
+    } else if slow < 3.0 {
+        Verdict::NotReproduced
+    } else {
+        Verdict::Inconclusive
+    };
+    claim(c, crit, measured, v, "one sample per rate")
+}
+
+fn z_high_phi(d: &Data) -> Claim {
+    let c = "⟨z⟩ at phi = 0.65 almost independent of the rate";
+    let crit = "(max - min) / mean of ⟨z⟩ over the rates run: < 5 % reproduced, > 15 % not";
+    let z: Vec<(f64, f64)> = d
+        .rates
+        .iter()
+        .filter_map(|&g| {
+            d.by_rate(g).into_iter().find(|r| r.phi == d.flow_phi).map(|r| (g, r.z.mean))
+        })
+        .collect();
+    if z.len() < 2 {
+        return claim(c, crit, "fewer than two rates".into(), Verdict::NotRun, "");
+    }
+    let (lo, hi) =
+        z.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
+    let mean = z.iter().map(|p| p.1).sum::<f64>() / z.len() as f64;
+    let spread = (hi - lo) / mean;
+    let measured = format!(
+        "phi = {}: {} (spread {:.1} %)",
+        d.flow_phi,
+        z.iter().map(|(g, v)| format!("{g:e}: {v:.3}")).collect::<Vec<_>>().join("; "),
+        100.0 * spread
+    );
+    let v = if spread < 0.05 {
+        Verdict::Reproduced
+    } else if spread > 0.15 {
+        Verdict::NotReproduced
+    } else {
+        Verdict::Inconclusive
+    };
+    claim(c, crit, measured, v, "")
+}
+
+/// Every claim, in the order of docs/model.md §9.
+pub fn score(d: &Data) -> Vec<Claim> {
+    let mut v = vec![
+        low_phi_rate_law(d),
+        peaks_interior(d),
+        no_peak_fast(d),
+        peak_moves(d, "chi_sigma", "chi_sigma"),
+        peak_grows(d),
+        slow_step(d, "chi_sigma", true),
+        spikes(d),
+        pdf_broad(d),
+        aqs_limit(d),
+        hb_exponent(d),
+        z_high_phi(d),
+        peak_moves(d, "chi_z", "chi_z"),
+        slow_step(d, "chi_z", false),
+        widom_distinct(d),
+    ];
+    v.extend(jamming_claims(d));
+    v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn slope_of_a_power_law_and_interval_order() {
+        let pts: Vec<(f64, f64)> = [1e-6, 1e-5, 1e-4].iter().map(|&g| (g, 5.0 * g * g)).collect();
+        let (b, _) = log_slope(&pts).unwrap();
+        assert!((b - 2.0).abs() < 1e-12);
+        assert_eq!(order([0.64, 0.645], [0.63, 0.635]), 1);
+        assert_eq!(order([0.63, 0.635], [0.64, 0.645]), -1);
+        assert_eq!(order([0.63, 0.641], [0.64, 0.645]), 0);
+    }
+}
