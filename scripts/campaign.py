@@ -5,7 +5,8 @@ A campaign runs in a work directory outside the repository (its full series are 
 and its checkpoints change every few minutes). This script keeps `results/<name>/` in the
 repository as the committed form of that directory, and rebuilds the work directory from it:
 
-    scripts/campaign.py sync    WORK RESULTS   # after tasks finish, or after stopping with SIGINT
+    scripts/campaign.py sync    WORK RESULTS [--checkpoints]  # finished tasks; with the flag
+                                                              # (after SIGINT) stopped ones too
     scripts/campaign.py restore RESULTS WORK   # on a fresh machine, then rerun the same command
 
 What `sync` commits per task directory of the sweep:
@@ -47,9 +48,9 @@ def reduced_series(text: str) -> bytes:
     return ("\n".join(out) + "\n").encode()
 
 
-def sync_task(src: Path, dst: Path) -> str:
-    dst.mkdir(parents=True, exist_ok=True)
+def sync_task(src: Path, dst: Path, checkpoints: bool) -> str:
     if (src / "summary.json").exists():
+        dst.mkdir(parents=True, exist_ok=True)
         for name in ("config.toml", "summary.json"):
             shutil.copyfile(src / name, dst / name)
         series = src / "timeseries.csv"
@@ -59,6 +60,9 @@ def sync_task(src: Path, dst: Path) -> str:
             (dst / stale).unlink(missing_ok=True)
         return "done"
     if (src / "checkpoint.json").exists():
+        if not checkpoints:
+            return "running"
+        dst.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(src / "config.toml", dst / "config.toml")
         write_gz(dst / "checkpoint.json.gz", (src / "checkpoint.json").read_bytes())
         write_gz(dst / "timeseries.partial.csv.gz", (src / "timeseries.csv").read_bytes())
@@ -66,8 +70,8 @@ def sync_task(src: Path, dst: Path) -> str:
     return "pending"
 
 
-def sync(work: Path, results: Path) -> None:
-    counts = {"done": 0, "checkpointed": 0, "pending": 0}
+def sync(work: Path, results: Path, checkpoints: bool) -> None:
+    counts = {"done": 0, "checkpointed": 0, "running": 0, "pending": 0}
     for p in sorted(work.rglob("*")):
         rel = p.relative_to(work)
         if rel.parts[:2] == ("sweep", "tasks") or p.is_dir() or p.name in SKIP:
@@ -81,7 +85,7 @@ def sync(work: Path, results: Path) -> None:
         (results / "jamming").symlink_to("../jamming_n1000")
     tasks = work / "sweep" / "tasks"
     for t in sorted(tasks.iterdir()) if tasks.exists() else []:
-        counts[sync_task(t, results / "sweep" / "tasks" / t.name)] += 1
+        counts[sync_task(t, results / "sweep" / "tasks" / t.name, checkpoints)] += 1
     print(", ".join(f"{v} {k}" for k, v in counts.items()))
 
 
@@ -105,7 +109,8 @@ def restore(results: Path, work: Path) -> None:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) != 4 or sys.argv[1] not in ("sync", "restore"):
+    args = [a for a in sys.argv[1:] if a != "--checkpoints"]
+    if len(args) != 3 or args[0] not in ("sync", "restore"):
         sys.exit(__doc__)
-    a, b = Path(sys.argv[2]), Path(sys.argv[3])
-    sync(a, b) if sys.argv[1] == "sync" else restore(a, b)
+    a, b = Path(args[1]), Path(args[2])
+    sync(a, b, "--checkpoints" in sys.argv) if args[0] == "sync" else restore(a, b)

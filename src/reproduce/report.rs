@@ -43,13 +43,15 @@ fn markdown(d: &Data, h: &Headline, figs: &[Figure], image: &dyn Fn(&str) -> Str
     let _ = writeln!(md, "\n## Claims scorecard\n");
     let _ = writeln!(md, "Each of the paper's claims (docs/model.md §9, §10) against the data of this run; the verdicts are computed, not written. Peak positions are parabola fits in log chi with central 90 % bootstrap intervals over samples.\n");
     let _ = writeln!(md, "| claim | measured | criterion | verdict |\n|---|---|---|---|");
+    // A '|' inside a cell would end it.
+    let cell = |s: &str| s.replace('|', "\\|");
     for c in &h.scorecard {
         let _ = writeln!(
             md,
             "| {} | {} | {} | **{}**{} |",
-            c.claim,
-            c.measured,
-            c.criterion,
+            cell(&c.claim),
+            cell(&c.measured),
+            cell(&c.criterion),
             c.verdict.text(),
             if c.reason.is_empty() { String::new() } else { format!(": {}", c.reason) }
         );

@@ -48,6 +48,14 @@ fn claim(claim: &str, criterion: &str, measured: String, verdict: Verdict, reaso
     }
 }
 
+/// Points a curve needs before its maximum says anything about a peak.
+const MIN_GRID: usize = 3;
+
+/// The rates whose phi grid has at least [`MIN_GRID`] finished points.
+fn gridded(d: &Data) -> Vec<f64> {
+    d.rates.iter().copied().filter(|&g| d.by_rate(g).len() >= MIN_GRID).collect()
+}
+
 /// The rate closest to `target` among those run, if within a factor 2.
 fn rate_near(d: &Data, target: f64) -> Option<f64> {
     d.rates.iter().copied().find(|&g| (g / target).log10().abs() < 0.3)
@@ -118,14 +126,13 @@ fn low_phi_rate_law(d: &Data) -> Claim {
 fn peaks_interior(d: &Data) -> Claim {
     let c = "chi_sigma has a peak inside the phi range for every rate <= 1e-3";
     let crit = "bootstrap probability that the maximum is interior >= 0.9 at each rate (<= 0.1: on the edge)";
-    let pts: Vec<(f64, &WidomPoint)> = d
-        .rates
+    let pts: Vec<(f64, &WidomPoint)> = gridded(d)
         .iter()
         .filter(|&&g| g <= 1.01e-3)
         .filter_map(|&g| d.peak(g, "chi_sigma").map(|p| (g, p)))
         .collect();
     if pts.is_empty() {
-        return claim(c, crit, "no rate <= 1e-3".into(), Verdict::NotRun, "");
+        return claim(c, crit, "no rate <= 1e-3 with 3 finished phi".into(), Verdict::NotRun, "");
     }
     let measured = pts
         .iter()
@@ -145,7 +152,9 @@ fn peaks_interior(d: &Data) -> Claim {
 fn no_peak_fast(d: &Data) -> Claim {
     let c = "No chi_sigma peak in [0.62, 0.65] at rate 1e-2";
     let crit = "bootstrap probability of an interior maximum <= 0.1 (>= 0.9: a peak)";
-    let Some(p) = rate_near(d, 1e-2).and_then(|g| d.peak(g, "chi_sigma")) else {
+    let Some(p) =
+        rate_near(d, 1e-2).filter(|g| gridded(d).contains(g)).and_then(|g| d.peak(g, "chi_sigma"))
+    else {
         return claim(c, crit, "rate 1e-2 not run".into(), Verdict::NotRun, "");
     };
     let measured =
@@ -247,7 +256,8 @@ fn slow_step(d: &Data, obs: &str, saturates: bool) -> Claim {
             "proxy without 1e-7: between 1e-5 and 1e-6 the 90 % position intervals are disjoint",
         )
     };
-    let (Some(a), Some(b)) = (rate_near(d, 1e-6), rate_near(d, 1e-5)) else {
+    let near = |t: f64| rate_near(d, t).filter(|g| gridded(d).contains(g));
+    let (Some(a), Some(b)) = (near(1e-6), near(1e-5)) else {
         return claim(c, crit, "rates 1e-6 and 1e-5 not both run".into(), Verdict::NotRun, "");
     };
     let (Some(p6), Some(p5)) = (d.peak(a, obs), d.peak(b, obs)) else {
@@ -279,10 +289,9 @@ fn slow_step(d: &Data, obs: &str, saturates: bool) -> Claim {
 fn widom_distinct(d: &Data) -> Claim {
     let c = "The Widom lines of sigma and z follow different paths";
     let crit = "at one or more rates the 90 % intervals of the chi_sigma and chi_z peak positions are disjoint";
-    let both: Vec<(f64, &WidomPoint, &WidomPoint)> = d
-        .rates
-        .iter()
-        .filter_map(|&g| Some((g, d.peak(g, "chi_sigma")?, d.peak(g, "chi_z")?)))
+    let both: Vec<(f64, &WidomPoint, &WidomPoint)> = gridded(d)
+        .into_iter()
+        .filter_map(|g| Some((g, d.peak(g, "chi_sigma")?, d.peak(g, "chi_z")?)))
         .filter(|(_, s, z)| s.interior() && z.interior())
         .collect();
     if both.is_empty() {
@@ -306,7 +315,7 @@ fn widom_distinct(d: &Data) -> Claim {
 
 fn aqs_limit(d: &Data) -> Claim {
     let c = "⟨sigma⟩ at phi = 0.65 meets the AQS yield stress for rates <= 1e-6";
-    let crit = "|⟨sigma⟩(1e-6) - sigma_Y| <= 10 % of sigma_Y (docs/model.md §10)";
+    let crit = "⟨sigma⟩(1e-6) within 10 % of sigma_Y (docs/model.md §10)";
     let Some(a) = &d.aqs else {
         return claim(c, crit, "no AQS run".into(), Verdict::NotRun, "");
     };
@@ -415,11 +424,12 @@ fn pdf_broad(d: &Data) -> Claim {
         };
         Some((phi, q(0.95) / q(0.05)))
     };
-    let slow = d.rates.first().copied().filter(|&g| g <= 1.01e-5);
+    let slow = gridded(d).first().copied().filter(|&g| g <= 1.01e-5);
     let Some(g) = slow else {
         return claim(c, crit, "no rate <= 1e-5".into(), Verdict::NotRun, "");
     };
-    let (Some((phi, r)), fast) = (spread(g), rate_near(d, 1e-4).and_then(spread)) else {
+    let fast = rate_near(d, 1e-4).filter(|g| gridded(d).contains(g)).and_then(spread);
+    let (Some((phi, r)), fast) = (spread(g), fast) else {
         return claim(c, crit, "no distribution".into(), Verdict::Inconclusive, "");
     };
     let measured = format!(
@@ -454,10 +464,10 @@ fn spikes(d: &Data) -> Claim {
         v.sort_by(|a, b| a.total_cmp(b));
         Some(v[v.len() - 1] / v[v.len() / 2])
     };
-    let Some(g) = d.rates.first().copied().filter(|&g| g <= 1.01e-6) else {
+    let Some(g) = gridded(d).first().copied().filter(|&g| g <= 1.01e-6) else {
         return claim(c, crit, "rate 1e-6 not run".into(), Verdict::NotRun, "");
     };
-    let rs: Vec<(f64, f64)> = d.rates.iter().filter_map(|&r| ratio(r).map(|x| (r, x))).collect();
+    let rs: Vec<(f64, f64)> = gridded(d).iter().filter_map(|&r| ratio(r).map(|x| (r, x))).collect();
     let Some(&(_, slow)) = rs.iter().find(|x| x.0 == g) else {
         return claim(c, crit, "no series".into(), Verdict::Inconclusive, "");
     };
