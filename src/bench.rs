@@ -10,7 +10,7 @@ use crate::prepare::random_packing;
 use crate::protocol::shear::{Discard, ShearRun, ShearSettings, StageTimers};
 use crate::run::jamming;
 use serde::Serialize;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
@@ -332,4 +332,304 @@ pub fn thread_scaling(case: &Case, base: &Config, threads: usize) -> Result<Scal
         stages: Some([a.timers.minus(&t_a), b.timers.minus(&t_b)]),
         builds: a.nl.builds - builds0,
     })
+}
+
+/// AQS steps timed by `bench --sections jamming` (about 9e4 FIRE iterations each at N = 1000).
+const JAMMING_BENCH_STEPS: u64 = 10;
+
+/// What `softshear bench` runs (its command-line options).
+#[derive(Clone, Debug, clap::Args)]
+pub struct Options {
+    /// Sections to run: `single` (one-core table against LAMMPS), `ensemble` (independent runs
+    /// on all cores), `threads` (one large run on all cores, bits checked), `fire` (FIRE
+    /// relaxation against LAMMPS `min_style fire`); not by default: `jamming` (FIRE iterations
+    /// and their cost in the jamming-point protocol, N = 1000, about a minute).
+    #[arg(long, value_delimiter = ',', default_values_t = ["single".to_string(), "ensemble".into(), "threads".into(), "fire".into()])]
+    pub sections: Vec<String>,
+    /// Particle numbers of the single-core table (with --phi and --rate: their grid instead of
+    /// the standard cases N = 1000 and 8000 at phi 0.64, phi 0.62 and 0.65, and rate 1e-6).
+    #[arg(long, value_delimiter = ',')]
+    pub n: Vec<usize>,
+    /// Volume fractions of the single-core grid (default 0.64).
+    #[arg(long, value_delimiter = ',')]
+    pub phi: Vec<f64>,
+    /// Shear rates of the single-core grid (1/t0; default 1e-4).
+    #[arg(long, value_delimiter = ',')]
+    pub rate: Vec<f64>,
+    /// Time step (t0).
+    #[arg(long, default_value_t = 0.1)]
+    pub dt: f64,
+    /// Timed steps per repeat (0: 2e7 / N, i.e. the same work at every N).
+    #[arg(long, default_value_t = 0)]
+    pub steps: u64,
+    /// Timed repeats (the median is reported).
+    #[arg(long, default_value_t = 5)]
+    pub repeats: usize,
+    /// Observe every this many steps, as in production.
+    #[arg(long, default_value_t = 5)]
+    pub sample_every: u64,
+    /// Threads of the single-core table (0 = all cores).
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+    /// N of the thread-scaling section.
+    #[arg(long, default_value_t = 64000)]
+    pub large_n: usize,
+    /// Override a config key of the benchmarked model (contact, neighbour, FIRE settings),
+    /// e.g. --set fire.dt_max=0.3 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Skip LAMMPS even if `lmp` is on PATH.
+    #[arg(long)]
+    pub no_lammps: bool,
+    /// LAMMPS input for the comparison.
+    #[arg(long, default_value = "bench/in.shear.lmp")]
+    pub lammps_input: PathBuf,
+    /// Write the results as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+/// The sections `bench` knows.
+pub const SECTIONS: [&str; 5] = ["single", "ensemble", "threads", "fire", "jamming"];
+
+/// What every section works with: the options, the model they override, LAMMPS's input when
+/// `lmp` is on PATH, and a scratch directory.
+struct Bench<'a> {
+    a: &'a Options,
+    base: Config,
+    lammps: Option<PathBuf>,
+    work: PathBuf,
+}
+
+/// Run the sections of `a`, telling `say` each result line as it is measured (a bench run
+/// takes minutes); returns the results as JSON (also written to `a.json` when given).
+pub fn run(a: &Options, say: &mut dyn FnMut(String)) -> Result<serde_json::Value, Error> {
+    if let Some(bad) = a.sections.iter().find(|s| !SECTIONS.contains(&s.as_str())) {
+        return Err(Error::Config(format!(
+            "--sections: unknown section `{bad}` (allowed: {})",
+            SECTIONS.join(", ")
+        )));
+    }
+    let base = Config::from_toml("", &a.set)?;
+    if base.system.init_file.is_some() {
+        return Err(Error::Config(
+            "--set system.init_file: the bench prepares its own packings (N and phi of each case)"
+                .into(),
+        ));
+    }
+    let lammps = match !a.no_lammps && which("lmp") && a.lammps_input.exists() {
+        true => Some(
+            std::fs::canonicalize(&a.lammps_input).map_err(|e| Error::io(&a.lammps_input, e))?,
+        ),
+        false => None,
+    };
+    let work = std::env::temp_dir().join(format!("softshear-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&work).map_err(|e| Error::io(&work, e))?;
+    let b = Bench { a, base, lammps, work };
+    let mut results = serde_json::Map::new();
+    for section in SECTIONS.iter().filter(|s| a.sections.iter().any(|x| x == *s)) {
+        let v = match *section {
+            "single" => b.single(say)?,
+            "ensemble" => b.scaling(say, false)?,
+            "threads" => b.scaling(say, true)?,
+            "fire" => b.fire(say)?,
+            _ => b.jamming(say)?,
+        };
+        results.insert(section.to_string(), v);
+    }
+    let _ = std::fs::remove_dir_all(&b.work);
+    let results = serde_json::Value::Object(results);
+    if let Some(p) = &a.json {
+        crate::io::write_json(p, &results)?;
+    }
+    Ok(results)
+}
+
+impl Bench<'_> {
+    fn case(&self, n: usize, phi: f64, rate: f64) -> Case {
+        let a = self.a;
+        Case {
+            n,
+            phi,
+            rate,
+            dt: a.dt,
+            steps: if a.steps > 0 { a.steps } else { (2e7 / n as f64).ceil() as u64 },
+            repeats: a.repeats,
+            sample_every: a.sample_every,
+        }
+    }
+
+    /// The cases of the single-core table: the standard five, or the grid of --n/--phi/--rate.
+    fn cases(&self) -> Vec<Case> {
+        let a = self.a;
+        if a.n.is_empty() && a.phi.is_empty() && a.rate.is_empty() {
+            return vec![
+                self.case(1000, 0.64, 1e-4),
+                self.case(8000, 0.64, 1e-4),
+                self.case(1000, 0.62, 1e-4),
+                self.case(1000, 0.65, 1e-4),
+                self.case(1000, 0.64, 1e-6),
+            ];
+        }
+        let or = |v: &[f64], d: f64| if v.is_empty() { vec![d] } else { v.to_vec() };
+        let ns = if a.n.is_empty() { vec![1000] } else { a.n.clone() };
+        let mut v = Vec::new();
+        for &n in &ns {
+            for &phi in &or(&a.phi, 0.64) {
+                for &rate in &or(&a.rate, 1e-4) {
+                    v.push(self.case(n, phi, rate));
+                }
+            }
+        }
+        v
+    }
+
+    /// The shear loop on `--threads` threads, each case next to LAMMPS.
+    fn single(&self, say: &mut dyn FnMut(String)) -> Result<serde_json::Value, Error> {
+        let a = self.a;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(a.threads)
+            .build()
+            .map_err(|e| Error::Config(format!("--threads {}: {e}", a.threads)))?;
+        say(format!(
+            "{:>7} {:>6} {:>8} {:>5} {:>14} {:>14} {:>7} {:>6}",
+            "N", "phi", "rate", "dt", "softshear", "LAMMPS", "ratio", "nbrs"
+        ));
+        let mut rows = Vec::new();
+        for c in &self.cases() {
+            let t = pool.install(|| shear_throughput(c, &self.base))?;
+            let lmp = match &self.lammps {
+                Some(i) => Some(lammps_throughput(c, i, &self.work)?),
+                None => None,
+            };
+            let lmp_med = lmp.as_ref().map(|v| median(v));
+            say(format!(
+                "{:>7} {:>6} {:>8.1e} {:>5} {:>14.4e} {:>14} {:>7} {:>6.2}",
+                c.n,
+                c.phi,
+                c.rate,
+                c.dt,
+                t.median,
+                lmp_med.map_or("-".into(), |v| format!("{v:.4e}")),
+                lmp_med.map_or("-".into(), |v| format!("{:.2}x", t.median / v)),
+                t.mean_neighbors
+            ));
+            rows.push(serde_json::json!({
+                "softshear": t,
+                "lammps_particle_steps_per_s": lmp,
+                "lammps_median": lmp_med,
+            }));
+        }
+        say(format!(
+            "particle-steps/s, median of {} repeats on {} thread(s); nbrs = half-list neighbours \
+             per particle",
+            a.repeats, a.threads
+        ));
+        Ok(rows.into())
+    }
+
+    /// Independent N = 1000 runs on every core (`threads` false), or one large run on every
+    /// core against one thread.
+    fn scaling(
+        &self,
+        say: &mut dyn FnMut(String),
+        threads: bool,
+    ) -> Result<serde_json::Value, Error> {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let (what, s) = if threads {
+            let c = self.case(self.a.large_n, 0.64, 1e-4);
+            ("threads (one run on all cores)", thread_scaling(&c, &self.base, cores)?)
+        } else {
+            let c = self.case(1000, 0.64, 1e-4);
+            (
+                "ensemble (independent runs, one thread each)",
+                ensemble_scaling(&c, &self.base, cores)?,
+            )
+        };
+        say(format!(
+            "{what}: N = {}, {} workers: {:.4e} alone, {:.4e} together, speedup {:.2}x, \
+             identical bits: {}",
+            s.case.n,
+            s.workers,
+            median(&s.alone),
+            median(&s.together),
+            s.speedup,
+            s.identical
+        ));
+        if let Some([a, b]) = s.stages {
+            say(format!(
+                "  seconds alone / together: force {:.2} / {:.2}, neighbour list {:.2} / {:.2} \
+                 ({} builds), integrate {:.2} / {:.2}, observe {:.2} / {:.2}",
+                a.force,
+                b.force,
+                a.neighbor,
+                b.neighbor,
+                s.builds,
+                a.integrate,
+                b.integrate,
+                a.observe,
+                b.observe
+            ));
+        }
+        Ok(serde_json::to_value(&s).expect("serialisable"))
+    }
+
+    /// docs/model.md §4.1: a random phi = 0.65, N = 1000 packing to max|F| < 1e-9, against
+    /// LAMMPS min_style fire to 1e-8 (max component) on a packing of the same size.
+    fn fire(&self, say: &mut dyn FnMut(String)) -> Result<serde_json::Value, Error> {
+        let (a, base) = (self.a, &self.base);
+        let (n, phi) = (1000, 0.65);
+        let ours: Vec<Relaxation> = (0..a.repeats as u64)
+            .map(|k| {
+                let p = crate::minimize::FireParams { force_tol: 1e-9, ..base.fire };
+                fire_relaxation(n, phi, base.system.seed + k, base, &p)
+            })
+            .collect::<Result<_, _>>()?;
+        let theirs: Vec<Relaxation> = match &self.lammps {
+            Some(i) => (0..a.repeats as u64)
+                .map(|k| lammps_fire(n, phi, k, 1e-8, i, &self.work))
+                .collect::<Result<_, _>>()?,
+            None => Vec::new(),
+        };
+        let med = |v: &[Relaxation], f: fn(&Relaxation) -> f64| {
+            median(&v.iter().map(f).collect::<Vec<_>>())
+        };
+        say(format!(
+            "fire: N = {n}, phi = {phi}, median of {} packings: softshear to max|F| < 1e-9: {:.0} \
+             force evaluations, {:.3} s; LAMMPS min_style fire to 1e-8: {}",
+            a.repeats,
+            med(&ours, |r| r.force_evaluations as f64),
+            med(&ours, |r| r.wall_s),
+            if theirs.is_empty() {
+                "-".to_string()
+            } else {
+                format!(
+                    "{:.0} force evaluations, {:.3} s",
+                    med(&theirs, |r| r.force_evaluations as f64),
+                    med(&theirs, |r| r.wall_s)
+                )
+            }
+        ));
+        Ok(serde_json::json!({ "softshear": ours, "lammps": theirs }))
+    }
+
+    /// What one sample of the jamming-point protocol costs (docs/model.md §4.3 defaults).
+    fn jamming(&self, say: &mut dyn FnMut(String)) -> Result<serde_json::Value, Error> {
+        let c = jamming_cost(1000, JAMMING_BENCH_STEPS, &self.base)?;
+        let per_step = median(&c.step_iterations.iter().map(|&k| k as f64).collect::<Vec<_>>());
+        let mean_step =
+            c.step_iterations.iter().sum::<u64>() as f64 / c.step_iterations.len() as f64;
+        say(format!(
+            "jamming: N = {}, P_t = {:e}: start {} FIRE iterations in {:.1} s; {} AQS steps: \
+             median {per_step:.0} iterations per step (mean {mean_step:.0}), {:.1} us per iteration",
+            c.n, self.base.jamming.pressure, c.start_iterations, c.start_s, c.step_iterations.len(),
+            c.us_per_iteration
+        ));
+        Ok(serde_json::to_value(&c).expect("serialisable"))
+    }
+}
+
+fn which(cmd: &str) -> bool {
+    std::env::var_os("PATH")
+        .is_some_and(|p| std::env::split_paths(&p).any(|d| d.join(cmd).is_file()))
 }

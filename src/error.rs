@@ -22,6 +22,12 @@ pub enum Error {
     /// Another live process holds the run directory.
     #[error("{0}")]
     Busy(String),
+    /// A directory holds a run of another config, protocol or checkpoint layout.
+    #[error("{0}")]
+    Mismatch(String),
+    /// Tasks of a sweep failed (each has its error in its directory).
+    #[error("{failed} sweep tasks failed; see softshear sweep status {dir}")]
+    TasksFailed { failed: usize, dir: String },
     /// The run was asked to stop (signal); a checkpoint was written.
     #[error("interrupted at step {step}; checkpoint written, rerun the same command to resume")]
     Interrupted { step: u64 },

@@ -65,6 +65,33 @@ pub fn peak(h: f64, beta_min: f64, beta_max: f64, dbeta: f64) -> Peak {
     }
 }
 
+/// The beta scan of `ising.csv`: 0.05 to 0.4 in steps of 1e-4.
+const TABLE_BETAS: (f64, f64, usize) = (0.05, 1e-4, 3500);
+
+/// Write `ising.csv` (h, beta, m, chi over the scan) and `ising_peaks.csv` (the chi peak per
+/// field, located on a 1e-5 grid) into `out`; returns the peaks.
+pub fn write_tables(fields: &[f64], out: &std::path::Path) -> Result<Vec<Peak>, crate::Error> {
+    use crate::io::Table;
+    std::fs::create_dir_all(out).map_err(|e| crate::Error::io(out, e))?;
+    let mut t = Table::open(out.join("ising.csv"), &["h", "beta", "m", "chi"], true, 0)?;
+    let (b0, db, steps) = TABLE_BETAS;
+    for &h in fields {
+        for k in 0..=steps {
+            let b = b0 + db * k as f64;
+            t.row(&[h, b, magnetization(b, h), susceptibility(b, h)])?;
+        }
+    }
+    t.flush()?;
+    let cols = ["h", "beta_max", "chi_max", "m_at_max", "m_at_beta_c"];
+    let mut t = Table::open(out.join("ising_peaks.csv"), &cols, true, 0)?;
+    let peaks: Vec<Peak> = fields.iter().map(|&h| peak(h, 0.05, 0.4, 1e-5)).collect();
+    for p in &peaks {
+        t.row(&[p.h, p.beta_max, p.chi_max, p.m_at_max, p.m_at_beta_c])?;
+    }
+    t.flush()?;
+    Ok(peaks)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -206,6 +206,111 @@ fn minimise(
     crate::parallel::with_workers_awake(n, || minimise_here(state, nl, law, params, target))
 }
 
+/// Where a minimisation stands between iterations (jax-md's `FireState`): the step, the
+/// mixing parameter, the counters of the step control, and the norms of the last evaluation.
+struct FireState {
+    dt: f64,
+    alpha: f64,
+    n_pos: u32,
+    n_neg: u32,
+    /// The FIRE 2006 velocity update pending from the last iteration.
+    turn: Turn,
+    iter: u64,
+    evals: u64,
+    norms: Norms,
+}
+
+/// What every iteration works with besides the particles.
+struct Minimiser<'a> {
+    nl: &'a mut NeighborList,
+    field: ForceField,
+    per: Scratch,
+    bx: Option<BoxDof>,
+    c: Constants,
+    params: &'a FireParams,
+    what: &'static str,
+}
+
+impl Minimiser<'_> {
+    fn evaluate(&mut self, state: &mut State) {
+        evaluate(state, self.nl, &self.field, &mut self.per, &mut self.bx);
+    }
+
+    fn not_converged(&self, what: String, s: &FireState) -> Error {
+        Error::NotConverged {
+            what,
+            fmax: s.norms.fmax2.sqrt(),
+            iterations: s.iter,
+            tol: self.params.force_tol,
+        }
+    }
+}
+
+/// One FIRE 2006 iteration (docs/model.md §5.1): the velocity-Verlet MD step, then the mixing
+/// and step control, in two passes over the particles: the last step's mixing (or zeroing),
+/// the half kick, the drift and the box rescaling before the force evaluation; the second
+/// half kick and the norms after it. The arithmetic is that of §5.1 in its order.
+fn step_fire(m: &mut Minimiser, state: &mut State, s: &mut FireState) -> Result<(), Error> {
+    let h = 0.5 * s.dt;
+    kick_and_drift(state, m.nl, &mut m.bx, s.turn, h, s.dt);
+    m.nl.update(state)?;
+    m.evaluate(state);
+    s.evals += 1;
+    s.norms = kick_and_norms(state, &mut m.bx, h);
+    if s.norms.power > 0.0 {
+        s.turn = Turn::mixing(s.alpha, &s.norms);
+        s.n_pos += 1;
+        if s.n_pos > m.c.n_delay {
+            s.dt = (s.dt * m.c.f_inc).min(m.params.dt_max);
+            s.alpha *= m.c.f_alpha;
+        }
+    } else {
+        s.turn = Turn::Stop;
+        s.dt *= m.c.f_dec;
+        s.alpha = m.c.alpha_start;
+        s.n_pos = 0;
+    }
+    Ok(())
+}
+
+/// One FIRE 2.0 iteration (docs/model.md §5.2): step control on the last power (with the
+/// initial delay and the half step back when uphill), semi-implicit Euler, mixing after the
+/// velocity update.
+fn step_fire2(m: &mut Minimiser, state: &mut State, s: &mut FireState) -> Result<(), Error> {
+    let c = &m.c;
+    if s.norms.power > 0.0 {
+        s.n_pos += 1;
+        s.n_neg = 0;
+        if s.n_pos > c.n_delay {
+            s.dt = (s.dt * c.f_inc).min(m.params.dt_max);
+            s.alpha *= c.f_alpha;
+        }
+    } else {
+        s.n_pos = 0;
+        s.n_neg += 1;
+        if s.n_neg > c.max_uphill {
+            return Err(m.not_converged(format!("{} 2.0 (too many uphill steps)", m.what), s));
+        }
+        if s.iter >= c.n_delay as u64 {
+            if s.dt * c.f_dec >= c.dt_min_factor * m.params.dt_start {
+                s.dt *= c.f_dec;
+            }
+            s.alpha = c.alpha_start;
+        }
+        drift(state, m.nl, &mut m.bx, -0.5 * s.dt);
+        zero(state, &mut m.bx);
+    }
+    kick(state, &mut m.bx, s.dt);
+    let n = Norms::of(state, &m.bx);
+    mix(state, &mut m.bx, s.alpha, &n);
+    drift(state, m.nl, &mut m.bx, s.dt);
+    m.nl.update(state)?;
+    m.evaluate(state);
+    s.evals += 1;
+    s.norms = Norms::of(state, &m.bx);
+    Ok(())
+}
+
 fn minimise_here(
     state: &mut State,
     nl: &mut NeighborList,
@@ -222,105 +327,42 @@ fn minimise_here(
             what: format!("non-finite position of particle {i} at the start of a minimisation"),
         });
     }
-    let field = ForceField { law: *law, shear_rate: 0.0, damped: false };
-    let mut per = Scratch::default();
-    let c = params.variant.constants();
-    let dt_min = c.dt_min_factor * params.dt_start;
-    let mut dt = params.dt_start;
-    let mut alpha = c.alpha_start;
-    let (mut n_pos, mut n_neg) = (0u32, 0u32);
-    let tol2 = params.force_tol * params.force_tol;
-    let mut bx = target.map(|target| BoxDof { target, v: 0.0, f: 0.0, pressure: 0.0 });
+    let bx = target.map(|target| BoxDof { target, v: 0.0, f: 0.0, pressure: 0.0 });
     let what = if bx.is_some() { "pressure-controlled FIRE" } else { "FIRE" };
-    zero(state, &mut bx);
-    evaluate(state, nl, &field, &mut per, &mut bx);
-    let mut evals = 1u64;
-    let mut norms = Norms::of(state, &bx);
-    let mut iter = 0u64;
-    // The FIRE 2006 velocity update pending from the last iteration (velocities start at 0).
-    let mut turn = Turn::Stop;
-    while !(norms.fmax2 < tol2 && bx.as_ref().is_none_or(|b| b.converged())) {
-        if iter >= params.max_iter {
-            return Err(Error::NotConverged {
-                what: what.into(),
-                fmax: norms.fmax2.sqrt(),
-                iterations: iter,
-                tol: params.force_tol,
-            });
+    let c = params.variant.constants();
+    let field = ForceField { law: *law, shear_rate: 0.0, damped: false };
+    let mut m = Minimiser { nl, field, per: Scratch::default(), bx, c, params, what };
+    zero(state, &mut m.bx);
+    m.evaluate(state);
+    let norms = Norms::of(state, &m.bx);
+    let mut s = FireState {
+        dt: params.dt_start,
+        alpha: m.c.alpha_start,
+        n_pos: 0,
+        n_neg: 0,
+        turn: Turn::Stop,
+        iter: 0,
+        evals: 1,
+        norms,
+    };
+    let tol2 = params.force_tol * params.force_tol;
+    while !(s.norms.fmax2 < tol2 && m.bx.as_ref().is_none_or(|b| b.converged())) {
+        if s.iter >= params.max_iter {
+            return Err(m.not_converged(what.into(), &s));
         }
         match params.variant {
-            FireVariant::Fire => {
-                // Velocity-Verlet MD step, then the FIRE mixing and step control, in two passes
-                // over the particles: the last step's mixing (or zeroing), the half kick, the
-                // drift and the box rescaling before the force evaluation; the second half kick
-                // and the norms after it. The arithmetic is that of docs/model.md §5.1 in its order.
-                let h = 0.5 * dt;
-                kick_and_drift(state, nl, &mut bx, turn, h, dt);
-                nl.update(state)?;
-                evaluate(state, nl, &field, &mut per, &mut bx);
-                evals += 1;
-                norms = kick_and_norms(state, &mut bx, h);
-                if norms.power > 0.0 {
-                    turn = Turn::mixing(alpha, &norms);
-                    n_pos += 1;
-                    if n_pos > c.n_delay {
-                        dt = (dt * c.f_inc).min(params.dt_max);
-                        alpha *= c.f_alpha;
-                    }
-                } else {
-                    turn = Turn::Stop;
-                    dt *= c.f_dec;
-                    alpha = c.alpha_start;
-                    n_pos = 0;
-                }
-            }
-            FireVariant::Fire2 => {
-                if norms.power > 0.0 {
-                    n_pos += 1;
-                    n_neg = 0;
-                    if n_pos > c.n_delay {
-                        dt = (dt * c.f_inc).min(params.dt_max);
-                        alpha *= c.f_alpha;
-                    }
-                } else {
-                    n_pos = 0;
-                    n_neg += 1;
-                    if n_neg > c.max_uphill {
-                        return Err(Error::NotConverged {
-                            what: format!("{what} 2.0 (too many uphill steps)"),
-                            fmax: norms.fmax2.sqrt(),
-                            iterations: iter,
-                            tol: params.force_tol,
-                        });
-                    }
-                    if iter >= c.n_delay as u64 {
-                        if dt * c.f_dec >= dt_min {
-                            dt *= c.f_dec;
-                        }
-                        alpha = c.alpha_start;
-                    }
-                    drift(state, nl, &mut bx, -0.5 * dt);
-                    zero(state, &mut bx);
-                }
-                kick(state, &mut bx, dt);
-                let n = Norms::of(state, &bx);
-                mix(state, &mut bx, alpha, &n);
-                drift(state, nl, &mut bx, dt);
-                nl.update(state)?;
-                evaluate(state, nl, &field, &mut per, &mut bx);
-                evals += 1;
-                norms = Norms::of(state, &bx);
-            }
+            FireVariant::Fire => step_fire(&mut m, state, &mut s)?,
+            FireVariant::Fire2 => step_fire2(&mut m, state, &mut s)?,
         }
-        iter += 1;
+        s.iter += 1;
     }
-    zero(state, &mut bx);
-    let sums = forces::compute::<true>(state, nl, &field, &mut per);
+    zero(state, &mut m.bx);
+    let sums = forces::compute::<true>(state, m.nl, &m.field, &mut m.per);
     let obs = Observables::from_sums(state, &sums, 1.0);
     Ok(FireReport {
-        iterations: iter,
-        force_evaluations: evals + 1,
-        fmax: norms.fmax2.sqrt(),
+        iterations: s.iter,
+        force_evaluations: s.evals + 1,
+        fmax: s.norms.fmax2.sqrt(),
         energy: obs.energy,
         pressure: obs.pressure_el,
     })

@@ -12,19 +12,74 @@ use serde::{Deserialize, Serialize};
 /// Blocks over the window for error bars.
 pub const BLOCKS: usize = 20;
 
-/// The quantities averaged over the window, in the order of the [`Block`] arrays: sigma_el,
-/// sigma_dis, sigma_kin, pressure_el, pressure_dis, pressure_kin, energy, z.
-fn values(o: &Observables) -> [f64; 8] {
-    [
-        o.sigma_el,
-        o.sigma_dis,
-        o.sigma_kin,
-        o.pressure_el,
-        o.pressure_dis,
-        o.pressure_kin,
-        o.energy,
-        o.z,
-    ]
+/// The quantities averaged over the window, by name; each is its slot in the [`Block`]
+/// arrays (the order is the serialised layout of checkpoints and summaries: never reorder).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Quantity {
+    SigmaEl,
+    SigmaDis,
+    SigmaKin,
+    PressureEl,
+    PressureDis,
+    PressureKin,
+    Energy,
+    Z,
+}
+
+/// Every [`Quantity`], in slot order.
+pub const QUANTITIES: [Quantity; 8] = [
+    Quantity::SigmaEl,
+    Quantity::SigmaDis,
+    Quantity::SigmaKin,
+    Quantity::PressureEl,
+    Quantity::PressureDis,
+    Quantity::PressureKin,
+    Quantity::Energy,
+    Quantity::Z,
+];
+
+impl Quantity {
+    /// Its value in an observation.
+    pub fn of(self, o: &Observables) -> f64 {
+        match self {
+            Quantity::SigmaEl => o.sigma_el,
+            Quantity::SigmaDis => o.sigma_dis,
+            Quantity::SigmaKin => o.sigma_kin,
+            Quantity::PressureEl => o.pressure_el,
+            Quantity::PressureDis => o.pressure_dis,
+            Quantity::PressureKin => o.pressure_kin,
+            Quantity::Energy => o.energy,
+            Quantity::Z => o.z,
+        }
+    }
+
+    fn slot(self) -> usize {
+        self as usize
+    }
+}
+
+/// The two susceptibilities: the global quantity and the particle mean square it is
+/// normalised by.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Susceptibility {
+    Sigma,
+    Z,
+}
+
+impl Susceptibility {
+    fn quantity(self) -> Quantity {
+        match self {
+            Susceptibility::Sigma => Quantity::SigmaEl,
+            Susceptibility::Z => Quantity::Z,
+        }
+    }
+
+    fn local(self, b: &Block) -> f64 {
+        match self {
+            Susceptibility::Sigma => b.local_sigma,
+            Susceptibility::Z => b.local_z,
+        }
+    }
 }
 
 /// Sums over the samples of one block.
@@ -56,12 +111,17 @@ impl Block {
 
     /// chi_sigma and chi_z of the samples summed here.
     pub fn chis(&self, n_particles: usize) -> (f64, f64) {
-        (self.chi(n_particles, 0, self.local_sigma), self.chi(n_particles, 7, self.local_z))
+        (self.chi(n_particles, Susceptibility::Sigma), self.chi(n_particles, Susceptibility::Z))
     }
 
-    fn chi(&self, n_particles: usize, k: usize, local: f64) -> f64 {
-        let t = self.n as f64;
-        susceptibility(n_particles, self.sum[k] / t, self.sum_sq[k] / t, local / t)
+    /// The mean of `q` over the samples summed here.
+    pub fn mean(&self, q: Quantity) -> f64 {
+        self.sum[q.slot()] / self.n as f64
+    }
+
+    fn chi(&self, n_particles: usize, c: Susceptibility) -> f64 {
+        let (t, k) = (self.n as f64, c.quantity().slot());
+        susceptibility(n_particles, self.sum[k] / t, self.sum_sq[k] / t, c.local(self) / t)
     }
 }
 
@@ -147,11 +207,11 @@ impl WindowStats {
         }
         let b = (((o.strain - self.lo) / (self.hi - self.lo)) * BLOCKS as f64) as usize;
         let blk = &mut self.blocks[b.min(BLOCKS - 1)];
-        let v = values(o);
         blk.n += 1;
-        for ((s, q), x) in blk.sum.iter_mut().zip(blk.sum_sq.iter_mut()).zip(v) {
-            *s += x;
-            *q += x * x;
+        for q in QUANTITIES {
+            let x = q.of(o);
+            blk.sum[q.slot()] += x;
+            blk.sum_sq[q.slot()] += x * x;
         }
         blk.local_sigma += o.sigma_local_sq;
         blk.local_z += o.z_local_sq;
@@ -176,40 +236,33 @@ impl WindowStats {
         let total = self.total(None);
         let filled: Vec<usize> = (0..BLOCKS).filter(|&b| self.blocks[b].n > 0).collect();
         let nb = filled.len() as f64;
-        let mean_of = |k: usize| {
-            let mean = total.sum[k] / total.n as f64;
-            let ms: Vec<f64> =
-                filled.iter().map(|&b| self.blocks[b].sum[k] / self.blocks[b].n as f64).collect();
+        let mean_of = |q: Quantity| {
+            let mean = total.mean(q);
+            let ms: Vec<f64> = filled.iter().map(|&b| self.blocks[b].mean(q)).collect();
             let bm = ms.iter().sum::<f64>() / nb;
             let var = ms.iter().map(|m| (m - bm) * (m - bm)).sum::<f64>() / (nb - 1.0);
             Estimate { mean, se: (var / nb).sqrt() }
         };
-        let chi_of = |k: usize, local: fn(&Block) -> f64| {
+        let chi_of = |c: Susceptibility| {
             let n = self.n_particles;
-            let full = total.chi(n, k, local(&total));
-            let jk: Vec<f64> = filled
-                .iter()
-                .map(|&b| {
-                    let t = self.total(Some(b));
-                    t.chi(n, k, local(&t))
-                })
-                .collect();
+            let full = total.chi(n, c);
+            let jk: Vec<f64> = filled.iter().map(|&b| self.total(Some(b)).chi(n, c)).collect();
             let jm = jk.iter().sum::<f64>() / nb;
             let var = (nb - 1.0) / nb * jk.iter().map(|c| (c - jm) * (c - jm)).sum::<f64>();
             Estimate { mean: full, se: var.sqrt() }
         };
         WindowSummary {
             samples: total.n,
-            sigma_el: mean_of(0),
-            sigma_dis: mean_of(1),
-            sigma_kin: mean_of(2),
-            pressure_el: mean_of(3),
-            pressure_dis: mean_of(4),
-            pressure_kin: mean_of(5),
-            energy: mean_of(6),
-            z: mean_of(7),
-            chi_sigma: chi_of(0, |b| b.local_sigma),
-            chi_z: chi_of(7, |b| b.local_z),
+            sigma_el: mean_of(Quantity::SigmaEl),
+            sigma_dis: mean_of(Quantity::SigmaDis),
+            sigma_kin: mean_of(Quantity::SigmaKin),
+            pressure_el: mean_of(Quantity::PressureEl),
+            pressure_dis: mean_of(Quantity::PressureDis),
+            pressure_kin: mean_of(Quantity::PressureKin),
+            energy: mean_of(Quantity::Energy),
+            z: mean_of(Quantity::Z),
+            chi_sigma: chi_of(Susceptibility::Sigma),
+            chi_z: chi_of(Susceptibility::Z),
         }
     }
 }

@@ -5,6 +5,7 @@
 //! goes into the corner with the fewest points.
 
 use crate::error::Error;
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -180,6 +181,28 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, c: &Chart) -> Result<(
         .light_line_style(WHITE.mix(0.0))
         .draw()
         .map_err(|e| e.to_string())?;
+    let all_points = draw_data(&mut chart, c, (x0, x1, y0, y1))?;
+    draw_references(&mut chart, c, (x0, x1, y0, y1))?;
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.3))
+        .label_font((FONT, 13))
+        .position(legend_corner(&all_points, (x0, x1), (y0, y1)))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    root.present().map_err(|e| e.to_string())
+}
+
+type Plane<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// The minor ticks of log axes, then every series (line, markers, error bars); returns the
+/// plotted points, for the legend's placement.
+fn draw_data<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Plane<'a, DB>,
+    c: &Chart,
+    (x0, x1, y0, y1): (f64, f64, f64, f64),
+) -> Result<Vec<(f64, f64)>, String> {
     // Minor ticks on log axes: short marks along the bottom and left edges.
     let tick = ShapeStyle::from(&BLACK.mix(0.7)).stroke_width(1);
     let (tx_len, ty_len) = (0.012 * (y1 - y0), 0.008 * (x1 - x0));
@@ -246,6 +269,15 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, c: &Chart) -> Result<(
             }
         }
     }
+    Ok(all_points)
+}
+
+/// The dotted reference lines, each with its legend entry.
+fn draw_references<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Plane<'a, DB>,
+    c: &Chart,
+    (x0, x1, y0, y1): (f64, f64, f64, f64),
+) -> Result<(), String> {
     // Reference lines, dotted: every other of 40 pieces of the segment from a to b.
     let dotted = ShapeStyle::from(&BLACK.mix(0.6)).stroke_width(1);
     let refs =
@@ -264,15 +296,7 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, c: &Chart) -> Result<(
             .label(label.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], dotted));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.3))
-        .label_font((FONT, 13))
-        .position(legend_corner(&all_points, (x0, x1), (y0, y1)))
-        .draw()
-        .map_err(|e| e.to_string())?;
-    root.present().map_err(|e| e.to_string())
+    Ok(())
 }
 
 /// Render `chart` to `stem.png` and `stem.svg`.

@@ -7,8 +7,13 @@
 mod figures;
 mod report;
 pub mod scorecard;
+mod stage;
 
 pub use figures::figures_and_report;
+pub use stage::{estimate_cost, stage_slurm, CostEstimate};
+
+/// The sweep file a reproduction writes for its sweep stage.
+pub const SWEEP_INPUT: &str = "sweep_input.toml";
 
 use crate::config::Config;
 use crate::error::Error;
@@ -30,7 +35,7 @@ pub const PAPER_HB_N_TOL: f64 = 0.08;
 /// peak (about 0.635) and phi_J, where docs/model.md §9 expects the slow-rate peaks.
 pub const LOWRATE_PHIS: [f64; 7] = [0.62, 0.63, 0.635, 0.64, 0.643, 0.646, 0.65];
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Preset {
     /// About 15 minutes on 2 cores.
@@ -41,7 +46,15 @@ pub enum Preset {
     /// The paper's grid (docs/model.md §8).
     Paper,
     /// Seconds: for tests of the whole chain.
+    #[value(hide = true)]
     Tiny,
+}
+
+impl Preset {
+    /// Long enough that `reproduce` prints its cost estimate before starting.
+    pub fn is_long(self) -> bool {
+        matches!(self, Preset::Lowrate | Preset::Paper)
+    }
 }
 
 /// What a preset runs.
@@ -197,6 +210,29 @@ pub struct Headline {
     pub scorecard: Vec<scorecard::Claim>,
 }
 
+impl Headline {
+    /// The headline as lines for a terminal.
+    pub fn lines(&self) -> Vec<String> {
+        let e = |x: &Option<Estimate>| x.map_or("n/a".into(), |e| e.show(4));
+        let mut v = vec![format!(
+            "phi_J = {} (paper {PAPER_PHI_J}; isotropic {})",
+            e(&self.phi_j),
+            e(&self.phi_j_isotropic)
+        )];
+        if let Some(f) = &self.hb_fixed {
+            v.push(format!(
+                "Herschel-Bulkley n = {:.3} ± {:.3} with sigma_Y = {:.3e} from AQS (paper {PAPER_HB_N})",
+                f.n, f.n_err, f.sigma_y
+            ));
+        }
+        v.extend(self.peaks.iter().map(|w| w.to_string()));
+        v.extend(
+            self.scorecard.iter().map(|c| format!("claim: {}: {}", c.claim, c.verdict.text())),
+        );
+        v
+    }
+}
+
 pub struct Stages<'a> {
     pub jobs: usize,
     pub stop: &'a AtomicBool,
@@ -212,7 +248,7 @@ pub enum Done {
 pub fn reproduce(p: &Plan, out: &Path, st: &Stages) -> Result<Done, Error> {
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     crate::io::write_json(&out.join("plan.json"), p)?;
-    let sweep_file = out.join("sweep_input.toml");
+    let sweep_file = out.join(SWEEP_INPUT);
     crate::io::write_atomic(&sweep_file, p.sweep_toml.as_bytes())?;
     let sdir = out.join("sweep");
     let table = sweep::create(&sweep_file, &sdir)?;
@@ -225,11 +261,7 @@ pub fn reproduce(p: &Plan, out: &Path, st: &Stages) -> Result<Done, Error> {
     };
     let r = sweep::run_local(&sdir, st.jobs, st.stop, &report)?;
     if r.failed > 0 {
-        return Err(Error::Config(format!(
-            "{} sweep tasks failed; see softshear sweep status {}",
-            r.failed,
-            sdir.display()
-        )));
+        return Err(Error::TasksFailed { failed: r.failed, dir: sdir.display().to_string() });
     }
     if r.done < r.total {
         return Ok(Done::Interrupted);

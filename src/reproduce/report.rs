@@ -24,22 +24,8 @@ fn fnum(v: f64) -> String {
     format!("{v:.4e}")
 }
 
-/// The Markdown of the report; `image(name)` gives the source of figure `name`'s picture.
-fn markdown(d: &Data, h: &Headline, figs: &[Figure], image: &dyn Fn(&str) -> String) -> String {
-    let mut md = String::new();
-    let _ = writeln!(md, "# softshear reproduction report ({:?} preset)\n", d.plan.preset);
-    let _ = writeln!(
-        md,
-        "Oyama, Kawasaki & Saitoh, Front. Phys. 9, 667103 (2021). softshear {}. {} of {} sweep \
-         tasks finished.\n",
-        env!("CARGO_PKG_VERSION"),
-        d.col.tasks_done,
-        d.col.tasks_total
-    );
-    let _ = writeln!(md, "## Reductions from the paper's protocol\n");
-    for r in &d.plan.reductions {
-        let _ = writeln!(md, "- {r}");
-    }
+/// The claims scorecard (docs/model.md §9), one row per claim.
+fn scorecard_table(md: &mut String, h: &Headline) {
     let _ = writeln!(md, "\n## Claims scorecard\n");
     let _ = writeln!(md, "Each of the paper's claims (docs/model.md §9, §10) against the data of this run; the verdicts are computed, not written. Peak positions are parabola fits in log chi with central 90 % bootstrap intervals over samples.\n");
     let _ = writeln!(md, "| claim | measured | criterion | verdict |\n|---|---|---|---|");
@@ -56,6 +42,52 @@ fn markdown(d: &Data, h: &Headline, figs: &[Figure], image: &dyn Fn(&str) -> Str
             if c.reason.is_empty() { String::new() } else { format!(": {}", c.reason) }
         );
     }
+}
+
+/// The fitted susceptibility peaks with their bootstrap intervals.
+fn peaks_table(md: &mut String, h: &Headline) {
+    let _ = writeln!(md, "\n## Peaks of the susceptibilities\n");
+    let _ = writeln!(md, "| observable | rate | grid max (phi, chi) | fitted peak phi [90 % bootstrap] | height [90 % bootstrap] | 90 % range | P(interior) |\n|---|---|---|---|---|---|---|");
+    for w in &h.peaks {
+        let p = &w.point;
+        let _ = writeln!(
+            md,
+            "| {} | {:e} | {}, {:.3} | {:.4} [{:.4}, {:.4}] | {:.3} [{:.3}, {:.3}] | {:.4}–{:.4} | {:.2}{} |",
+            w.observable,
+            w.rate,
+            p.phi_max,
+            p.chi_max,
+            p.phi_peak,
+            p.phi_peak_ci[0],
+            p.phi_peak_ci[1],
+            p.chi_peak,
+            p.chi_peak_ci[0],
+            p.chi_peak_ci[1],
+            p.phi_lo,
+            p.phi_hi,
+            p.p_interior,
+            if p.at_edge { " (grid maximum on the edge)" } else { "" }
+        );
+    }
+}
+
+/// The Markdown of the report; `image(name)` gives the source of figure `name`'s picture.
+fn markdown(d: &Data, h: &Headline, figs: &[Figure], image: &dyn Fn(&str) -> String) -> String {
+    let mut md = String::new();
+    let _ = writeln!(md, "# softshear reproduction report ({:?} preset)\n", d.plan.preset);
+    let _ = writeln!(
+        md,
+        "Oyama, Kawasaki & Saitoh, Front. Phys. 9, 667103 (2021). softshear {}. {} of {} sweep \
+         tasks finished.\n",
+        env!("CARGO_PKG_VERSION"),
+        d.col.tasks_done,
+        d.col.tasks_total
+    );
+    let _ = writeln!(md, "## Reductions from the paper's protocol\n");
+    for r in &d.plan.reductions {
+        let _ = writeln!(md, "- {r}");
+    }
+    scorecard_table(&mut md, h);
     let _ = writeln!(md, "\n## Headline numbers\n\n| quantity | measured | paper |\n|---|---|---|");
     let _ = writeln!(
         md,
@@ -85,29 +117,7 @@ fn markdown(d: &Data, h: &Headline, figs: &[Figure], image: &dyn Fn(&str) -> Str
             ))
         );
     }
-    let _ = writeln!(md, "\n## Peaks of the susceptibilities\n");
-    let _ = writeln!(md, "| observable | rate | grid max (phi, chi) | fitted peak phi [90 % bootstrap] | height [90 % bootstrap] | 90 % range | P(interior) |\n|---|---|---|---|---|---|---|");
-    for w in &h.peaks {
-        let p = &w.point;
-        let _ = writeln!(
-            md,
-            "| {} | {:e} | {}, {:.3} | {:.4} [{:.4}, {:.4}] | {:.3} [{:.3}, {:.3}] | {:.4}–{:.4} | {:.2}{} |",
-            w.observable,
-            w.rate,
-            p.phi_max,
-            p.chi_max,
-            p.phi_peak,
-            p.phi_peak_ci[0],
-            p.phi_peak_ci[1],
-            p.chi_peak,
-            p.chi_peak_ci[0],
-            p.chi_peak_ci[1],
-            p.phi_lo,
-            p.phi_hi,
-            p.p_interior,
-            if p.at_edge { " (grid maximum on the edge)" } else { "" }
-        );
-    }
+    peaks_table(&mut md, h);
     let _ = writeln!(md, "\nLowest phi, Newtonian (sigma/rate constant) vs Bagnold (sigma/rate² constant):\n\n| rate | sigma/rate | sigma/rate² |\n|---|---|---|");
     for (g, a, b) in &h.low_phi_scaling {
         let _ = writeln!(md, "| {g:e} | {} | {} |", fnum(*a), fnum(*b));

@@ -166,3 +166,20 @@ impl Job for Checkpoint {
         })
     }
 }
+
+impl super::OneLine for AqsSummary {
+    fn headline(&self) -> String {
+        format!(
+            "done: AQS N = {}, phi = {:.4}: sigma_Y = {:.4e} ± {:.1e}, mu = {:.3}, \
+             <z> = {:.4}, {} stress drops, {} FIRE iterations",
+            self.preparation.n,
+            self.preparation.phi,
+            self.sigma_y.mean,
+            self.sigma_y.se,
+            self.friction,
+            self.steady_state.z.mean,
+            self.drops.count,
+            self.fire_iterations
+        )
+    }
+}

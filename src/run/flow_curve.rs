@@ -38,8 +38,8 @@ pub struct FlowCurveSummary {
     pub hb_free: Option<HerschelBulkley>,
 }
 
-impl FlowCurveSummary {
-    pub fn headline(&self) -> String {
+impl super::OneLine for FlowCurveSummary {
+    fn headline(&self) -> String {
         let fit = |h: &Option<HerschelBulkley>| {
             h.as_ref().map_or("n/a".to_string(), |h| {
                 format!("sigma_Y = {:.3e}, n = {:.3} ± {:.3}", h.sigma_y, h.n, h.n_err)
@@ -69,7 +69,7 @@ pub fn run_flow_curve(
         if s.config == *cfg {
             return Ok(Outcome::AlreadyDone);
         }
-        return Err(Error::Config(format!(
+        return Err(Error::Mismatch(format!(
             "{} holds a finished flow curve with a different config",
             dir.display()
         )));

@@ -342,3 +342,18 @@ fn one_sample(
         Err(e) => Err(e),
     }
 }
+
+impl super::OneLine for JammingSummary {
+    fn headline(&self) -> String {
+        format!(
+            "done: N = {}, {} samples: phi_J = {} (isotropic {}), z = {:.3}, z_nr = {:.3}, {:.0} s",
+            self.n,
+            self.samples.len(),
+            self.phi_j.show(5),
+            self.phi_isotropic.show(5),
+            self.z.mean,
+            self.z_nr_final.mean,
+            self.wall_s
+        )
+    }
+}

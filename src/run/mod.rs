@@ -105,6 +105,11 @@ pub enum Outcome<S = Summary> {
     },
 }
 
+/// A finished computation's result in one line (what the command line prints).
+pub trait OneLine {
+    fn headline(&self) -> String;
+}
+
 /// A resumable computation: its serialised form is the checkpoint; the files it appends to
 /// are opened beside it ([`Job::Files`]) and cut back to the lengths it recorded.
 pub trait Job: Serialize + DeserializeOwned {
@@ -233,7 +238,7 @@ pub fn execute_in_dir<J: Job>(
             *c = cfg.clone();
             Ok(())
         } else {
-            Err(Error::Config(format!(
+            Err(Error::Mismatch(format!(
                 "{} holds a checkpoint of a different config; choose another --out or delete it",
                 dir.display()
             )))
@@ -284,7 +289,7 @@ impl RunLock {
                 Err(e) => return Err(Error::io(&p, e)),
             }
         }
-        Err(Error::Config(format!("{}: could not take {}", what.display(), p.display())))
+        Err(Error::Busy(format!("{}: could not take {}", what.display(), p.display())))
     }
 }
 
@@ -318,7 +323,7 @@ fn finished(protocol: Protocol, cfg: &Config, dir: &Path) -> Result<bool, Error>
         if same_physics(protocol, &done.config, cfg) {
             return Ok(true);
         }
-        return Err(Error::Config(format!(
+        return Err(Error::Mismatch(format!(
             "{} holds a finished run with a different config; choose another --out",
             dir.display()
         )));
@@ -328,7 +333,7 @@ fn finished(protocol: Protocol, cfg: &Config, dir: &Path) -> Result<bool, Error>
         let text = std::fs::read_to_string(&config_path).map_err(|e| Error::io(&config_path, e))?;
         let old = Config::from_toml(&text, &[])?;
         if !same_physics(protocol, &old, cfg) {
-            return Err(Error::Config(format!(
+            return Err(Error::Mismatch(format!(
                 "{} was started with a different config; choose another --out",
                 dir.display()
             )));
@@ -347,7 +352,7 @@ fn read_checkpoint<C: DeserializeOwned>(path: &Path) -> Result<C, Error> {
     }
     let f: Format = read_json(path)?;
     if f.format != Some(CHECKPOINT_FORMAT) {
-        return Err(Error::Config(format!(
+        return Err(Error::Mismatch(format!(
             "{} is a checkpoint of layout {:?} from another softshear build (this one reads \
              layout {CHECKPOINT_FORMAT}); finish it with that build or delete it",
             path.display(),

@@ -255,3 +255,26 @@ impl ShearObserver for RunFiles {
         Ok(())
     }
 }
+
+impl super::OneLine for Summary {
+    fn headline(&self) -> String {
+        let ss = &self.steady_state;
+        format!(
+            "done: N = {}, phi = {:.4}, rate = {:e}: <sigma_el> = {:.4e} ± {:.1e}, \
+             <z> = {:.4} ± {:.1e}, chi_sigma = {:.3} ± {:.2}, chi_z = {:.3} ± {:.2}; \
+             {:.3e} particle-steps/s",
+            self.preparation.n,
+            self.preparation.phi,
+            self.schedule.rate,
+            ss.sigma_el.mean,
+            ss.sigma_el.se,
+            ss.z.mean,
+            ss.z.se,
+            ss.chi_sigma.mean,
+            ss.chi_sigma.se,
+            ss.chi_z.mean,
+            ss.chi_z.se,
+            self.performance.particle_steps_per_s
+        )
+    }
+}

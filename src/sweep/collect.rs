@@ -78,6 +78,27 @@ pub struct WidomRow {
     pub point: WidomPoint,
 }
 
+impl std::fmt::Display for WidomRow {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        let p = &self.point;
+        write!(
+            f,
+            "rate {:e} {}: peak at phi = {:.4} [90 % bootstrap {:.4}, {:.4}], chi = {:.3}, \
+             90 % range {:.4}..{:.4}, P(interior) = {:.2}{}",
+            self.rate,
+            self.observable,
+            p.phi_peak,
+            p.phi_peak_ci[0],
+            p.phi_peak_ci[1],
+            p.chi_peak,
+            p.phi_lo,
+            p.phi_hi,
+            p.p_interior,
+            if p.at_edge { " [grid maximum on the edge: no interior peak]" } else { "" }
+        )
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Collected {
     pub tasks_done: usize,

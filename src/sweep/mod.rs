@@ -220,7 +220,7 @@ pub fn run_task(dir: &Path, t: &Task, stop: &AtomicBool, force: bool) -> Result<
     let mut cfg = t.config.clone();
     cfg.run.threads = 1;
     let r = match run::run_shear(&cfg, &d, &mut ctl) {
-        Err(Error::Config(m)) if force && m.contains("different config") => {
+        Err(Error::Mismatch(_)) if force => {
             std::fs::remove_dir_all(&d).map_err(|e| Error::io(&d, e))?;
             run::run_shear(&cfg, &d, &mut ctl)
         }

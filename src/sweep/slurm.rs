@@ -5,6 +5,7 @@
 //! it, so the next start resumes where it stopped.
 
 use super::TaskTable;
+use crate::error::Error;
 use std::path::Path;
 
 #[derive(Clone, Debug)]
@@ -74,4 +75,20 @@ pub fn scripts(dir: &Path, table: &TaskTable, o: &SlurmOptions) -> Vec<(String, 
             (format!("array_{b}.sbatch"), s)
         })
         .collect()
+}
+
+/// Write the array scripts of the sweep in `dir` into `dir/slurm` (with `logs/` for their
+/// output) and return their paths.
+pub fn write_scripts(dir: &Path, o: &SlurmOptions) -> Result<Vec<std::path::PathBuf>, Error> {
+    let table = super::load(dir)?;
+    let dir = std::fs::canonicalize(dir).map_err(|e| Error::io(dir, e))?;
+    let sd = dir.join("slurm");
+    std::fs::create_dir_all(sd.join("logs")).map_err(|e| Error::io(&sd, e))?;
+    let mut paths = Vec::new();
+    for (name, text) in scripts(&dir, &table, o) {
+        let p = sd.join(name);
+        crate::io::write_atomic(&p, text.as_bytes())?;
+        paths.push(p);
+    }
+    Ok(paths)
 }

@@ -1,0 +1,167 @@
+//! The command line: every subcommand and option (clap derive). Nothing here computes.
+
+use clap::{Args, Parser, Subcommand};
+use softshear::reproduce::Preset;
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(name = "softshear", version, about = "Sheared dense soft athermal spheres near jamming")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Cmd,
+}
+
+#[derive(Subcommand)]
+pub enum Cmd {
+    /// Run one finite-rate shear simulation: prepare (random packing + FIRE), shear under
+    /// Lees-Edwards boundaries, write summary.json, timeseries.csv and final.xyz into DIR.
+    /// Rerunning the same command on DIR resumes from its checkpoint or skips a finished run.
+    Run(RunArgs),
+    /// Athermal quasistatic shear: AQS steps of aqs.strain_step, each FIRE-minimised at fixed
+    /// volume; writes aqs.csv, drops.csv and summary.json with sigma_Y into DIR.
+    Aqs(RunArgs),
+    /// The jamming point by the pressure-controlled AQS protocol (paper appendix): samples in
+    /// parallel, phi(gamma) per sample, phi_J with its standard error in summary.json.
+    JammingPoint(JammingArgs),
+    /// Flow curve at system.phi: a shear run per flow_curve.rates plus AQS, and
+    /// Herschel-Bulkley fits (sigma_Y fixed to AQS, and all free) in summary.json.
+    FlowCurve(RunArgs),
+    /// Ensemble sweeps over phi x rate x seed (and any other key): plan, run locally or on
+    /// Slurm, show status, collect the ensemble tables.
+    #[command(subcommand)]
+    Sweep(SweepCmd),
+    /// Run one task of a planned sweep (what each Slurm array element runs).
+    RunTask {
+        /// Sweep directory (holding tasks.json).
+        dir: PathBuf,
+        /// Task index in tasks.json.
+        #[arg(long)]
+        id: usize,
+        /// Discard a task directory whose config differs from the task's.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Mean-field Ising model of the paper's appendix: m(beta, h), chi(beta, h) and the chi
+    /// peaks; writes ising.csv and ising_peaks.csv.
+    Ising {
+        /// Fields h.
+        #[arg(long, value_delimiter = ',', default_values_t = softshear::ising::DEFAULT_FIELDS)]
+        h: Vec<f64>,
+        /// Output directory.
+        #[arg(long, default_value = "out/ising")]
+        out: PathBuf,
+    },
+    /// The paper end to end: sweep, AQS, jamming point, Ising, every figure and a report
+    /// (DIR/report.html, DIR/report.md). Reruns reuse finished work.
+    Reproduce {
+        /// quick (about 15 minutes on 2 cores), lowrate (rates down to 1e-6 on a reduced grid,
+        /// about 11 core-hours) or paper (the full grid; weeks of CPU).
+        #[arg(long, value_enum, default_value = "quick")]
+        preset: Preset,
+        #[arg(long, default_value = "out/reproduce")]
+        out: PathBuf,
+        /// Concurrent tasks (0 = all cores).
+        #[arg(long, default_value_t = 0)]
+        jobs: usize,
+        /// Plan the sweep and write Slurm scripts instead of running it locally.
+        #[arg(long)]
+        slurm: bool,
+        /// Only (re)build figures and report from the finished stages in --out.
+        #[arg(long)]
+        collect: bool,
+    },
+    /// Redraw every figure and the report of a reproduction from its collected data.
+    Plot {
+        /// The reproduction's output directory.
+        dir: PathBuf,
+    },
+    /// Throughput of the shear loop in particle-steps per second (median of repeats), and
+    /// beside it LAMMPS on the same model when `lmp` is on PATH.
+    Bench(softshear::bench::Options),
+}
+
+#[derive(Subcommand)]
+pub enum SweepCmd {
+    /// Expand SWEEP (a TOML sweep file) into DIR/tasks.json; re-planning an extended sweep
+    /// keeps every finished task (directories are named by parameters).
+    Plan {
+        sweep: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Run every unfinished task of DIR locally, K at a time; rerun to resume after a kill.
+    Run {
+        dir: PathBuf,
+        /// Concurrent tasks (0 = all cores).
+        #[arg(long, default_value_t = 0)]
+        jobs: usize,
+    },
+    /// Write sbatch --array scripts for DIR into DIR/slurm (submit with sbatch).
+    Slurm {
+        dir: PathBuf,
+        /// Largest array the cluster accepts (MaxArraySize - 1).
+        #[arg(long, default_value_t = 1000)]
+        max_array: usize,
+        /// Concurrent elements per array (%M).
+        #[arg(long, default_value_t = 100)]
+        throttle: usize,
+        /// Time limit per element.
+        #[arg(long, default_value = "24:00:00")]
+        time: String,
+        #[arg(long)]
+        partition: Option<String>,
+        #[arg(long, default_value = "1G")]
+        mem: String,
+        /// softshear executable on the nodes [default: this executable].
+        #[arg(long)]
+        exe: Option<String>,
+    },
+    /// Counts of done / partial / failed / pending tasks and the error line of each failure.
+    Status { dir: PathBuf },
+    /// Ensemble tables, stress PDFs and Widom lines from the finished tasks into DIR/collect.
+    Collect { dir: PathBuf },
+}
+
+#[derive(Args)]
+pub struct RunArgs {
+    /// TOML config (see README, "Config reference"); unknown keys are errors.
+    pub config: PathBuf,
+    /// Override a config key, e.g. --set shear.rate=1e-3 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Output directory [default: out/<config file stem>].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Worker threads (overrides run.threads; 0 = all cores). Results do not depend on it.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Testing hook: stop as if interrupted after this many shear steps.
+    #[arg(long, hide = true)]
+    pub halt_after_steps: Option<u64>,
+}
+
+#[derive(Args)]
+pub struct JammingArgs {
+    #[command(flatten)]
+    pub run: RunArgs,
+    /// Compute only these samples, `K` or `A-B` (inclusive, counted from 0), so that a run can
+    /// be split over the elements of a Slurm job array sharing one --out; the process that
+    /// completes the last sample writes summary.json.
+    #[arg(long, value_parser = parse_samples)]
+    pub samples: Option<std::ops::Range<usize>>,
+}
+
+/// `K` or `A-B` as the half-open range of sample indices.
+fn parse_samples(s: &str) -> Result<std::ops::Range<usize>, String> {
+    let num = |t: &str| {
+        t.trim().parse::<usize>().map_err(|_| format!("`{s}` is not K or A-B (sample indices)"))
+    };
+    let (a, b) = match s.split_once('-') {
+        Some((a, b)) => (num(a)?, num(b)?),
+        None => (num(s)?, num(s)?),
+    };
+    if b < a {
+        return Err(format!("`{s}`: the last sample is before the first"));
+    }
+    Ok(a..b + 1)
+}
