@@ -122,7 +122,16 @@ impl AqsRun {
     }
 
     pub fn done(&self) -> bool {
-        self.state.step >= self.settings.total_steps
+        self.at().done()
+    }
+
+    /// Steps done and planned, and the strain of the last observation.
+    pub fn at(&self) -> super::At {
+        super::At {
+            step: self.state.step,
+            total_steps: self.settings.total_steps,
+            strain: self.last.strain,
+        }
     }
 
     fn observe(&mut self, rep: &FireReport) -> AqsRow {

@@ -143,7 +143,16 @@ impl ShearRun {
     }
 
     pub fn done(&self) -> bool {
-        self.state.step >= self.settings.total_steps
+        self.at().done()
+    }
+
+    /// Steps done and planned, and the strain of the last observation.
+    pub fn at(&self) -> super::At {
+        super::At {
+            step: self.state.step,
+            total_steps: self.settings.total_steps,
+            strain: self.last.strain,
+        }
     }
 
     /// Emit the step-0 observation (call once before the first `advance` of a fresh run).

@@ -10,6 +10,7 @@ use crate::error::Error;
 use crate::io::{self, xyz, Table};
 use crate::minimize::FireReport;
 use crate::protocol::aqs::{AqsRow, AqsRun, AqsSettings};
+use crate::protocol::At;
 use crate::stats::{Estimate, WindowSummary};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -101,17 +102,8 @@ impl Job for Checkpoint {
     const PHASE: Phase = Phase::Aqs;
     const CHUNK_STEPS: u64 = 20;
 
-    fn step(&self) -> u64 {
-        self.run.state.step
-    }
-    fn total_steps(&self) -> u64 {
-        self.run.settings.total_steps
-    }
-    fn strain(&self) -> f64 {
-        self.run.last.strain
-    }
-    fn done(&self) -> bool {
-        self.run.done()
+    fn at(&self) -> At {
+        self.run.at()
     }
 
     fn open(&mut self, dir: &Path, fresh: bool) -> Result<Table, Error> {

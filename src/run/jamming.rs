@@ -21,6 +21,7 @@ use crate::minimize::{self, PressureTarget};
 use crate::neighbor::NeighborList;
 use crate::observe::z_without_rattlers;
 use crate::protocol::aqs::{AqsRow, AqsRun, AqsSettings};
+use crate::protocol::At;
 use crate::stats::Estimate;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -234,17 +235,8 @@ impl Job for SampleCheckpoint {
     const PHASE: Phase = Phase::Samples;
     const CHUNK_STEPS: u64 = 10;
 
-    fn step(&self) -> u64 {
-        self.run.state.step
-    }
-    fn total_steps(&self) -> u64 {
-        self.run.settings.total_steps
-    }
-    fn strain(&self) -> f64 {
-        self.run.last.strain
-    }
-    fn done(&self) -> bool {
-        self.run.done()
+    fn at(&self) -> At {
+        self.run.at()
     }
     fn open(&mut self, _dir: &Path, _fresh: bool) -> Result<(), Error> {
         Ok(())

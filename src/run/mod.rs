@@ -26,6 +26,7 @@ use crate::io::{self, xyz};
 use crate::minimize::{self, FireReport};
 use crate::neighbor::NeighborList;
 use crate::prepare::random_packing;
+use crate::protocol::At;
 use crate::state::State;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -120,10 +121,8 @@ pub trait Job: Serialize + DeserializeOwned {
     const PHASE: Phase;
     /// Steps between progress reports, stop checks and checkpoint checks.
     const CHUNK_STEPS: u64;
-    fn step(&self) -> u64;
-    fn total_steps(&self) -> u64;
-    fn strain(&self) -> f64;
-    fn done(&self) -> bool;
+    /// Steps done and planned, and the strain reached.
+    fn at(&self) -> At;
     /// Open the output files in `dir`: fresh (and write the start's outputs), or cut back to
     /// the lengths recorded by [`Job::sync`] in this checkpoint.
     fn open(&mut self, dir: &Path, fresh: bool) -> Result<Self::Files, Error>;
@@ -186,21 +185,23 @@ pub fn execute<J: Job>(
         save(&mut job, &mut files, &place.checkpoint)?;
     }
     let mut last_save = Instant::now();
-    while !job.done() {
-        if ctl.should_stop(job.step()) {
+    while !job.at().done() {
+        let step = job.at().step;
+        if ctl.should_stop(step) {
             save(&mut job, &mut files, &place.checkpoint)?;
-            return Ok(Outcome::Interrupted { step: job.step() });
+            return Ok(Outcome::Interrupted { step });
         }
         let t = Instant::now();
-        job.advance(ctl.chunk_end(job.step(), J::CHUNK_STEPS), &mut files)?;
+        job.advance(ctl.chunk_end(step, J::CHUNK_STEPS), &mut files)?;
         job.add_wall(t.elapsed().as_secs_f64());
+        let at = job.at();
         (ctl.progress)(Progress {
             phase: J::PHASE,
-            step: job.step(),
-            total_steps: job.total_steps(),
-            strain: job.strain(),
+            step: at.step,
+            total_steps: at.total_steps,
+            strain: at.strain,
         });
-        if !job.done() && last_save.elapsed().as_secs_f64() >= interval {
+        if !at.done() && last_save.elapsed().as_secs_f64() >= interval {
             save(&mut job, &mut files, &place.checkpoint)?;
             last_save = Instant::now();
         }

@@ -9,6 +9,7 @@ use crate::error::Error;
 use crate::io::{self, xyz, Table};
 use crate::observe::Observables;
 use crate::protocol::shear::{ShearObserver, ShearRun, ShearSettings, StageTimers};
+use crate::protocol::At;
 use crate::state::State;
 use crate::stats::WindowSummary;
 use serde::{Deserialize, Serialize};
@@ -120,17 +121,8 @@ impl Job for Checkpoint {
     const PHASE: Phase = Phase::Shear;
     const CHUNK_STEPS: u64 = 1000;
 
-    fn step(&self) -> u64 {
-        self.run.state.step
-    }
-    fn total_steps(&self) -> u64 {
-        self.run.settings.total_steps
-    }
-    fn strain(&self) -> f64 {
-        self.run.last.strain
-    }
-    fn done(&self) -> bool {
-        self.run.done()
+    fn at(&self) -> At {
+        self.run.at()
     }
 
     fn open(&mut self, dir: &Path, fresh: bool) -> Result<RunFiles, Error> {
