@@ -12,6 +12,7 @@ use crate::run::jamming;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 /// One benchmark case.
@@ -161,7 +162,8 @@ pub fn jamming_cost(n: usize, steps: u64, base: &Config) -> Result<JammingCost, 
     let mut cfg = base.clone();
     cfg.system.n = n;
     let t = Instant::now();
-    let (mut run, start_iterations) = jamming::start_sample(&cfg, cfg.system.seed)?;
+    let (mut run, start_iterations) =
+        jamming::start_sample(&cfg, cfg.system.seed, &AtomicBool::new(false))?;
     let start_s = t.elapsed().as_secs_f64();
     let mut step_iterations = Vec::new();
     let t = Instant::now();

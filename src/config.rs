@@ -268,7 +268,7 @@ impl Config {
         }
         let f = &self.fire;
         if !(f.force_tol > 0.0) {
-            return bad("fire.force_tol", f.force_tol.to_string(), "> 0");
+            return bad("fire.force_tol", f.force_tol.to_string(), "finite and > 0");
         }
         if !(f.dt_start > 0.0 && f.dt_start <= f.dt_max && f.dt_max <= 1.0) {
             return bad(
@@ -336,8 +336,83 @@ impl Config {
             let l = crate::state::box_length(s.n, s.phi);
             let cutoff = 2.0 * 0.5 * crate::state::LARGE_DIAMETER + self.neighbor.skin;
             crate::neighbor::check_box(l, cutoff)?;
+            check_size(s.n)?;
+        }
+        self.validate_windows()
+    }
+
+    /// Values that are each in range but together leave a run without data or without end:
+    /// infinite strains and tolerances, and statistics windows that would hold fewer than
+    /// [`MIN_WINDOW_SAMPLES`] observations (their means and chi would be NaN).
+    fn validate_windows(&self) -> Result<(), Error> {
+        let bad = |field: &str, value: String, allowed: &str| {
+            Err(Error::Config(format!("{field} = {value}: must be {allowed}")))
+        };
+        if !self.fire.force_tol.is_finite() {
+            return bad("fire.force_tol", self.fire.force_tol.to_string(), "finite and > 0");
+        }
+        for (field, v) in [("aqs.strain", self.aqs.strain), ("jamming.strain", self.jamming.strain)]
+        {
+            if !v.is_finite() {
+                return bad(field, v.to_string(), "finite");
+            }
+        }
+        let sh = &self.shear;
+        let (_, dgamma) = crate::integrate::step_schedule(sh.rate, sh.max_dt, sh.max_strain_step);
+        let samples = ((sh.window[1] - sh.window[0]) / dgamma) / self.output.sample_every as f64;
+        if samples < MIN_WINDOW_SAMPLES {
+            return bad(
+                "output.sample_every",
+                self.output.sample_every.to_string(),
+                &format!(
+                    "small enough that shear.window holds >= {MIN_WINDOW_SAMPLES} observations \
+                     (it holds {samples:.1} at Delta gamma = {dgamma:e})"
+                ),
+            );
+        }
+        let a = &self.aqs;
+        let steps = (a.window[1] - a.window[0]) / a.strain_step;
+        if steps < MIN_WINDOW_SAMPLES {
+            return bad(
+                "aqs.window",
+                format!("[{}, {}]", a.window[0], a.window[1]),
+                &format!(
+                    "at least {MIN_WINDOW_SAMPLES} AQS steps of aqs.strain_step = {} wide",
+                    a.strain_step
+                ),
+            );
         }
         Ok(())
+    }
+}
+
+/// The fewest observations a statistics window may hold (a variance needs two).
+pub const MIN_WINDOW_SAMPLES: f64 = 2.0;
+
+/// Bytes per particle of a run, generously (state, list, cells, scratch, checkpoint text).
+const BYTES_PER_PARTICLE: f64 = 4096.0;
+
+/// Refuse an `n` the index packing or this machine's free memory cannot hold, before any
+/// allocation (an abort would leave a lock behind).
+pub fn check_size(n: usize) -> Result<(), Error> {
+    if n > crate::neighbor::MAX_PARTICLES {
+        return Err(Error::Config(format!(
+            "system.n = {n}: must be <= {} (the neighbour list's index width)",
+            crate::neighbor::MAX_PARTICLES
+        )));
+    }
+    let free = std::fs::read_to_string("/proc/meminfo").ok().and_then(|m| {
+        let line = m.lines().find(|l| l.starts_with("MemAvailable:"))?;
+        line.split_whitespace().nth(1)?.parse::<f64>().ok().map(|kb| kb * 1024.0)
+    });
+    let need = n as f64 * BYTES_PER_PARTICLE;
+    match free {
+        Some(free) if need > free => Err(Error::Config(format!(
+            "system.n = {n}: needs about {:.1} GiB, more than the {:.1} GiB free on this machine",
+            need / (1u64 << 30) as f64,
+            free / (1u64 << 30) as f64
+        ))),
+        _ => Ok(()),
     }
 }
 

@@ -14,6 +14,7 @@ use crate::state::State;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 use std::ops::{Add, Mul};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Convergence tolerance on max_i |F_i| (the paper's AQS criterion, units k d; docs/model.md §4.1).
 pub const DEFAULT_FORCE_TOL: f64 = 1e-9;
@@ -130,8 +131,23 @@ pub fn fire(
     law: &SpringDashpot,
     params: &FireParams,
 ) -> Result<FireReport, Error> {
-    minimise(state, nl, law, params, None)
+    minimise(state, nl, law, params, None, None)
 }
+
+/// [`fire`] that gives up with [`Error::Interrupted`] once `stop` is set (a signal), checked
+/// every [`STOP_CHECK`] iterations; the result is otherwise the same, bit for bit.
+pub fn fire_or_stop(
+    state: &mut State,
+    nl: &mut NeighborList,
+    law: &SpringDashpot,
+    params: &FireParams,
+    stop: &AtomicBool,
+) -> Result<FireReport, Error> {
+    minimise(state, nl, law, params, None, Some(stop))
+}
+
+/// Iterations between checks of the stop flag (about a millisecond at N = 1000).
+pub const STOP_CHECK: u64 = 64;
 
 /// Minimise the enthalpy U + P_t V at fixed strain, the box edge free (isotropic rescaling of
 /// L, positions and the Lees-Edwards offset), to max|F_i| < force_tol together with
@@ -148,7 +164,19 @@ pub fn fire_at_pressure(
     params: &FireParams,
     target: &PressureTarget,
 ) -> Result<FireReport, Error> {
-    minimise(state, nl, law, params, Some(*target))
+    minimise(state, nl, law, params, Some(*target), None)
+}
+
+/// [`fire_at_pressure`] that gives up with [`Error::Interrupted`] once `stop` is set.
+pub fn fire_at_pressure_or_stop(
+    state: &mut State,
+    nl: &mut NeighborList,
+    law: &SpringDashpot,
+    params: &FireParams,
+    target: &PressureTarget,
+    stop: &AtomicBool,
+) -> Result<FireReport, Error> {
+    minimise(state, nl, law, params, Some(*target), Some(stop))
 }
 
 /// c in x_b = c ln L. The enthalpy's curvature along x_b is about 9 V phi K / c^2 (K = dP/dphi,
@@ -201,9 +229,10 @@ fn minimise(
     law: &SpringDashpot,
     params: &FireParams,
     target: Option<PressureTarget>,
+    stop: Option<&AtomicBool>,
 ) -> Result<FireReport, Error> {
     let n = state.len();
-    crate::parallel::with_workers_awake(n, || minimise_here(state, nl, law, params, target))
+    crate::parallel::with_workers_awake(n, || minimise_here(state, nl, law, params, target, stop))
 }
 
 /// Where a minimisation stands between iterations (jax-md's `FireState`): the step, the
@@ -317,6 +346,7 @@ fn minimise_here(
     law: &SpringDashpot,
     params: &FireParams,
     target: Option<PressureTarget>,
+    stop: Option<&AtomicBool>,
 ) -> Result<FireReport, Error> {
     // A non-finite coordinate has no contacts (every distance test fails), so the rest would
     // relax around it and the state pass as a minimum.
@@ -349,6 +379,9 @@ fn minimise_here(
     while !(s.norms.fmax2 < tol2 && m.bx.as_ref().is_none_or(|b| b.converged())) {
         if s.iter >= params.max_iter {
             return Err(m.not_converged(what.into(), &s));
+        }
+        if s.iter % STOP_CHECK == 0 && stop.is_some_and(|f| f.load(Ordering::Relaxed)) {
+            return Err(Error::Interrupted { step: state.step });
         }
         match params.variant {
             FireVariant::Fire => step_fire(&mut m, state, &mut s)?,

@@ -36,6 +36,10 @@ const BAD: &[(&str, &str)] = &[
     ("bad/window_past_strain.toml", "shear.window = [1, 5]"),
     ("bad/box_too_small.toml", "smaller than twice the neighbour-list cutoff"),
     ("bad/wrong_type.toml", "shear.rate"),
+    ("bad/aqs_strain_inf.toml", "aqs.strain = inf: must be finite"),
+    ("bad/force_tol_inf.toml", "fire.force_tol = inf: must be finite and > 0"),
+    ("bad/window_without_samples.toml", "output.sample_every = 100"),
+    ("bad/aqs_window_without_steps.toml", "aqs.window = [0, 0.000000001]"),
 ];
 
 #[test]
@@ -257,4 +261,182 @@ fn reproduce_for_slurm_writes_each_stage_as_one_command() {
     let array = format!("--array=0-{} examples/slurm/jamming.sbatch", jam.jamming.samples - 1);
     assert!(text.contains(&array), "{text}");
     assert!(text.contains("softshear sweep slurm"), "{text}");
+}
+
+#[test]
+fn a_directory_of_one_protocol_refuses_another() {
+    // Regression (issue 16.2): `run x.toml; aqs x.toml` used to answer "already complete".
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("x");
+    let run = |cmd: &str| {
+        bin()
+            .arg(cmd)
+            .arg(fixture("good/minimal.toml"))
+            .args(["--set", "aqs.strain=0.002", "--set", "aqs.window=[0.0005,0.002]", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap()
+    };
+    let o = run("run");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run("aqs");
+    assert_eq!(o.status.code(), Some(1));
+    let err = stderr(&o);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("holds the output of `softshear run`, not `softshear aqs`"), "{err}");
+    assert!(!out.join("aqs.csv").exists());
+    // And the reverse, on a directory an AQS run has only started.
+    let out2 = tmp.path().join("y");
+    let o = bin()
+        .arg("aqs")
+        .arg(fixture("good/minimal.toml"))
+        .args(["--set", "aqs.strain=0.5", "--set", "aqs.window=[0.1,0.5]"])
+        .args(["--halt-after-steps", "2", "--out"])
+        .arg(&out2)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(75), "{}", stderr(&o));
+    let o = bin()
+        .arg("run")
+        .arg(fixture("good/minimal.toml"))
+        .arg("--out")
+        .arg(&out2)
+        .output()
+        .unwrap();
+    assert!(stderr(&o).contains("of `softshear aqs`, not `softshear run`"), "{}", stderr(&o));
+    assert!(!out2.join("timeseries.csv").exists());
+}
+
+#[test]
+fn a_signal_during_fire_stops_the_run_with_exit_75() {
+    // Regression (issue 16.3): INT and TERM were ignored while FIRE relaxed the start. A
+    // tolerance FIRE cannot reach keeps it relaxing until the signal.
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("fire");
+    for sig in ["-INT", "-TERM"] {
+        let child = bin()
+            .arg("run")
+            .arg(fixture("good/minimal.toml"))
+            .args([
+                "--set",
+                "system.n=2000",
+                "--set",
+                "system.phi=0.7",
+                "--set",
+                "fire.force_tol=1e-300",
+            ])
+            .arg("--out")
+            .arg(&out)
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(1500));
+        assert!(Command::new("kill")
+            .args([sig, &child.id().to_string()])
+            .status()
+            .unwrap()
+            .success());
+        let t = std::time::Instant::now();
+        let o = child.wait_with_output().unwrap();
+        assert!(t.elapsed().as_secs_f64() < 5.0, "{sig}: took {:?} to stop", t.elapsed());
+        assert_eq!(o.status.code(), Some(75), "{sig}: {}", stderr(&o));
+        // Nothing was prepared, so nothing is recorded: the directory takes any config next.
+        assert!(!out.join("config.toml").exists() && !out.join("run.lock").exists(), "{sig}");
+    }
+}
+
+#[test]
+fn a_series_shorter_than_its_checkpoint_is_refused_not_padded() {
+    // Regression (issue 16.6): resuming after the series was cut padded it with NUL bytes.
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("cut");
+    let run = |extra: &[&str]| {
+        bin()
+            .arg("run")
+            .arg(fixture("good/minimal.toml"))
+            .args(extra)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap()
+    };
+    let o = run(&["--halt-after-steps", "100"]);
+    assert_eq!(o.status.code(), Some(75), "{}", stderr(&o));
+    let series = out.join("timeseries.csv");
+    std::fs::OpenOptions::new().write(true).open(&series).unwrap().set_len(10).unwrap();
+    let o = run(&[]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = stderr(&o);
+    assert!(err.contains("fewer than the") && err.contains("timeseries.csv"), "{err}");
+    assert!(!std::fs::read(&series).unwrap().contains(&0u8), "NUL bytes written");
+    std::fs::remove_file(&series).unwrap();
+    let o = run(&[]);
+    assert_eq!(o.status.code(), Some(1), "a deleted series too: {}", stderr(&o));
+}
+
+#[test]
+fn bad_init_files_and_sizes_fail_with_one_line_before_anything_runs() {
+    // Regression (issue 16.7): odd N, a negative radius (then minutes in FIRE), a NaN
+    // coordinate, and a system too large for memory (an abort with a stale lock).
+    let tmp = tempfile::tempdir().unwrap();
+    let good = tmp.path().join("good");
+    let o = bin()
+        .arg("run")
+        .arg(fixture("good/minimal.toml"))
+        .arg("--out")
+        .arg(&good)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(good.join("final.xyz")).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let edit = |k: usize, f: &dyn Fn(&str) -> String| {
+        let mut v: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+        v[k] = f(&v[k]);
+        v.join("\n") + "\n"
+    };
+    let field = |l: &str, c: usize, to: &str| {
+        let mut f: Vec<&str> = l.split_whitespace().collect();
+        f[c] = to;
+        f.join(" ")
+    };
+    let odd = {
+        let mut v: Vec<String> = lines[..lines.len() - 1].iter().map(|l| l.to_string()).collect();
+        v[0] = (lines.len() - 3).to_string();
+        v.join("\n") + "\n"
+    };
+    let cases = [
+        ("odd", odd, "even number"),
+        ("radius", edit(5, &|l| field(l, 4, "-0.5")), "radius -0.5 must be finite and > 0"),
+        ("nan", edit(5, &|l| field(l, 1, "NaN")), "not finite"),
+    ];
+    for (name, body, needle) in cases {
+        let f = tmp.path().join(format!("{name}.xyz"));
+        std::fs::write(&f, body).unwrap();
+        let out = tmp.path().join(format!("out_{name}"));
+        let o = bin()
+            .arg("run")
+            .arg(fixture("good/minimal.toml"))
+            .args(["--set", &format!("system.init_file=\"{}\"", f.display()), "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{name}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{name}: {err}");
+        assert!(err.contains(needle), "{name}: {err}");
+        assert!(!out.join("config.toml").exists() && !out.join("run.lock").exists(), "{name}");
+    }
+    let out = tmp.path().join("huge");
+    let o = bin()
+        .arg("run")
+        .arg(fixture("good/minimal.toml"))
+        .args(["--set", "system.n=60000000", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("system.n = 60000000: needs about"), "{err}");
+    assert!(!out.exists());
 }

@@ -116,3 +116,65 @@ fn a_task_held_by_another_process_is_skipped_not_failed() {
         softshear::run::Outcome::Completed(_)
     ));
 }
+
+#[test]
+fn a_replanned_sweep_with_a_changed_config_reruns_the_changed_tasks() {
+    // Regression (issue 16.1): changing a [set] value and planning again reused the old
+    // results, and collect returned the old tables.
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("s");
+    let none = AtomicBool::new(false);
+    let short = tmp.path().join("short.toml");
+    let text = std::fs::read_to_string(fixture("sweeps/tiny.toml")).unwrap();
+    std::fs::write(
+        &short,
+        text.replace("\"system.seed\" = { from = 1, count = 2 }", "\"system.seed\" = [1]"),
+    )
+    .unwrap();
+    let t = sweep::create(&short, &dir).unwrap();
+    assert!(t.stale.is_empty() && t.tasks.iter().all(|x| x.hash.len() == 16));
+    assert_eq!(sweep::run_local(&dir, 2, &none, &|_| {}).unwrap().done, 4);
+    let before = collect::collect(&dir).unwrap();
+    // Re-planning the same sweep keeps everything.
+    assert!(sweep::create(&short, &dir).unwrap().stale.is_empty());
+    // A changed [set] value: every task's old run is moved aside and runs again.
+    std::fs::write(
+        &short,
+        std::fs::read_to_string(&short)
+            .unwrap()
+            .replace("\"shear.strain\" = 0.3", "\"shear.strain\" = 0.25")
+            .replace("[0.1, 0.3]", "[0.1, 0.25]"),
+    )
+    .unwrap();
+    let t = sweep::create(&short, &dir).unwrap();
+    assert_eq!(t.stale.len(), 4, "{:?}", t.stale);
+    assert!(t.tasks.iter().all(|x| sweep::state_of(&dir, x) == sweep::TaskState::Pending));
+    assert!(t.stale.iter().all(|p| Path::new(p).join("summary.json").exists()), "kept aside");
+    assert_eq!(sweep::run_local(&dir, 2, &none, &|_| {}).unwrap().done, 4);
+    let after = collect::collect(&dir).unwrap();
+    assert_ne!(before.ensemble, after.ensemble);
+    let s: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(sweep::task_dir(&dir, &t.tasks[0]).join("summary.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(s["config"]["shear"]["strain"], 0.25);
+}
+
+#[test]
+fn collect_skips_and_reports_a_task_without_statistics() {
+    // Regression (issue 16.5): one summary with null statistics broke the whole collect.
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("s");
+    let none = AtomicBool::new(false);
+    let t = sweep::create(&fixture("sweeps/tiny.toml"), &dir).unwrap();
+    sweep::run_local(&dir, 2, &none, &|_| {}).unwrap();
+    let p = sweep::task_dir(&dir, &t.tasks[0]).join("summary.json");
+    let text = std::fs::read_to_string(&p).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["steady_state"]["chi_sigma"]["mean"] = serde_json::Value::Null;
+    std::fs::write(&p, serde_json::to_string(&v).unwrap()).unwrap();
+    let c = collect::collect(&dir).unwrap();
+    assert_eq!(c.skipped.len(), 1, "{:?}", c.skipped);
+    assert_eq!(c.skipped[0].0, t.tasks[0].name);
+    assert_eq!(c.ensemble.iter().map(|r| r.samples).sum::<usize>(), 7);
+}

@@ -30,15 +30,32 @@ impl Table {
             .map_err(|e| csv_err(&self.path, e))
     }
 
-    /// Flush and return the file length.
+    /// Flush and sync to disk (a checkpoint that records the length must never point past
+    /// what a crash leaves), and return the file length.
     pub fn flush(&mut self) -> Result<u64, Error> {
         self.w.flush().map_err(|e| Error::io(&self.path, e))?;
-        Ok(self.w.get_ref().metadata().map_err(|e| Error::io(&self.path, e))?.len())
+        let f = self.w.get_ref();
+        f.sync_data().map_err(|e| Error::io(&self.path, e))?;
+        Ok(f.metadata().map_err(|e| Error::io(&self.path, e))?.len())
     }
 }
 
-/// Open for appending: fresh files are truncated, resumed ones cut back to `len` bytes.
+/// Open for appending: fresh files are truncated, resumed ones cut back to `len` bytes. A
+/// resumed file shorter than `len` (cut, deleted, or lost in a crash) is refused: padding it
+/// would fill the gap with NUL bytes.
 pub fn open_at(path: &Path, fresh: bool, len: u64) -> Result<File, Error> {
+    if !fresh {
+        let have = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+        if have < len {
+            return Err(Error::Format {
+                path: path.display().to_string(),
+                what: format!(
+                    "holds {have} bytes, fewer than the {len} its checkpoint recorded (cut or \
+                     lost); delete the run directory to start it again"
+                ),
+            });
+        }
+    }
     let mut f = OpenOptions::new()
         .create(true)
         .write(true)

@@ -132,6 +132,21 @@ pub fn parse(text: &str) -> Result<State, String> {
             (None, None) => return Err("Properties: need radius or species".into()),
         });
     }
+    if n < 2 || n % 2 != 0 {
+        return Err(format!("line 1: {n} particles; the mixture needs an even number >= 2"));
+    }
+    if let Some(k) = radius.iter().position(|r| !(*r > 0.0 && r.is_finite())) {
+        return Err(format!(
+            "particle line {}: radius {} must be finite and > 0",
+            k + 1,
+            radius[k]
+        ));
+    }
+    let bad = |v: &[DVec3]| v.iter().position(|p| !p.is_finite());
+    if let Some(k) = bad(&pos).or(bad(&vel)) {
+        return Err(format!("particle line {}: a position or velocity is not finite", k + 1));
+    }
+    crate::config::check_size(n).map_err(|e| e.to_string())?;
     let mut state = State::new(space, pos);
     state.vel = vel;
     state.radius = radius;

@@ -208,12 +208,14 @@ struct SampleCheckpoint {
 /// `cfg` (a random packing at `system.phi` from `seed`, or `system.init_file`),
 /// pressure-controlled FIRE to `jamming.pressure`, and the pressure-controlled AQS run that
 /// follows, with the FIRE iterations the start took.
-pub fn start_sample(cfg: &Config, seed: u64) -> Result<(AqsRun, u64), Error> {
+/// `stop` ends the (long) first minimisation early with [`Error::Interrupted`].
+pub fn start_sample(cfg: &Config, seed: u64, stop: &AtomicBool) -> Result<(AqsRun, u64), Error> {
     let j = &cfg.jamming;
     let target = PressureTarget { pressure: j.pressure, tolerance: j.pressure_tol };
     let (mut state, _) = initial_state(cfg, seed)?;
     let mut nl = NeighborList::new(&mut state, cfg.neighbor.skin)?;
-    let rep = minimize::fire_at_pressure(&mut state, &mut nl, &cfg.contact, &cfg.fire, &target)?;
+    let (law, fire) = (&cfg.contact, &cfg.fire);
+    let rep = minimize::fire_at_pressure_or_stop(&mut state, &mut nl, law, fire, &target, stop)?;
     let settings = AqsSettings {
         strain_step: j.strain_step,
         total_steps: (j.strain / j.strain_step).round() as u64,
@@ -312,7 +314,7 @@ fn one_sample(
             return Err(Error::Interrupted { step: 0 });
         }
         let t = Instant::now();
-        let (run, start_iterations) = start_sample(cfg, seed)?;
+        let (run, start_iterations) = start_sample(cfg, seed, ctl.stop)?;
         Ok(SampleCheckpoint {
             format: CHECKPOINT_FORMAT,
             rows: vec![run.last],

@@ -178,7 +178,11 @@ pub fn execute<J: Job>(
         check(&mut j)?;
         j
     } else {
-        fresh(ctl)?
+        match fresh(ctl) {
+            // Stopped while preparing (FIRE): nothing to save, nothing written yet.
+            Err(Error::Interrupted { step }) => return Ok(Outcome::Interrupted { step }),
+            other => other?,
+        }
     };
     let mut files = job.open(&place.dir, !resumed)?;
     if !resumed {
@@ -318,6 +322,14 @@ fn finished(protocol: Protocol, cfg: &Config, dir: &Path) -> Result<bool, Error>
     struct ConfigOnly {
         config: Config,
     }
+    if let Some(other) = Protocol::of_dir(dir).filter(|p| *p != protocol) {
+        return Err(Error::Mismatch(format!(
+            "{} holds the output of `softshear {}`, not `softshear {}`; choose another --out",
+            dir.display(),
+            other.command(),
+            protocol.command()
+        )));
+    }
     let summary_path = dir.join(SUMMARY);
     if summary_path.exists() {
         let done: ConfigOnly = read_json(&summary_path)?;
@@ -383,11 +395,69 @@ pub enum Protocol {
     Jamming,
 }
 
+impl Protocol {
+    pub const ALL: [Protocol; 3] = [Protocol::Shear, Protocol::Aqs, Protocol::Jamming];
+
+    /// The `protocol` field of its summary.
+    pub fn name(self) -> &'static str {
+        match self {
+            Protocol::Shear => "shear",
+            Protocol::Aqs => "aqs",
+            Protocol::Jamming => "jamming-point",
+        }
+    }
+
+    /// The subcommand that runs it.
+    pub fn command(self) -> &'static str {
+        match self {
+            Protocol::Shear => "run",
+            Protocol::Aqs => "aqs",
+            Protocol::Jamming => "jamming-point",
+        }
+    }
+
+    /// The file only this protocol's directories hold, from the start of a run on.
+    fn marker(self) -> &'static str {
+        match self {
+            Protocol::Shear => SERIES,
+            Protocol::Aqs => aqs::TABLE,
+            Protocol::Jamming => "samples",
+        }
+    }
+
+    /// The protocol whose outputs `dir` holds, if any: from the summary's `protocol` field,
+    /// else from the marker files (so directories of every earlier build are recognised).
+    fn of_dir(dir: &Path) -> Option<Protocol> {
+        #[derive(Deserialize)]
+        struct ProtocolOnly {
+            protocol: String,
+        }
+        if let Ok(p) = read_json::<ProtocolOnly>(&dir.join(SUMMARY)) {
+            return Protocol::ALL.into_iter().find(|x| x.name() == p.protocol);
+        }
+        Protocol::ALL.into_iter().find(|x| dir.join(x.marker()).exists())
+    }
+}
+
 /// Two configs describe the same run if they differ at most in thread count, checkpoint
 /// interval (neither changes the bits) and sections the protocol does not read (a shear run
 /// does not read `[aqs]`, so a flow curve can change its AQS settings without orphaning its
 /// finished rates).
-fn same_physics(protocol: Protocol, a: &Config, b: &Config) -> bool {
+pub fn same_physics(protocol: Protocol, a: &Config, b: &Config) -> bool {
+    physics_of(protocol, a) == physics_of(protocol, b)
+}
+
+/// The identity of a run: a 64-bit FNV-1a hash (hex) of the config as [`same_physics`]
+/// compares it, so equal for configs that give the same bits.
+pub fn physics_hash(protocol: Protocol, cfg: &Config) -> String {
+    let text = physics_of(protocol, cfg).to_toml();
+    let h =
+        text.bytes().fold(0xcbf29ce484222325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3));
+    format!("{h:016x}")
+}
+
+/// `c` without what does not change a run of `protocol`.
+fn physics_of(protocol: Protocol, c: &Config) -> Config {
     let norm = |c: &Config| {
         let mut c = c.clone();
         c.run.threads = 0;
@@ -404,7 +474,7 @@ fn same_physics(protocol: Protocol, a: &Config, b: &Config) -> bool {
         }
         c
     };
-    norm(a) == norm(b)
+    norm(c)
 }
 
 /// How the start was prepared.
@@ -443,7 +513,7 @@ pub fn relaxed_start(
     let (mut state, source) = initial_state(cfg, cfg.system.seed)?;
     let mut nl = NeighborList::new(&mut state, cfg.neighbor.skin)?;
     let fire = if cfg.system.relax {
-        Some(minimize::fire(&mut state, &mut nl, &cfg.contact, &cfg.fire)?)
+        Some(minimize::fire_or_stop(&mut state, &mut nl, &cfg.contact, &cfg.fire, ctl.stop)?)
     } else {
         None
     };

@@ -214,6 +214,7 @@ impl RunFiles {
         let t = match &mut self.traj {
             Some((w, p)) => {
                 w.flush().map_err(|e| Error::io(&*p, e))?;
+                w.get_ref().sync_data().map_err(|e| Error::io(&*p, e))?;
                 w.get_ref().metadata().map_err(|e| Error::io(&*p, e))?.len()
             }
             None => 0,

@@ -105,6 +105,19 @@ pub struct Collected {
     pub tasks_total: usize,
     pub ensemble: Vec<EnsembleRow>,
     pub widom: Vec<WidomRow>,
+    /// Finished tasks left out, with the reason (an unreadable summary, or a window without
+    /// finite statistics): reported, never fatal to the rest.
+    #[serde(default)]
+    pub skipped: Vec<(String, String)>,
+}
+
+/// Whether a finished task has the statistics an ensemble needs.
+fn usable(s: &Summary) -> bool {
+    let ss = &s.steady_state;
+    ss.samples > 0
+        && [ss.sigma_el.mean, ss.z.mean, ss.chi_sigma.mean, ss.chi_z.mean]
+            .iter()
+            .all(|v| v.is_finite())
 }
 
 fn point_key(t: &Task, skip: &[&str]) -> String {
@@ -123,13 +136,19 @@ pub fn collect(dir: &Path) -> Result<Collected, Error> {
     std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
     let mut groups: BTreeMap<String, Vec<(&Task, Summary)>> = BTreeMap::new();
     let mut done = 0;
+    let mut skipped = Vec::new();
     for t in &table.tasks {
         if state_of(dir, t) != TaskState::Done {
             continue;
         }
         done += 1;
-        let s: Summary = read_json(&task_dir(dir, t).join(crate::run::SUMMARY))?;
-        groups.entry(point_key(t, &["system.seed"])).or_default().push((t, s));
+        match read_json::<Summary>(&task_dir(dir, t).join(crate::run::SUMMARY)) {
+            Ok(s) if usable(&s) => {
+                groups.entry(point_key(t, &["system.seed"])).or_default().push((t, s));
+            }
+            Ok(_) => skipped.push((t.name.clone(), "no finite statistics in its window".into())),
+            Err(e) => skipped.push((t.name.clone(), e.to_string())),
+        }
     }
     let mut rng = Stream::new(BOOTSTRAP_SEED);
     let mut rows = Vec::new();
@@ -205,7 +224,13 @@ pub fn collect(dir: &Path) -> Result<Collected, Error> {
         }
     }
     write_tables(&out, &rows, &widom)?;
-    let c = Collected { tasks_done: done, tasks_total: table.tasks.len(), ensemble: rows, widom };
+    let c = Collected {
+        tasks_done: done,
+        tasks_total: table.tasks.len(),
+        ensemble: rows,
+        widom,
+        skipped,
+    };
     io::write_json(&out.join("ensemble.json"), &c)?;
     Ok(c)
 }

@@ -52,12 +52,38 @@ pub struct Task {
     pub name: String,
     pub params: Vec<(String, String)>,
     pub config: Config,
+    /// The task's identity: [`run::physics_hash`] of its config (absent in the tables of
+    /// earlier builds, where the config itself decides).
+    #[serde(default)]
+    pub hash: String,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct TaskTable {
     pub softshear_version: String,
     pub tasks: Vec<Task>,
+    /// Directories of tasks whose config changed, moved aside by the last [`create`].
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub stale: Vec<String>,
+}
+
+/// The config a task directory's run was made with: its summary's, else its `config.toml`
+/// (a started run), else none.
+pub fn recorded_config(dir: &Path, t: &Task) -> Result<Option<Config>, Error> {
+    #[derive(Deserialize)]
+    struct ConfigOnly {
+        config: Config,
+    }
+    let d = task_dir(dir, t);
+    if d.join(run::SUMMARY).exists() {
+        return Ok(Some(run::read_json::<ConfigOnly>(&d.join(run::SUMMARY))?.config));
+    }
+    let p = d.join(run::CONFIG);
+    if p.exists() {
+        let text = std::fs::read_to_string(&p).map_err(|e| Error::io(&p, e))?;
+        return Ok(Some(Config::from_toml(&text, &[])?));
+    }
+    Ok(None)
 }
 
 /// A grid value: a number or other TOML value, ordered numerically where possible.
@@ -160,20 +186,37 @@ pub fn plan(sweep_path: &Path) -> Result<TaskTable, Error> {
                 .join("_")
         };
         let params = combo.iter().map(|(k, v)| (k.clone(), v.to_string())).collect();
-        tasks.push(Task { id, name, params, config });
+        let hash = run::physics_hash(run::Protocol::Shear, &config);
+        tasks.push(Task { id, name, params, config, hash });
     }
     let mut names: Vec<&str> = tasks.iter().map(|t| t.name.as_str()).collect();
     names.sort_unstable();
     if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
         return Err(Error::Config(format!("two tasks share the directory name {}", w[0])));
     }
-    Ok(TaskTable { softshear_version: env!("CARGO_PKG_VERSION").into(), tasks })
+    Ok(TaskTable { softshear_version: env!("CARGO_PKG_VERSION").into(), tasks, stale: Vec::new() })
 }
 
-/// Write the task table of `sweep_path` into `dir` (with a copy of the sweep file).
+/// Write the task table of `sweep_path` into `dir` (with a copy of the sweep file). A task
+/// directory holding a run of another config (the sweep's `[set]` or base changed since) is
+/// stale: it is moved aside to `<name>.stale-K`, never deleted, so that the task runs again;
+/// [`TaskTable::stale`] names them.
 pub fn create(sweep_path: &Path, dir: &Path) -> Result<TaskTable, Error> {
-    let table = plan(sweep_path)?;
+    let mut table = plan(sweep_path)?;
     std::fs::create_dir_all(dir.join("tasks")).map_err(|e| Error::io(dir, e))?;
+    for t in &table.tasks {
+        if let Some(old) = recorded_config(dir, t)? {
+            if !run::same_physics(run::Protocol::Shear, &old, &t.config) {
+                let d = task_dir(dir, t);
+                let aside = (1..)
+                    .map(|k| d.with_file_name(format!("{}.stale-{k}", t.name)))
+                    .find(|p| !p.exists())
+                    .expect("a free name");
+                std::fs::rename(&d, &aside).map_err(|e| Error::io(&d, e))?;
+                table.stale.push(aside.display().to_string());
+            }
+        }
+    }
     let text = std::fs::read(sweep_path).map_err(|e| Error::io(sweep_path, e))?;
     io::write_atomic(&dir.join(SWEEP), &text)?;
     io::write_json(&dir.join(TASKS), &table)?;

@@ -150,6 +150,9 @@ fn cmd_sweep(c: SweepCmd) -> Result<i32> {
                 out.display(),
                 done.count()
             );
+            for s in &t.stale {
+                println!("config changed: the old results moved to {s}; the task runs again");
+            }
         }
         SweepCmd::Run { dir, jobs } => {
             let stop = stop_flag()?;
@@ -208,6 +211,9 @@ fn cmd_sweep(c: SweepCmd) -> Result<i32> {
             );
             for w in &c.widom {
                 println!("{w}");
+            }
+            for (task, why) in &c.skipped {
+                println!("skipped {task}: {why}");
             }
         }
     }
