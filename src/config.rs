@@ -211,6 +211,11 @@ impl Config {
     /// Read a config file (see [`Config::from_toml`]).
     pub fn load(path: &std::path::Path, overrides: &[String]) -> Result<Self, Error> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let table: Result<toml::Table, _> = text.parse();
+        if let Err(e) = table {
+            // A syntax error names the file; errors of values name their field.
+            return Err(Error::Config(format!("{}: {}", path.display(), one_line(&e.to_string()))));
+        }
         Self::from_toml(&text, overrides)
     }
 

@@ -17,8 +17,10 @@ pub enum Error {
     /// A file could not be parsed.
     #[error("{path}: {what}")]
     Format { path: String, what: String },
-    #[error("{path}: {source}")]
-    Io { path: String, source: std::io::Error },
+    /// (The OS error is part of the message, not a chained source, so that it is printed
+    /// once.)
+    #[error("{path}: {cause}")]
+    Io { path: String, cause: std::io::Error },
     /// Another live process holds the run directory.
     #[error("{0}")]
     Busy(String),
@@ -35,7 +37,7 @@ pub enum Error {
 
 impl Error {
     pub fn io(path: impl AsRef<std::path::Path>, source: std::io::Error) -> Self {
-        Error::Io { path: path.as_ref().display().to_string(), source }
+        Error::Io { path: path.as_ref().display().to_string(), cause: source }
     }
 }
 

@@ -440,3 +440,30 @@ fn bad_init_files_and_sizes_fail_with_one_line_before_anything_runs() {
     assert!(err.contains("system.n = 60000000: needs about"), "{err}");
     assert!(!out.exists());
 }
+
+#[test]
+fn file_errors_name_the_file_once() {
+    // Regression (issue 16.9): the OS error was printed twice, and a TOML syntax error did not
+    // name its file.
+    let tmp = tempfile::tempdir().unwrap();
+    let o = bin().arg("run").arg(tmp.path().join("missing.toml")).output().unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(err.matches("No such file or directory").count(), 1, "{err}");
+    assert!(err.contains("missing.toml"), "{err}");
+    let bad = tmp.path().join("syntax.toml");
+    std::fs::write(&bad, "[system\nn = 10\n").unwrap();
+    let o = bin().arg("run").arg(&bad).arg("--out").arg(tmp.path().join("o")).output().unwrap();
+    let err = stderr(&o);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("syntax.toml") && err.contains("line 1"), "{err}");
+    // Every positional argument of the sweep commands is explained.
+    for sub in ["plan", "run", "slurm", "status", "collect"] {
+        let o = bin().args(["sweep", sub, "--help"]).output().unwrap();
+        let help = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            help.contains("The sweep directory") || help.contains("The sweep file"),
+            "{sub}: {help}"
+        );
+    }
+}

@@ -83,14 +83,18 @@ pub enum Cmd {
 #[derive(Subcommand)]
 pub enum SweepCmd {
     /// Expand SWEEP (a TOML sweep file) into DIR/tasks.json; re-planning an extended sweep
-    /// keeps every finished task (directories are named by parameters).
+    /// keeps every finished task (directories are named by parameters), and a task whose
+    /// config changed is moved aside (DIR/tasks/NAME.stale-K) and runs again.
     Plan {
+        /// The sweep file: base config, [set] overrides, [grid] lists or { from, count }.
         sweep: PathBuf,
+        /// The sweep directory to write (tasks.json, tasks/).
         #[arg(long)]
         out: PathBuf,
     },
     /// Run every unfinished task of DIR locally, K at a time; rerun to resume after a kill.
     Run {
+        /// The sweep directory (holding tasks.json).
         dir: PathBuf,
         /// Concurrent tasks (0 = all cores).
         #[arg(long, default_value_t = 0)]
@@ -98,6 +102,7 @@ pub enum SweepCmd {
     },
     /// Write sbatch --array scripts for DIR into DIR/slurm (submit with sbatch).
     Slurm {
+        /// The sweep directory (holding tasks.json).
         dir: PathBuf,
         /// Largest array the cluster accepts (MaxArraySize - 1).
         #[arg(long, default_value_t = 1000)]
@@ -108,8 +113,10 @@ pub enum SweepCmd {
         /// Time limit per element.
         #[arg(long, default_value = "24:00:00")]
         time: String,
+        /// Slurm partition (the cluster's default when absent).
         #[arg(long)]
         partition: Option<String>,
+        /// Memory per element.
         #[arg(long, default_value = "1G")]
         mem: String,
         /// softshear executable on the nodes [default: this executable].
@@ -117,9 +124,15 @@ pub enum SweepCmd {
         exe: Option<String>,
     },
     /// Counts of done / partial / failed / pending tasks and the error line of each failure.
-    Status { dir: PathBuf },
+    Status {
+        /// The sweep directory (holding tasks.json).
+        dir: PathBuf,
+    },
     /// Ensemble tables, stress PDFs and Widom lines from the finished tasks into DIR/collect.
-    Collect { dir: PathBuf },
+    Collect {
+        /// The sweep directory (holding tasks.json).
+        dir: PathBuf,
+    },
 }
 
 #[derive(Args)]
