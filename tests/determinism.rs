@@ -191,3 +191,90 @@ fn the_fused_kick_and_step_is_the_two_half_steps_bit_for_bit() {
         }
     }
 }
+
+/// Every file of `dir` except timings: the summaries without their wall-clock fields.
+fn contents(dir: &Path) -> Vec<(String, String)> {
+    fn strip(v: &mut serde_json::Value) {
+        if let Some(m) = v.as_object_mut() {
+            m.retain(|k, _| {
+                !["wall", "performance", "per_s", "threads"].iter().any(|w| k.contains(w))
+            });
+            m.values_mut().for_each(strip);
+        } else if let Some(a) = v.as_array_mut() {
+            a.iter_mut().for_each(strip);
+        }
+    }
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+                continue;
+            }
+            let name = p.strip_prefix(dir).unwrap().display().to_string();
+            let text = std::fs::read_to_string(&p).unwrap();
+            let text = if name.ends_with(".json") {
+                let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+                strip(&mut v);
+                v.to_string()
+            } else if name == "config.toml" {
+                text.lines().filter(|l| !l.starts_with("threads")).collect::<Vec<_>>().join("\n")
+            } else {
+                text
+            };
+            out.push((name, text));
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn aqs_jamming_and_resume_give_the_same_bits_on_1_2_and_3_threads() {
+    // Issue 16.9: N = 4096 is where the force loop, the list build and the integrator split
+    // into blocks, so these runs take the threaded paths.
+    let tmp = tempfile::tempdir().unwrap();
+    let stop = AtomicBool::new(false);
+    let mut noop = |_p: run::Progress| {};
+    // Far above jamming (phi 0.7, P_t 1e-2) FIRE converges in a few hundred iterations.
+    let mut cfg = small_config(4096, 0.70, 1e-3, 0.03);
+    cfg.fire.force_tol = 1e-5;
+    cfg.aqs.strain_step = 1e-3;
+    cfg.aqs.strain = 0.004;
+    cfg.aqs.window = [0.0, 0.004];
+    cfg.jamming.pressure = 1e-2;
+    cfg.jamming.pressure_tol = 1e-2;
+    cfg.jamming.strain_step = 1e-3;
+    cfg.jamming.strain = 0.002;
+    cfg.jamming.average_from = 0.0;
+    cfg.jamming.samples = 1;
+    let mut runs: Vec<[Vec<(String, String)>; 3]> = Vec::new();
+    for threads in [1, 2, 3] {
+        cfg.run.threads = threads;
+        let base = tmp.path().join(format!("t{threads}"));
+        let mut ctl = Control { stop: &stop, progress: &mut noop, halt_after_steps: None };
+        assert!(matches!(
+            run::aqs::run_aqs(&cfg, &base.join("aqs"), &mut ctl).unwrap(),
+            Outcome::Completed(_)
+        ));
+        let j = run::jamming::run_jamming_point(&cfg, &base.join("jam"), &mut ctl).unwrap();
+        assert!(matches!(j, Outcome::Completed(_)));
+        // A shear run stopped on `threads` threads and resumed on the next count.
+        let shear = base.join("shear");
+        assert!(matches!(go(&cfg, &shear, Some(120)), Outcome::Interrupted { .. }));
+        let mut resumed = cfg.clone();
+        resumed.run.threads = threads % 3 + 1;
+        assert!(matches!(go(&resumed, &shear, None), Outcome::Completed(_)));
+        runs.push([contents(&base.join("aqs")), contents(&base.join("jam")), contents(&shear)]);
+    }
+    for (k, r) in runs.iter().enumerate().skip(1) {
+        for (what, (a, b)) in ["aqs", "jamming", "shear"].iter().zip(runs[0].iter().zip(r)) {
+            assert_eq!(a.len(), b.len(), "{what}: files differ");
+            for (x, y) in a.iter().zip(b) {
+                assert!(x == y, "{what}: {} differs on {} threads", x.0, k + 1);
+            }
+        }
+    }
+}
