@@ -140,6 +140,31 @@ fn legend_corner(pts: &[(f64, f64)], x: (f64, f64), y: (f64, f64)) -> SeriesLabe
     .unwrap_or(SeriesLabelPosition::UpperLeft)
 }
 
+/// The outline of marker `k` (circle, triangle, square, cross) for the legend, in pixels
+/// around the middle of its 18-pixel line.
+fn legend_marker(k: usize) -> Vec<(i32, i32)> {
+    let at = |v: &[(i32, i32)]| v.iter().map(|(x, y)| (x + 9, *y)).collect();
+    match k % 4 {
+        0 => at(&[(3, 0), (2, 2), (0, 3), (-2, 2), (-3, 0), (-2, -2), (0, -3), (2, -2)]),
+        1 => at(&[(0, -4), (4, 3), (-4, 3)]),
+        2 => at(&[(-3, -3), (3, -3), (3, 3), (-3, 3)]),
+        _ => at(&[
+            (-4, -3),
+            (-3, -4),
+            (0, -1),
+            (3, -4),
+            (4, -3),
+            (1, 0),
+            (4, 3),
+            (3, 4),
+            (0, 1),
+            (-3, 4),
+            (-4, 3),
+            (-1, 0),
+        ]),
+    }
+}
+
 fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, c: &Chart) -> Result<(), String> {
     root.fill(&WHITE).map_err(|e| e.to_string())?;
     let xs = c.series.iter().flat_map(|s| s.points.iter().filter_map(|p| tx(p.0, c.xlog)));
@@ -231,10 +256,11 @@ fn draw_data<'a, DB: DrawingBackend + 'a>(
                 .map_err(|e| e.to_string())?
                 .label(s.label.clone());
             if s.markers {
+                // The legend shows the series' own marker shape.
                 a.legend(move |(x, y)| {
                     EmptyElement::at((x, y))
                         + PathElement::new(vec![(0, 0), (18, 0)], style)
-                        + Circle::new((9, 0), 3, style.filled())
+                        + Polygon::new(legend_marker(k), style.filled())
                 });
             } else {
                 a.legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
@@ -279,22 +305,28 @@ fn draw_references<'a, DB: DrawingBackend + 'a>(
     (x0, x1, y0, y1): (f64, f64, f64, f64),
 ) -> Result<(), String> {
     // Reference lines, dotted: every other of 40 pieces of the segment from a to b.
-    let dotted = ShapeStyle::from(&BLACK.mix(0.6)).stroke_width(1);
+    // Black, then grey, then blue: two reference values of one quantity (ours, the paper's)
+    // stay apart.
+    let shades = [BLACK.mix(0.8), BLACK.mix(0.4), BLUE.mix(0.6)];
     let refs =
         c.vlines.iter().filter_map(|(v, l)| tx(*v, c.xlog).map(|x| ((x, y0), (x, y1), l))).chain(
             c.hlines.iter().filter_map(|(v, l)| tx(*v, c.ylog).map(|y| ((x0, y), (x1, y), l))),
         );
-    for (a, b, label) in refs {
+    for (k, (a, b, label)) in refs.enumerate() {
+        let dotted =
+            ShapeStyle::from(&shades[k % shades.len()]).stroke_width(if k == 0 { 2 } else { 1 });
         let at = |t: f64| (a.0 + (b.0 - a.0) * t, a.1 + (b.1 - a.1) * t);
         let segs: Vec<_> = (0..40)
             .step_by(2)
             .map(|k| PathElement::new(vec![at(k as f64 / 40.0), at((k + 1) as f64 / 40.0)], dotted))
             .collect();
-        chart
-            .draw_series(segs)
-            .map_err(|e| e.to_string())?
-            .label(label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], dotted));
+        chart.draw_series(segs).map_err(|e| e.to_string())?.label(label.clone()).legend(
+            move |(x, y)| {
+                EmptyElement::at((x, y))
+                    + PathElement::new(vec![(0, 0), (5, 0)], dotted)
+                    + PathElement::new(vec![(9, 0), (14, 0)], dotted)
+            },
+        );
     }
     Ok(())
 }

@@ -31,6 +31,10 @@ pub const PAPER_PHI_J: f64 = 0.6461;
 pub const PAPER_HB_N: f64 = 0.62;
 pub const PAPER_HB_N_TOL: f64 = 0.08;
 
+/// Samples per point of the quick preset: 3 ran in about 7 of its 15 minutes on 2 cores, and
+/// the peak intervals are what more samples narrow (issue 14), so it spends the rest on them.
+pub const QUICK_SEEDS: usize = 5;
+
 /// The low-rate preset's phi grid: the paper's range, dense between the quick preset's 1e-4
 /// peak (about 0.635) and phi_J, where docs/model.md §9 expects the slow-rate peaks.
 pub const LOWRATE_PHIS: [f64; 7] = [0.62, 0.63, 0.635, 0.64, 0.643, 0.646, 0.65];
@@ -157,7 +161,7 @@ pub fn plan(preset: Preset) -> Plan {
                     1000,
                     &[0.62, 0.63, 0.635, 0.64, 0.645, 0.65, 0.655],
                     &[1e-4, 1e-3, 1e-2],
-                    3,
+                    QUICK_SEEDS,
                     3.0,
                     1.0,
                     1e-4,
@@ -166,7 +170,7 @@ pub fn plan(preset: Preset) -> Plan {
                 jamming: jam,
                 reductions: vec![
                     "N = 1000, 7 phi values in [0.62, 0.655] (paper grid: 23 values, 0.001 apart near the peak)".into(),
-                    "rates 1e-4 ... 1e-2 (paper: down to 1e-6), 3 samples per point (paper: >= 20)".into(),
+                    "rates 1e-4 ... 1e-2 (paper: down to 1e-6), 5 samples per point (paper: >= 20)".into(),
                     "strain 3 with the window 1 < gamma <= 3 (paper: 5 and 1 < gamma < 5)".into(),
                     "max_strain_step 1e-4 (paper: 1e-6), so Delta t = 0.1 t0 for rates <= 1e-3".into(),
                     "AQS: N = 500, Delta gamma = 5e-4 (paper 5e-5), gamma to 0.6, window 0.2-0.6, one sample".into(),
