@@ -467,3 +467,30 @@ fn file_errors_name_the_file_once() {
         );
     }
 }
+
+#[test]
+fn temporaries_of_killed_writers_are_cleaned_up_on_resume() {
+    // Regression (issue 16.8): checkpoint.json.<pid>.tmp files of killed runs stayed behind.
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("litter");
+    let run = |extra: &[&str]| {
+        bin()
+            .arg("run")
+            .arg(fixture("good/minimal.toml"))
+            .args(extra)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap()
+    };
+    assert_eq!(run(&["--halt-after-steps", "100"]).status.code(), Some(75));
+    // A writer that died mid-write (no such pid), and one that is alive (this test).
+    let dead = out.join("checkpoint.json.4194304.tmp");
+    let alive = out.join(format!("checkpoint.json.{}.tmp", std::process::id()));
+    std::fs::write(&dead, "half").unwrap();
+    std::fs::write(&alive, "half").unwrap();
+    let o = run(&[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!dead.exists(), "the dead writer's temporary stayed");
+    assert!(alive.exists(), "a live process's temporary was removed");
+}

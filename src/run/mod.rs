@@ -168,6 +168,7 @@ pub fn execute<J: Job>(
     check: impl FnOnce(&mut J) -> Result<(), Error>,
 ) -> Result<Outcome<J::Summary>, Error> {
     let _lock = RunLock::file(place.lock.clone(), &place.dir)?;
+    io::remove_stale_temporaries(&place.dir);
     if place.summary.exists() {
         // Finished by another process since the caller looked.
         return Ok(Outcome::AlreadyDone);
