@@ -346,8 +346,11 @@ fn aqs_limit(d: &Data) -> Claim {
 }
 
 fn hb_exponent(d: &Data) -> Claim {
-    let c = "Herschel-Bulkley exponent n ≈ 0.62 at phi = 0.65";
-    let crit = "n (sigma_Y fixed to AQS) within 0.62 ± 0.08; outside by more than 2 errors: not reproduced";
+    let c = format!("Herschel-Bulkley exponent n ≈ {PAPER_HB_N} at phi = 0.65");
+    let crit = format!(
+        "n (sigma_Y fixed to AQS) within {PAPER_HB_N} ± {PAPER_HB_N_TOL}; outside by more than 2 errors: not reproduced"
+    );
+    let (c, crit) = (c.as_str(), crit.as_str());
     let Some(h) = &d.hb_fixed else {
         return claim(c, crit, "no fit (needs AQS and two rates)".into(), Verdict::NotRun, "");
     };

@@ -153,12 +153,10 @@ pub fn run_jamming_samples(
     let tmp = dir.join(format!("{TABLE}.{}.tmp", std::process::id()));
     let mut table = Table::open(tmp.clone(), &with_sample(), true, 0)?;
     for k in 0..total {
-        let text = std::fs::read_to_string(sample_file(&samples_dir, k, "csv"))
-            .map_err(|e| Error::io(&samples_dir, e))?;
-        for line in text.lines().skip(1) {
-            let mut v = vec![k as f64];
-            v.extend(line.split(',').map(|x| x.parse::<f64>().unwrap_or(f64::NAN)));
-            table.row(&v)?;
+        // Each sample's rows are numbers in the columns of AqsRow::COLUMNS.
+        let rows: Vec<Vec<f64>> = io::read_rows(&sample_file(&samples_dir, k, "csv"))?;
+        for r in rows {
+            table.row(&std::iter::once(k as f64).chain(r).collect::<Vec<f64>>())?;
         }
     }
     table.flush()?;
