@@ -178,3 +178,24 @@ fn collect_skips_and_reports_a_task_without_statistics() {
     assert_eq!(c.skipped[0].0, t.tasks[0].name);
     assert_eq!(c.ensemble.iter().map(|r| r.samples).sum::<usize>(), 7);
 }
+
+#[test]
+fn failed_tasks_can_be_started_afresh() {
+    // Issue 16.4: a task that fails while resuming (here a checkpoint of another layout) kept
+    // failing; `sweep run --restart-failed` moves it aside and runs it from the start.
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("s");
+    let none = AtomicBool::new(false);
+    let t = sweep::create(&fixture("sweeps/tiny.toml"), &dir).unwrap();
+    let d = sweep::task_dir(&dir, &t.tasks[0]);
+    std::fs::create_dir_all(&d).unwrap();
+    std::fs::write(d.join("checkpoint.json"), r#"{"format": 1}"#).unwrap();
+    let p = sweep::run_local(&dir, 2, &none, &|_| {}).unwrap();
+    assert_eq!((p.done, p.failed), (7, 1));
+    assert_eq!(sweep::run_local(&dir, 2, &none, &|_| {}).unwrap().failed, 1, "fails again");
+    let moved = sweep::restart_failed(&dir).unwrap();
+    assert_eq!(moved.len(), 1);
+    assert!(Path::new(&moved[0]).join("error.txt").exists(), "kept for inspection");
+    let p = sweep::run_local(&dir, 2, &none, &|_| {}).unwrap();
+    assert_eq!((p.done, p.failed), (8, 0));
+}

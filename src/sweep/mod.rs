@@ -67,6 +67,26 @@ pub struct TaskTable {
     pub stale: Vec<String>,
 }
 
+/// Move task `t`'s directory to `NAME.WHY-K` (the first free K) and return the new path.
+fn move_aside(dir: &Path, t: &Task, why: &str) -> Result<String, Error> {
+    let d = task_dir(dir, t);
+    let aside = (1..)
+        .map(|k| d.with_file_name(format!("{}.{why}-{k}", t.name)))
+        .find(|p| !p.exists())
+        .expect("a free name");
+    std::fs::rename(&d, &aside).map_err(|e| Error::io(&d, e))?;
+    Ok(aside.display().to_string())
+}
+
+/// Start the failed tasks of the sweep in `dir` afresh: each failed directory (its error
+/// and any checkpoint it resumed from) is moved to `NAME.failed-K`, kept for inspection.
+/// Returns the new paths.
+pub fn restart_failed(dir: &Path) -> Result<Vec<String>, Error> {
+    let table = load(dir)?;
+    let failed = table.tasks.iter().filter(|t| state_of(dir, t) == TaskState::Failed);
+    failed.map(|t| move_aside(dir, t, "failed")).collect()
+}
+
 /// The config a task directory's run was made with: its summary's, else its `config.toml`
 /// (a started run), else none.
 pub fn recorded_config(dir: &Path, t: &Task) -> Result<Option<Config>, Error> {
@@ -207,13 +227,7 @@ pub fn create(sweep_path: &Path, dir: &Path) -> Result<TaskTable, Error> {
     for t in &table.tasks {
         if let Some(old) = recorded_config(dir, t)? {
             if !run::same_physics(run::Protocol::Shear, &old, &t.config) {
-                let d = task_dir(dir, t);
-                let aside = (1..)
-                    .map(|k| d.with_file_name(format!("{}.stale-{k}", t.name)))
-                    .find(|p| !p.exists())
-                    .expect("a free name");
-                std::fs::rename(&d, &aside).map_err(|e| Error::io(&d, e))?;
-                table.stale.push(aside.display().to_string());
+                table.stale.push(move_aside(dir, t, "stale")?);
             }
         }
     }

@@ -99,6 +99,10 @@ pub enum SweepCmd {
         /// Concurrent tasks (0 = all cores).
         #[arg(long, default_value_t = 0)]
         jobs: usize,
+        /// Start failed tasks afresh instead of resuming them (their directories are kept as
+        /// NAME.failed-K).
+        #[arg(long)]
+        restart_failed: bool,
     },
     /// Write sbatch --array scripts for DIR into DIR/slurm (submit with sbatch).
     Slurm {

@@ -154,7 +154,12 @@ fn cmd_sweep(c: SweepCmd) -> Result<i32> {
                 println!("config changed: the old results moved to {s}; the task runs again");
             }
         }
-        SweepCmd::Run { dir, jobs } => {
+        SweepCmd::Run { dir, jobs, restart_failed } => {
+            if restart_failed {
+                for p in sweep::restart_failed(&dir)? {
+                    println!("restarting a failed task; its old directory is {p}");
+                }
+            }
             let stop = stop_flag()?;
             let bar = ProgressBar::new(0);
             bar.set_style(
