@@ -134,16 +134,26 @@ pub fn fire(
     minimise(state, nl, law, params, None, None)
 }
 
-/// [`fire`] that gives up with [`Error::Interrupted`] once `stop` is set (a signal), checked
-/// every [`STOP_CHECK`] iterations; the result is otherwise the same, bit for bit.
-pub fn fire_or_stop(
+/// How a caller watches a long minimisation: a stop flag (a signal), checked every
+/// [`STOP_CHECK`] iterations, and a report of (iterations, max|F|) every [`REPORT_EVERY`].
+pub struct Watch<'a> {
+    pub stop: &'a AtomicBool,
+    pub report: &'a mut (dyn FnMut(u64, f64) + Send),
+}
+
+/// Iterations between progress reports of a watched minimisation.
+pub const REPORT_EVERY: u64 = 4096;
+
+/// [`fire`] under `watch`: it gives up with [`Error::Interrupted`] once the stop flag is set,
+/// and is otherwise the same, bit for bit.
+pub fn fire_watched(
     state: &mut State,
     nl: &mut NeighborList,
     law: &SpringDashpot,
     params: &FireParams,
-    stop: &AtomicBool,
+    watch: Watch,
 ) -> Result<FireReport, Error> {
-    minimise(state, nl, law, params, None, Some(stop))
+    minimise(state, nl, law, params, None, Some(watch))
 }
 
 /// Iterations between checks of the stop flag (about a millisecond at N = 1000).
@@ -176,7 +186,8 @@ pub fn fire_at_pressure_or_stop(
     target: &PressureTarget,
     stop: &AtomicBool,
 ) -> Result<FireReport, Error> {
-    minimise(state, nl, law, params, Some(*target), Some(stop))
+    let mut quiet = |_: u64, _: f64| {};
+    minimise(state, nl, law, params, Some(*target), Some(Watch { stop, report: &mut quiet }))
 }
 
 /// c in x_b = c ln L. The enthalpy's curvature along x_b is about 9 V phi K / c^2 (K = dP/dphi,
@@ -229,10 +240,10 @@ fn minimise(
     law: &SpringDashpot,
     params: &FireParams,
     target: Option<PressureTarget>,
-    stop: Option<&AtomicBool>,
+    watch: Option<Watch>,
 ) -> Result<FireReport, Error> {
     let n = state.len();
-    crate::parallel::with_workers_awake(n, || minimise_here(state, nl, law, params, target, stop))
+    crate::parallel::with_workers_awake(n, || minimise_here(state, nl, law, params, target, watch))
 }
 
 /// Where a minimisation stands between iterations (jax-md's `FireState`): the step, the
@@ -346,7 +357,7 @@ fn minimise_here(
     law: &SpringDashpot,
     params: &FireParams,
     target: Option<PressureTarget>,
-    stop: Option<&AtomicBool>,
+    mut watch: Option<Watch>,
 ) -> Result<FireReport, Error> {
     // A non-finite coordinate has no contacts (every distance test fails), so the rest would
     // relax around it and the state pass as a minimum.
@@ -380,8 +391,13 @@ fn minimise_here(
         if s.iter >= params.max_iter {
             return Err(m.not_converged(what.into(), &s));
         }
-        if s.iter % STOP_CHECK == 0 && stop.is_some_and(|f| f.load(Ordering::Relaxed)) {
-            return Err(Error::Interrupted { step: state.step });
+        if let Some(w) = watch.as_mut().filter(|_| s.iter % STOP_CHECK == 0) {
+            if w.stop.load(Ordering::Relaxed) {
+                return Err(Error::Interrupted { step: state.step });
+            }
+            if s.iter % REPORT_EVERY == 0 {
+                (w.report)(s.iter, s.norms.fmax2.sqrt());
+            }
         }
         match params.variant {
             FireVariant::Fire => step_fire(&mut m, state, &mut s)?,

@@ -168,3 +168,31 @@ fn fire_reports_non_convergence() {
     let e = minimize::fire(&mut s, &mut nl, &SpringDashpot::default(), &params).unwrap_err();
     assert!(e.to_string().contains("did not converge"), "{e}");
 }
+
+#[test]
+fn fire_reports_its_progress_while_relaxing_the_start() {
+    // Issue 16.9: the progress display read "0/0 steps" during FIRE.
+    let mut cfg = softshear::config::Config::default();
+    cfg.system.phi = 0.65;
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let seen = std::sync::Mutex::new(Vec::new());
+    let mut progress = |p: softshear::run::Progress| {
+        if p.phase == softshear::run::Phase::Relax {
+            seen.lock().unwrap().push((p.step, p.total_steps, p.fmax));
+        }
+    };
+    let mut ctl =
+        softshear::run::Control { stop: &stop, progress: &mut progress, halt_after_steps: None };
+    let (_, _, prep) = softshear::run::relaxed_start(&cfg, &mut ctl).unwrap();
+    let seen = seen.into_inner().unwrap();
+    let iterations = prep.fire.unwrap().iterations;
+    // One report before FIRE, then one every REPORT_EVERY iterations with max|F| above the
+    // tolerance (it has not converged yet when it reports).
+    let every = softshear::minimize::REPORT_EVERY;
+    assert_eq!(seen.len() as u64, 1 + iterations.div_ceil(every), "{seen:?}");
+    for (k, &(step, total, fmax)) in seen.iter().enumerate().skip(1) {
+        assert_eq!(step, (k as u64 - 1) * every);
+        assert_eq!(total, cfg.fire.max_iter);
+        assert!(fmax > cfg.fire.force_tol && fmax.is_finite(), "{fmax}");
+    }
+}

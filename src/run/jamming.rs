@@ -127,6 +127,7 @@ pub fn run_jamming_samples(
             step: *d,
             total_steps: which.len() as u64 * per_sample,
             strain: 0.0,
+            fmax: f64::NAN,
         });
     };
     let results: Vec<Result<(), Error>> = in_pool(cfg, || {

@@ -60,13 +60,15 @@ pub enum Phase {
     Samples,
 }
 
-/// Where the run stands, for progress displays.
+/// Where the run stands, for progress displays. While relaxing, `step` counts FIRE
+/// iterations, `total_steps` is the iteration cap and `fmax` the current max|F| (else NaN).
 #[derive(Clone, Copy, Debug)]
 pub struct Progress {
     pub phase: Phase,
     pub step: u64,
     pub total_steps: u64,
     pub strain: f64,
+    pub fmax: f64,
 }
 
 /// How the caller steers a run: a stop flag (set by a signal handler) and a progress callback.
@@ -205,6 +207,7 @@ pub fn execute<J: Job>(
             step: at.step,
             total_steps: at.total_steps,
             strain: at.strain,
+            fmax: f64::NAN,
         });
         if !at.done() && last_save.elapsed().as_secs_f64() >= interval {
             save(&mut job, &mut files, &place.checkpoint)?;
@@ -509,12 +512,21 @@ pub fn relaxed_start(
     cfg: &Config,
     ctl: &mut Control,
 ) -> Result<(State, NeighborList, Preparation), Error> {
-    (ctl.progress)(Progress { phase: Phase::Relax, step: 0, total_steps: 0, strain: 0.0 });
+    let relax = |step: u64, fmax: f64| Progress {
+        phase: Phase::Relax,
+        step,
+        total_steps: cfg.fire.max_iter,
+        strain: 0.0,
+        fmax,
+    };
+    (ctl.progress)(relax(0, f64::NAN));
     let t = Instant::now();
     let (mut state, source) = initial_state(cfg, cfg.system.seed)?;
     let mut nl = NeighborList::new(&mut state, cfg.neighbor.skin)?;
     let fire = if cfg.system.relax {
-        Some(minimize::fire_or_stop(&mut state, &mut nl, &cfg.contact, &cfg.fire, ctl.stop)?)
+        let mut report = |k: u64, fmax: f64| (ctl.progress)(relax(k, fmax));
+        let watch = minimize::Watch { stop: ctl.stop, report: &mut report };
+        Some(minimize::fire_watched(&mut state, &mut nl, &cfg.contact, &cfg.fire, watch)?)
     } else {
         None
     };

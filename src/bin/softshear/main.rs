@@ -111,8 +111,11 @@ fn with_run(
     );
     let mut progress = |p: Progress| {
         if p.phase == Phase::Relax {
-            bar.set_message("relaxing (FIRE)");
-            bar.tick();
+            bar.set_length(p.total_steps);
+            bar.set_position(p.step);
+            let f =
+                if p.fmax.is_nan() { String::new() } else { format!(", max|F| {:.1e}", p.fmax) };
+            bar.set_message(format!("relaxing (FIRE{f})"));
             return;
         }
         bar.set_length(p.total_steps);
