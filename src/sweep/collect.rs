@@ -361,14 +361,34 @@ mod tests {
     use super::*;
 
     #[test]
-    fn histogram_integrates_to_one() {
-        let v: Vec<f64> = (1..=1000).map(|k| k as f64 * 1e-3).collect();
-        for log in [false, true] {
-            let h = histogram(&v, log);
-            let area: f64 = h.iter().map(|(a, b, d, _)| d * (b - a)).sum();
-            assert!((area - 1.0).abs() < 1e-9, "log = {log}: {area}");
-            assert_eq!(h.iter().map(|x| x.3).sum::<usize>(), 1000);
+    fn histogram_bins_count_what_falls_in_them() {
+        // 1000 evenly spaced values fill 40 equal linear bins with 25 each, and 1000 values
+        // evenly spaced in log fill 40 equal log bins with 25 each; the density is
+        // count / (total * width) in each bin (an independent count, not the area).
+        let lin: Vec<f64> = (0..1000).map(|k| (k as f64 + 0.5) * 1e-3).collect();
+        let logs: Vec<f64> =
+            (0..1000).map(|k| 10f64.powf(-6.0 + 4.0 * (k as f64 + 0.5) / 1000.0)).collect();
+        for (v, log) in [(&lin, false), (&logs, true)] {
+            let h = histogram(v, log);
+            assert_eq!(h.len(), PDF_BINS);
+            for (a, b, d, c) in &h {
+                assert_eq!(*c, 25, "log = {log}: bin [{a}, {b}]");
+                let inside = v
+                    .iter()
+                    .filter(|x| **x >= *a * (1.0 - 1e-12) && **x < *b * (1.0 + 1e-12))
+                    .count();
+                assert_eq!(inside, 25, "log = {log}: bin [{a}, {b}] holds {inside}");
+                assert!((d - 25.0 / (1000.0 * (b - a))).abs() < 1e-9 * d);
+            }
+            if log {
+                let ratio = h[0].1 / h[0].0;
+                assert!(h.iter().all(|(a, b, _, _)| ((b / a) / ratio - 1.0).abs() < 1e-9));
+            }
         }
+        // Log bins leave out the non-positive values, and the density still divides by all.
+        let mixed = [-1.0, 0.0, 1.0, 10.0];
+        let h = histogram(&mixed, true);
+        assert_eq!(h.iter().map(|x| x.3).sum::<usize>(), 2);
     }
 
     #[test]
