@@ -42,21 +42,41 @@ fn per_particle_stress_averages_to_global_and_pairs_count_once() {
         "{mean_i} vs {}",
         obs.sigma_el
     );
-    // Brute force over i < j (each contact once) and over all ordered pairs.
+    // Brute force over i < j (each contact once) and, separately, over all ordered pairs
+    // (i, j) with i != j, each with its own minimum image: the ordered sum is twice the half
+    // one, and each particle's own sum is its sigma_i (docs/model.md §6.2).
     let v = s.space.volume();
-    let (mut half, mut ordered, mut p_el) = (0.0, 0.0, 0.0);
+    let (mut half, mut p_el) = (0.0, 0.0);
     let mut z = vec![0u32; s.len()];
     for (i, j, d) in brute_contacts(s) {
         let r = d.length();
         let xi = s.radius[i] + s.radius[j] - r;
-        let fx_ry = field.law.stiffness * xi * d.x * d.y / r;
-        half += fx_ry;
-        ordered += 2.0 * fx_ry;
+        half += field.law.stiffness * xi * d.x * d.y / r;
         p_el += field.law.stiffness * xi * r;
         z[i] += 1;
         z[j] += 1;
     }
-    assert!((half - 0.5 * ordered).abs() <= 1e-14 * ordered.abs());
+    let mut ordered = 0.0;
+    let n = s.len();
+    for i in 0..n {
+        let mut own = 0.0;
+        for j in (0..n).filter(|&j| j != i) {
+            let d = s.space.min_image(s.space.wrap(s.pos[i]) - s.space.wrap(s.pos[j]));
+            let (r, c) = (d.length(), s.radius[i] + s.radius[j]);
+            if r < c {
+                own += field.law.stiffness * (c - r) * d.x * d.y / r;
+            }
+        }
+        ordered += own;
+        let brute_sigma_i = -(n as f64 / (2.0 * v)) * own;
+        assert!(
+            (brute_sigma_i - sigma_i[i]).abs()
+                <= 1e-10 * obs.sigma_el.abs().max(brute_sigma_i.abs()),
+            "sigma_{i}: {brute_sigma_i} vs {}",
+            sigma_i[i]
+        );
+    }
+    assert!((half - 0.5 * ordered).abs() <= 1e-12 * ordered.abs(), "{half} vs {ordered} / 2");
     assert!((-half / v - obs.sigma_el).abs() <= 1e-10 * obs.sigma_el.abs());
     assert!((p_el / (3.0 * v) - obs.pressure_el).abs() <= 1e-10 * obs.pressure_el);
     assert_eq!(z, per.z);
