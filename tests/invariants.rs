@@ -58,7 +58,7 @@ fn per_particle_stress_averages_to_global_and_pairs_count_once() {
     }
     let mut ordered = 0.0;
     let n = s.len();
-    for i in 0..n {
+    for (i, &sigma) in sigma_i.iter().enumerate() {
         let mut own = 0.0;
         for j in (0..n).filter(|&j| j != i) {
             let d = s.space.min_image(s.space.wrap(s.pos[i]) - s.space.wrap(s.pos[j]));
