@@ -69,12 +69,8 @@ fn per_particle_stress_averages_to_global_and_pairs_count_once() {
         }
         ordered += own;
         let brute_sigma_i = -(n as f64 / (2.0 * v)) * own;
-        assert!(
-            (brute_sigma_i - sigma_i[i]).abs()
-                <= 1e-10 * obs.sigma_el.abs().max(brute_sigma_i.abs()),
-            "sigma_{i}: {brute_sigma_i} vs {}",
-            sigma_i[i]
-        );
+        let tol = 1e-10 * obs.sigma_el.abs().max(brute_sigma_i.abs());
+        assert!((brute_sigma_i - sigma).abs() <= tol, "sigma_{i}: {brute_sigma_i} vs {sigma}");
     }
     assert!((half - 0.5 * ordered).abs() <= 1e-12 * ordered.abs(), "{half} vs {ordered} / 2");
     assert!((-half / v - obs.sigma_el).abs() <= 1e-10 * obs.sigma_el.abs());
