@@ -1,4 +1,4 @@
-//! Physics invariants: stress consistency (spec §10 T3), energy conservation without damping
+//! Physics invariants: stress consistency (docs/model.md §10 T3), energy conservation without damping
 //! or shear, momentum conservation with and without damping, FIRE convergence (T5).
 
 mod common;
@@ -153,7 +153,7 @@ fn momentum_is_conserved_with_and_without_damping_under_shear() {
 
 #[test]
 fn fire_relaxes_a_random_dense_packing() {
-    // spec §10 T5: N = 1000 random packing at phi = 0.65 to max|F| < 1e-9.
+    // docs/model.md §10 T5: N = 1000 random packing at phi = 0.65 to max|F| < 1e-9.
     for variant in [FireVariant::Fire, FireVariant::Fire2] {
         let mut s = random_packing(1000, 0.65, 21);
         let mut nl = NeighborList::new(&mut s, 0.3).unwrap();
@@ -161,6 +161,17 @@ fn fire_relaxes_a_random_dense_packing() {
         let r = minimize::fire(&mut s, &mut nl, &SpringDashpot::default(), &params)
             .unwrap_or_else(|e| panic!("{variant:?}: {e}"));
         assert!(r.fmax < 1e-9, "{variant:?}: fmax {}", r.fmax);
+        // Checked independently of FIRE's own exit test: the net force on every particle summed
+        // by brute force over all contacts (no neighbour list) is below the tolerance too.
+        let mut net = vec![DVec3::ZERO; s.len()];
+        for (i, j, d) in brute_contacts(&s) {
+            let r = d.length();
+            let f = d / r * (s.radius[i] + s.radius[j] - r);
+            net[i] += f;
+            net[j] -= f;
+        }
+        let fmax = net.iter().map(|f| f.length()).fold(0.0, f64::max);
+        assert!(fmax < 1e-9, "{variant:?}: brute-force max|F| {fmax:e}");
         assert!(r.energy > 0.0, "phi = 0.65 is above jamming: a jammed packing keeps energy");
         // A small random displacement raises the energy: a local minimum.
         let mut probe = s.clone();

@@ -1,4 +1,4 @@
-//! Lees-Edwards geometry against brute force (spec §10 T2).
+//! Lees-Edwards geometry against brute force (docs/model.md §10 T2).
 
 use glam::DVec3;
 use proptest::prelude::*;

@@ -1,4 +1,4 @@
-//! Pressure-controlled FIRE (enthalpy minimisation, spec §4.3 (a)) and the jamming-point
+//! Pressure-controlled FIRE (enthalpy minimisation, docs/model.md §4.3 (a)) and the jamming-point
 //! protocol on a small system.
 
 use softshear::contact::SpringDashpot;
@@ -91,7 +91,7 @@ mod jamming {
             s.phi_isotropic
         );
         for smp in &s.samples {
-            // Isostatic contact network without rattlers: z_nr ~ 2d = 6 (spec §10: 6.0-6.15).
+            // Isostatic contact network without rattlers: z_nr ~ 2d = 6 (docs/model.md §10: 6.0-6.15).
             assert!((5.9..6.3).contains(&smp.z_nr_final), "z_nr = {}", smp.z_nr_final);
         }
         let table = std::fs::read_to_string(tmp.path().join("phi_gamma.csv")).unwrap();

@@ -1,4 +1,4 @@
-//! Two-body analytic checks (spec §10 T1, T4): a critically damped head-on collision and the
+//! Two-body analytic checks (docs/model.md §10 T1, T4): a critically damped head-on collision and the
 //! dashpot's relative velocity under pure affine motion.
 
 use glam::DVec3;
@@ -87,7 +87,7 @@ fn wrong_dashpot_sign_would_rebound() {
 
 #[test]
 fn affine_motion_dashpot_velocity_is_minus_overlap_rate() {
-    // spec §10 T4: one overlapping pair separated along x and y, moved only by the affine shift
+    // docs/model.md §10 T4: one overlapping pair separated along x and y, moved only by the affine shift
     // (u = 0). Then w . n with w = gammadot dy e_x equals -d(xi)/dt to O(dt).
     let rate = 1e-2;
     let dt = 1e-3;
