@@ -83,9 +83,17 @@ fn sbatch_scripts_match_the_snapshot() {
     assert_eq!(s.len(), 2, "8 tasks in arrays of at most 5");
     let text = s.iter().map(|(n, t)| format!("==> {n}\n{t}")).collect::<String>();
     let snap = fixture("snapshots/sbatch.txt");
-    if std::env::var_os("UPDATE_SNAPSHOTS").is_some() {
+    if std::env::var_os("UPDATE_SNAPSHOTS").is_some()
+        && std::fs::read_to_string(&snap).ok().as_deref() != Some(text.as_str())
+    {
+        // Updating is never a pass: the new snapshot is written and the test fails once, so a
+        // changed script shows up as a diff to review, not as a green run.
         std::fs::write(&snap, &text).unwrap();
+        panic!("snapshot {} rewritten; review the diff and rerun", snap.display());
     }
+    // Independently of the snapshot: each array's element range, throttle and requeue.
+    assert!(s[0].1.contains("--array=0-4%3") && s[1].1.contains("--array=0-2%3"), "{text}");
+    assert!(s.iter().all(|(_, t)| t.contains("--requeue") && t.contains("run-task")), "{text}");
     assert_eq!(
         text,
         std::fs::read_to_string(&snap).unwrap(),
