@@ -494,3 +494,28 @@ fn temporaries_of_killed_writers_are_cleaned_up_on_resume() {
     assert!(!dead.exists(), "the dead writer's temporary stayed");
     assert!(alive.exists(), "a live process's temporary was removed");
 }
+
+#[test]
+fn ising_command_writes_the_reference_peaks() {
+    // The `ising` command end to end against the table of docs/model.md §7.
+    let tmp = tempfile::tempdir().unwrap();
+    let o =
+        bin().args(["ising", "--h", "1e-4,1e-2,0.2", "--out"]).arg(tmp.path()).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    #[derive(serde::Deserialize)]
+    struct Peak {
+        h: f64,
+        beta_max: f64,
+        chi_max: f64,
+    }
+    let peaks: Vec<Peak> = softshear::io::read_rows(&tmp.path().join("ising_peaks.csv")).unwrap();
+    let table = [(1e-4, 0.16658, 154.6), (1e-2, 0.16473, 7.121), (0.2, 0.15246, 0.9172)];
+    assert_eq!(peaks.len(), 3);
+    for (p, (h, b, c)) in peaks.iter().zip(table) {
+        assert_eq!(p.h, h);
+        assert!((p.beta_max - b).abs() < 1e-4, "h = {h}: beta {}", p.beta_max);
+        assert!((p.chi_max - c).abs() < 5e-3 * c, "h = {h}: chi {}", p.chi_max);
+    }
+    let rows = std::fs::read_to_string(tmp.path().join("ising.csv")).unwrap().lines().count();
+    assert_eq!(rows, 1 + 3 * 3501, "header and the beta scan per field");
+}
