@@ -519,3 +519,51 @@ fn ising_command_writes_the_reference_peaks() {
     let rows = std::fs::read_to_string(tmp.path().join("ising.csv")).unwrap().lines().count();
     assert_eq!(rows, 1 + 3 * 3501, "header and the beta scan per field");
 }
+
+#[test]
+fn every_config_rule_refuses_with_one_line_naming_its_field() {
+    // Issue 16.10: one override per rule of Config::validate, each refused before anything
+    // is written, with the field and the allowed range in one line.
+    let rules: &[(&str, &str)] = &[
+        ("system.n=0", "system.n = 0: must be an even number >= 2"),
+        ("system.mass=0", "system.mass = 0: must be > 0"),
+        ("contact.stiffness=-1", "contact.stiffness = -1: must be > 0"),
+        ("contact.damping=-0.5", "contact.damping = -0.5: must be >= 0"),
+        ("shear.strain=0", "shear.strain = 0: must be > 0"),
+        ("shear.max_dt=0.6", "shear.max_dt = 0.6: must be in (0, 0.5] t0"),
+        ("shear.max_strain_step=0.1", "shear.max_strain_step = 0.1: must be in (0, 1e-2]"),
+        ("neighbor.skin=3", "neighbor.skin = 3: must be in (0, 2] d"),
+        ("fire.force_tol=0", "fire.force_tol = 0: must be finite and > 0"),
+        (
+            "fire.dt_start=0.5",
+            "fire.dt_start = 0.5 (dt_max 0.4): must be 0 < dt_start <= dt_max <= 1",
+        ),
+        ("fire.max_iter=0", "fire.max_iter = 0: must be >= 1"),
+        ("output.sample_every=0", "output.sample_every = 0: must be >= 1 step"),
+        ("output.series_every=0", "output.series_every = 0: must be > 0 (strain)"),
+        ("output.trajectory_every=-1", "output.trajectory_every = -1: must be >= 0"),
+        ("output.checkpoint_interval=0", "output.checkpoint_interval = 0: must be > 0 s"),
+        ("aqs.strain_step=0", "aqs.strain_step = 0: must be in (0, 0.1]"),
+        ("aqs.window=[0.5,0.2]", "aqs.window = [0.5, 0.2]"),
+        ("jamming.pressure=0", "jamming.pressure = 0: must be > 0 (k/d)"),
+        ("jamming.pressure_tol=1", "jamming.pressure_tol = 1: must be in (0, 1)"),
+        ("jamming.strain_step=0.5", "jamming.strain_step = 0.5: must be in (0, 0.1]"),
+        ("jamming.average_from=2", "jamming.average_from = 2: must be in [0, jamming.strain = 1]"),
+        ("jamming.samples=0", "jamming.samples = 0: must be >= 1"),
+        ("flow_curve.rates=[1e-3,-1]", "flow_curve.rates = -1: must be a list of rates > 0"),
+        ("jamming.strain=inf", "jamming.strain = inf: must be finite"),
+    ];
+    let tmp = tempfile::tempdir().unwrap();
+    for (set, needle) in rules {
+        let out = tmp.path().join("out");
+        let o = bin()
+            .arg("run")
+            .arg(fixture("good/minimal.toml"))
+            .args(["--set", set, "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(1), "{set}");
+        assert_refused(&o, set, needle, &out);
+    }
+}
