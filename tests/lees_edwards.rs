@@ -84,3 +84,51 @@ proptest! {
         prop_assert!((dr - dc).abs() <= 1e-12 * b.l);
     }
 }
+
+/// The sheared lattice of simple shear by strain g, built from first principles (not from
+/// the box's offset or shift code): a1 = (L, 0, 0), a2 = (g L, L, 0), a3 = (0, 0, L).
+fn lattice_min(l: f64, g: f64, d: DVec3) -> f64 {
+    let reach = g.abs().ceil() as i32 + 2;
+    let mut best = f64::INFINITY;
+    for ny in -1..=1 {
+        for nx in -reach..=reach {
+            for nz in -1..=1 {
+                let image =
+                    DVec3::new(nx as f64 * l + ny as f64 * g * l, ny as f64 * l, nz as f64 * l);
+                best = best.min((d - image).length());
+            }
+        }
+    }
+    best
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(2000))]
+
+    #[test]
+    fn offset_sign_matches_the_sheared_lattice(b in arb_box(), a in arb_unit(), c in arb_unit()) {
+        // Issue 16.10: the sign of the Lees-Edwards offset checked against the lattice of the
+        // sheared cell, for strains of either sign and beyond 1.
+        let d = b.min_image(a * b.l - c * b.l);
+        let want = lattice_min(b.l, b.strain, a * b.l - c * b.l);
+        if want < 0.5 * b.l {
+            prop_assert!((d.length() - want).abs() <= 1e-10 * b.l, "{} vs {want}", d.length());
+        }
+    }
+
+    #[test]
+    fn crossing_the_top_is_the_sheared_lattice_translation(
+        b in arb_box(), a in arb_unit(), up in 0.0f64..0.3
+    ) {
+        // A particle carried through y = L re-enters at the bottom translated by -a2 =
+        // -(g L, L, 0), x taken modulo L: the affine flow is continuous across the boundary.
+        let r = DVec3::new(a.x * b.l, b.l * (1.0 + up * 0.99), a.z * b.l);
+        let w = b.wrap(r);
+        let t = r - DVec3::new(b.strain * b.l, b.l, 0.0);
+        let expect = DVec3::new(t.x.rem_euclid(b.l), t.y, t.z.rem_euclid(b.l));
+        // (x compared modulo L: a value a rounding step below L and one at 0 are the same.)
+        let dx = (w.x - expect.x + 0.5 * b.l).rem_euclid(b.l) - 0.5 * b.l;
+        let dyz = DVec3::new(0.0, w.y - expect.y, w.z - expect.z).length();
+        prop_assert!(dx.abs() <= 1e-9 * b.l && dyz <= 1e-9 * b.l, "{w} vs {expect}");
+    }
+}
