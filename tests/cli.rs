@@ -567,3 +567,50 @@ fn every_config_rule_refuses_with_one_line_naming_its_field() {
         assert_refused(&o, set, needle, &out);
     }
 }
+
+#[test]
+fn flow_curve_command_tabulates_each_rate_from_its_own_run() {
+    // The flow-curve command end to end on a small system: one shear run per rate, AQS, and
+    // a table whose rows are those runs' own means (and sigma/rate, sigma/rate^2 from them).
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("flow");
+    let o = bin()
+        .arg("flow-curve")
+        .arg(fixture("good/minimal.toml"))
+        .args(["--set", "system.phi=0.66", "--set", "flow_curve.rates=[1e-2,3e-3]"])
+        .args(["--set", "aqs.strain=0.02", "--set", "aqs.window=[0.005,0.02]"])
+        .args(["--set", "aqs.strain_step=1e-3", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    #[derive(serde::Deserialize)]
+    struct Row {
+        rate: f64,
+        sigma_el: f64,
+        sigma_over_rate: f64,
+        sigma_over_rate2: f64,
+    }
+    let rows: Vec<Row> = softshear::io::read_rows(&out.join("flow_curve.csv")).unwrap();
+    assert_eq!(rows.iter().map(|r| r.rate).collect::<Vec<_>>(), vec![3e-3, 1e-2]);
+    for r in &rows {
+        let s: serde_json::Value = serde_json::from_slice(
+            &std::fs::read(out.join(format!("rate_{:e}", r.rate)).join("summary.json")).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(s["config"]["shear"]["rate"].as_f64().unwrap(), r.rate);
+        assert_eq!(s["steady_state"]["sigma_el"]["mean"].as_f64().unwrap(), r.sigma_el);
+        assert!((r.sigma_over_rate - r.sigma_el / r.rate).abs() <= 1e-12 * r.sigma_over_rate);
+        assert!(
+            (r.sigma_over_rate2 - r.sigma_el / (r.rate * r.rate)).abs()
+                <= 1e-12 * r.sigma_over_rate2
+        );
+    }
+    // Above jamming the stress grows with the rate; the AQS stage ran and is recorded (its
+    // 0.02 of strain is too short for a steady state, so only its presence is checked).
+    assert!(rows[1].sigma_el > rows[0].sigma_el);
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    assert!(s["sigma_y_aqs"]["mean"].as_f64().unwrap().is_finite());
+    assert!(out.join("aqs").join("aqs.csv").exists());
+}
