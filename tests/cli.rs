@@ -614,3 +614,27 @@ fn flow_curve_command_tabulates_each_rate_from_its_own_run() {
     assert!(s["sigma_y_aqs"]["mean"].as_f64().unwrap().is_finite());
     assert!(out.join("aqs").join("aqs.csv").exists());
 }
+
+#[test]
+fn plot_redraws_a_reproduction_from_its_files() {
+    // `reproduce` (tiny preset) then `plot` on its directory with the figures and the report
+    // deleted: both come back, and the plot prints the scorecard's verdicts.
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r");
+    let o = bin()
+        .args(["reproduce", "--preset", "tiny", "--jobs", "1", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let before = std::fs::read_to_string(out.join("report.md")).unwrap();
+    std::fs::remove_dir_all(out.join("figures")).unwrap();
+    std::fs::remove_file(out.join("report.md")).unwrap();
+    std::fs::remove_file(out.join("report.html")).unwrap();
+    let o = bin().arg("plot").arg(&out).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("claim: ") && stdout.contains("report: "), "{stdout}");
+    assert_eq!(std::fs::read_to_string(out.join("report.md")).unwrap(), before);
+    assert!(out.join("report.html").exists() && out.join("figures/fig3_widom.png").exists());
+}
