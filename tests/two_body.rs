@@ -109,3 +109,44 @@ fn affine_motion_dashpot_velocity_is_minus_overlap_rate() {
     assert!(xi0 > 0.0);
     assert!((wn + rate_fd).abs() < 1e-2 * wn.abs(), "w.n = {wn:e}, -dxi/dt = {:e}", -rate_fd);
 }
+
+#[test]
+fn production_dashpot_under_affine_motion_damps_the_overlap_rate() {
+    // T4 through the force loop: the same pair with u = 0 at shear rate 1e-2. The force on
+    // particle 0 must be [k xi + eta dxi/dt] n, with dxi/dt measured by finite differences of
+    // the affine shift alone: the dashpot sees the affine part of the relative velocity, with
+    // the sign that opposes the overlap's change (docs/model.md §2, §3.2).
+    let (rate, dt) = (1e-2, 1e-4);
+    let mut space = LeesEdwardsBox::new(10.0);
+    space.strain = 0.3;
+    let mut s = State::new(space, vec![DVec3::new(5.0, 5.0, 5.0), DVec3::new(5.6, 5.8, 5.1)]);
+    let nl = NeighborList::new(&mut s, 0.3).unwrap();
+    let law = SpringDashpot::default();
+    let field = ForceField { law, shear_rate: rate, damped: true };
+    forces::compute::<false>(&mut s, &nl, &field, &mut Scratch::default());
+    let f0 = s.force[0];
+    let d0 = s.space.min_image(s.pos[0] - s.pos[1]);
+    let n = d0 / d0.length();
+    let xi_of = |s: &State| overlap(s);
+    let xi0 = xi_of(&s);
+    // Central difference of the affine motion about the current configuration.
+    let moved = |sign: f64| {
+        let mut m = s.clone();
+        let dg = sign * rate * dt;
+        for p in m.pos.iter_mut() {
+            p.x += dg * (p.y - 5.0);
+        }
+        m.space.strain += dg;
+        xi_of(&m)
+    };
+    let dxi_dt = (moved(1.0) - moved(-1.0)) / (2.0 * dt);
+    let expect = n * (law.stiffness * xi0 + law.damping * dxi_dt);
+    assert!(dxi_dt.abs() > 1e-4, "the affine flow must change this overlap: {dxi_dt:e}");
+    assert!((f0 - expect).length() < 1e-6 * expect.length(), "force {f0} vs {expect}");
+    // Newton's third law in the loop.
+    assert!((s.force[1] + f0).length() < 1e-15);
+    // Without the affine part (dashpot_affine = false) the dashpot is silent at u = 0.
+    let field = ForceField { law: SpringDashpot { dashpot_affine: false, ..law }, ..field };
+    forces::compute::<false>(&mut s, &nl, &field, &mut Scratch::default());
+    assert!((s.force[0] - n * law.stiffness * xi0).length() < 1e-14, "{}", s.force[0]);
+}
