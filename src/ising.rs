@@ -45,6 +45,16 @@ pub struct Peak {
     pub m_at_beta_c: f64,
 }
 
+impl std::fmt::Display for Peak {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        write!(
+            f,
+            "h = {:e}: chi max {:.4} at beta = {:.5} (m = {:.4}); m(beta_c) = {:.4}",
+            self.h, self.chi_max, self.beta_max, self.m_at_max, self.m_at_beta_c
+        )
+    }
+}
+
 pub fn peak(h: f64, beta_min: f64, beta_max: f64, dbeta: f64) -> Peak {
     let steps = ((beta_max - beta_min) / dbeta).round() as usize;
     let (mut best_b, mut best) = (beta_min, f64::MIN);

@@ -11,6 +11,18 @@ fn fixture(p: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests").join(p)
 }
 
+/// `softshear run` of the minimal fixture with `extra` arguments into `out`.
+fn run_minimal(extra: &[&str], out: &Path) -> Output {
+    bin()
+        .arg("run")
+        .arg(fixture("good/minimal.toml"))
+        .args(extra)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap()
+}
+
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
@@ -350,16 +362,7 @@ fn a_series_shorter_than_its_checkpoint_is_refused_not_padded() {
     // Regression (issue 16.6): resuming after the series was cut padded it with NUL bytes.
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("cut");
-    let run = |extra: &[&str]| {
-        bin()
-            .arg("run")
-            .arg(fixture("good/minimal.toml"))
-            .args(extra)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap()
-    };
+    let run = |extra: &[&str]| run_minimal(extra, &out);
     let o = run(&["--halt-after-steps", "100"]);
     assert_eq!(o.status.code(), Some(75), "{}", stderr(&o));
     let series = out.join("timeseries.csv");
@@ -473,16 +476,7 @@ fn temporaries_of_killed_writers_are_cleaned_up_on_resume() {
     // Regression (issue 16.8): checkpoint.json.<pid>.tmp files of killed runs stayed behind.
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("litter");
-    let run = |extra: &[&str]| {
-        bin()
-            .arg("run")
-            .arg(fixture("good/minimal.toml"))
-            .args(extra)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap()
-    };
+    let run = |extra: &[&str]| run_minimal(extra, &out);
     assert_eq!(run(&["--halt-after-steps", "100"]).status.code(), Some(75));
     // A writer that died mid-write (no such pid), and one that is alive (this test).
     let dead = out.join("checkpoint.json.4194304.tmp");

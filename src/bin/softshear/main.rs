@@ -290,10 +290,7 @@ fn cmd_run_task(dir: &Path, id: usize, force: bool) -> Result<i32> {
 
 fn cmd_ising(h: &[f64], out: &Path) -> Result<()> {
     for p in softshear::ising::write_tables(h, out)? {
-        println!(
-            "h = {:e}: chi max {:.4} at beta = {:.5} (m = {:.4}); m(beta_c) = {:.4}",
-            p.h, p.chi_max, p.beta_max, p.m_at_max, p.m_at_beta_c
-        );
+        println!("{p}");
     }
     println!("tables in {}", out.display());
     Ok(())
