@@ -54,9 +54,46 @@ fn aqs_steps_converge_to_local_minima_and_record_drops() {
     for r in &rows {
         assert!(r[8] < 1e-9, "step {} not converged: fmax {}", r[0], r[8]);
     }
-    // Drops listed are exactly the decreases of sigma between consecutive steps.
-    let drops = rows.windows(2).filter(|w| w[1][2] < w[0][2]).count();
-    assert_eq!(drops, s.drops.count);
+    // The stress is the strain derivative of the energy along the minimised path,
+    // dU/dgamma = V sigma_xy (docs/model.md §4.2), checked per step by the trapezoid rule:
+    // an independent test of the sign and scale of sigma on the AQS path, and an energy
+    // detector of plastic events (steps that release energy) that does not use the drop rule.
+    let volume_per_particle =
+        std::f64::consts::PI / 6.0 * (1.0 + 1.4f64.powi(3)) / 2.0 / c.system.phi;
+    let mut elastic = 0;
+    let mut events = Vec::new();
+    for w in rows.windows(2) {
+        let de = w[1][4] - w[0][4];
+        let predicted = volume_per_particle * 0.5 * (w[0][2] + w[1][2]) * (w[1][1] - w[0][1]);
+        let released = predicted - de;
+        if released.abs() < 0.02 * predicted.abs() + 1e-9 {
+            elastic += 1;
+        } else if released > 1e-7 {
+            events.push((w[1][1], w[0][2] - w[1][2]));
+        }
+    }
+    assert!(elastic >= rows.len() * 3 / 4, "only {elastic} of {} steps elastic", rows.len() - 1);
+    assert!(events.len() >= 5, "plastic events by energy: {events:?}");
+    // Every event in which the stress fell is a recorded drop of that size at that strain.
+    let drops_csv = std::fs::read_to_string(tmp.path().join("drops.csv")).unwrap();
+    let drops: Vec<(f64, f64)> = drops_csv
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|v| v.parse().unwrap()).collect();
+            (v[0], v[1])
+        })
+        .collect();
+    assert_eq!(drops.len(), s.drops.count);
+    let falling: Vec<_> = events.iter().filter(|e| e.1 > 0.0).collect();
+    assert!(falling.len() >= 5);
+    for (strain, size) in falling {
+        let hit = drops.iter().find(|d| (d.0 - strain).abs() < 1e-9);
+        assert!(
+            hit.is_some_and(|d| (d.1 - size).abs() <= 1e-9 * size.abs().max(1e-12)),
+            "event at strain {strain} (drop {size:e}) missing from drops.csv"
+        );
+    }
     // Past gamma = 0.1 the packing flows plastically: a positive yield stress, two standard
     // errors clear of zero.
     assert!(s.sigma_y.mean > 2.0 * s.sigma_y.se && s.friction > 0.0, "{:?}", s.sigma_y);

@@ -207,3 +207,76 @@ fn failed_tasks_can_be_started_afresh() {
     let p = sweep::run_local(&dir, 2, &none, &|_| {}).unwrap();
     assert_eq!((p.done, p.failed), (8, 0));
 }
+
+#[test]
+fn a_preempted_slurm_task_requeues_itself_and_resumes_exactly() {
+    // The requeue path of the generated array script, run by bash as Slurm would (the array
+    // variables set, `scontrol` a stub that records its arguments): TERM to the script, as
+    // Slurm sends it before the time limit or on preemption, reaches the task, which
+    // checkpoints and exits 75; the script requeues exactly its element; the next start
+    // finishes the task with the bits of an uninterrupted run.
+    let tmp = tempfile::tempdir().unwrap();
+    let plan = tmp.path().join("long.toml");
+    std::fs::write(
+        &plan,
+        "[set]\n\"system.n\" = 256\n\"system.phi\" = 0.64\n\"shear.rate\" = 1e-4\n\
+         \"shear.strain\" = 0.6\n\"shear.window\" = [0.2, 0.6]\n\"output.series_every\" = 1e-3\n\
+         \"output.checkpoint_interval\" = 1e6\n[grid]\n\"system.seed\" = [1, 2]\n",
+    )
+    .unwrap();
+    let (slurmed, whole) = (tmp.path().join("slurmed"), tmp.path().join("whole"));
+    let t = sweep::create(&plan, &slurmed).unwrap();
+    sweep::create(&plan, &whole).unwrap();
+    let exe = env!("CARGO_BIN_EXE_softshear");
+    let o = slurm::SlurmOptions { exe: exe.into(), ..Default::default() };
+    let scripts = slurm::write_scripts(&slurmed, &o).unwrap();
+    let stub = tmp.path().join("bin");
+    std::fs::create_dir_all(&stub).unwrap();
+    let log = tmp.path().join("scontrol.log");
+    let scontrol = stub.join("scontrol");
+    std::fs::write(&scontrol, format!("#!/bin/sh\necho \"$@\" >> '{}'\n", log.display())).unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&scontrol, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let path = format!("{}:{}", stub.display(), std::env::var("PATH").unwrap());
+    let start = || {
+        std::process::Command::new("bash")
+            .arg(&scripts[0])
+            .env("PATH", &path)
+            .env("SLURM_ARRAY_TASK_ID", "1")
+            .env("SLURM_ARRAY_JOB_ID", "4242")
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap()
+    };
+    let task = sweep::task_dir(&slurmed, &t.tasks[1]);
+    let mut first = start();
+    // Preempt once the shear loop is writing its series.
+    let series = task.join("timeseries.csv");
+    let t0 = std::time::Instant::now();
+    while std::fs::read_to_string(&series).map_or(0, |s| s.lines().count()) < 3 {
+        assert!(t0.elapsed().as_secs() < 120, "the task never started");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let kill = std::process::Command::new("kill")
+        .args(["-TERM", &first.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    assert_eq!(first.wait().unwrap().code(), Some(75), "checkpointed and asked for a requeue");
+    assert!(task.join("checkpoint.json").exists() && !task.join("summary.json").exists());
+    assert_eq!(std::fs::read_to_string(&log).unwrap(), "requeue 4242_1\n");
+    // The requeued start resumes and finishes; the log gains nothing.
+    assert_eq!(start().wait().unwrap().code(), Some(0));
+    assert_eq!(std::fs::read_to_string(&log).unwrap().lines().count(), 1);
+    let none = AtomicBool::new(false);
+    sweep::run_task(&whole, &t.tasks[1], &none, false).unwrap();
+    let reference = sweep::task_dir(&whole, &t.tasks[1]);
+    for f in ["timeseries.csv", "final.xyz"] {
+        assert_eq!(
+            std::fs::read(task.join(f)).unwrap(),
+            std::fs::read(reference.join(f)).unwrap(),
+            "{f} differs from the uninterrupted run"
+        );
+    }
+}

@@ -319,13 +319,28 @@ fn start_shared(protocol: Protocol, cfg: &Config, dir: &Path) -> Result<bool, Er
     Ok(false)
 }
 
-/// Whether `dir` holds a finished run of `cfg`; refuses a finished or started run of another
-/// config, and creates `dir` otherwise.
-fn finished(protocol: Protocol, cfg: &Config, dir: &Path) -> Result<bool, Error> {
+/// The config a run directory records, and whether the run finished: the summary's config
+/// once it finished, `config.toml` once it started, nothing before.
+pub fn recorded_config(dir: &Path) -> Result<Option<(Config, bool)>, Error> {
     #[derive(Deserialize)]
     struct ConfigOnly {
         config: Config,
     }
+    let summary_path = dir.join(SUMMARY);
+    if summary_path.exists() {
+        return Ok(Some((read_json::<ConfigOnly>(&summary_path)?.config, true)));
+    }
+    let config_path = dir.join(CONFIG);
+    if config_path.exists() {
+        let text = std::fs::read_to_string(&config_path).map_err(|e| Error::io(&config_path, e))?;
+        return Ok(Some((Config::from_toml(&text, &[])?, false)));
+    }
+    Ok(None)
+}
+
+/// Whether `dir` holds a finished run of `cfg`; refuses a finished or started run of another
+/// config, and creates `dir` otherwise.
+fn finished(protocol: Protocol, cfg: &Config, dir: &Path) -> Result<bool, Error> {
     if let Some(other) = Protocol::of_dir(dir).filter(|p| *p != protocol) {
         return Err(Error::Mismatch(format!(
             "{} holds the output of `softshear {}`, not `softshear {}`; choose another --out",
@@ -334,30 +349,20 @@ fn finished(protocol: Protocol, cfg: &Config, dir: &Path) -> Result<bool, Error>
             protocol.command()
         )));
     }
-    let summary_path = dir.join(SUMMARY);
-    if summary_path.exists() {
-        let done: ConfigOnly = read_json(&summary_path)?;
-        if same_physics(protocol, &done.config, cfg) {
-            return Ok(true);
-        }
-        return Err(Error::Mismatch(format!(
-            "{} holds a finished run with a different config; choose another --out",
-            dir.display()
-        )));
-    }
-    let config_path = dir.join(CONFIG);
-    if config_path.exists() {
-        let text = std::fs::read_to_string(&config_path).map_err(|e| Error::io(&config_path, e))?;
-        let old = Config::from_toml(&text, &[])?;
-        if !same_physics(protocol, &old, cfg) {
-            return Err(Error::Mismatch(format!(
-                "{} was started with a different config; choose another --out",
+    match recorded_config(dir)? {
+        Some((old, done)) if !same_physics(protocol, &old, cfg) => {
+            let what = if done { "holds a finished run" } else { "was started" };
+            Err(Error::Mismatch(format!(
+                "{} {what} with a different config; choose another --out",
                 dir.display()
-            )));
+            )))
+        }
+        Some((_, true)) => Ok(true),
+        _ => {
+            std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+            Ok(false)
         }
     }
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    Ok(false)
 }
 
 /// Read a checkpoint file, refusing one of another layout. The layout is read first, so that a

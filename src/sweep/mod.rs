@@ -90,20 +90,7 @@ pub fn restart_failed(dir: &Path) -> Result<Vec<String>, Error> {
 /// The config a task directory's run was made with: its summary's, else its `config.toml`
 /// (a started run), else none.
 pub fn recorded_config(dir: &Path, t: &Task) -> Result<Option<Config>, Error> {
-    #[derive(Deserialize)]
-    struct ConfigOnly {
-        config: Config,
-    }
-    let d = task_dir(dir, t);
-    if d.join(run::SUMMARY).exists() {
-        return Ok(Some(run::read_json::<ConfigOnly>(&d.join(run::SUMMARY))?.config));
-    }
-    let p = d.join(run::CONFIG);
-    if p.exists() {
-        let text = std::fs::read_to_string(&p).map_err(|e| Error::io(&p, e))?;
-        return Ok(Some(Config::from_toml(&text, &[])?));
-    }
-    Ok(None)
+    Ok(run::recorded_config(&task_dir(dir, t))?.map(|(c, _)| c))
 }
 
 /// A grid value: a number or other TOML value, ordered numerically where possible.
