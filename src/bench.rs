@@ -34,6 +34,8 @@ pub struct Timing {
     pub rates: Vec<f64>,
     pub median: f64,
     pub mean_neighbors: f64,
+    /// Pairs per particle of the inner list at the end (what the force loop visits).
+    pub mean_near: f64,
 }
 
 pub fn median(v: &[f64]) -> f64 {
@@ -61,6 +63,7 @@ pub fn shear_throughput(case: &Case, base: &Config) -> Result<Timing, Error> {
         median: median(&rates),
         rates,
         mean_neighbors: run.nl.mean_neighbors(),
+        mean_near: run.nl.mean_near(),
     })
 }
 
@@ -135,7 +138,7 @@ pub fn fire_relaxation(
 ) -> Result<Relaxation, Error> {
     let t = Instant::now();
     let mut state = random_packing(n, phi, seed);
-    let mut nl = NeighborList::new(&mut state, base.neighbor.skin)?;
+    let mut nl = NeighborList::with(&mut state, &base.neighbor)?;
     let r = minimize::fire(&mut state, &mut nl, &base.contact, params)?;
     Ok(Relaxation {
         force_evaluations: r.force_evaluations,
@@ -232,7 +235,7 @@ fn prepared(case: &Case, base: &Config) -> Result<ShearRun, Error> {
     cfg.shear.window = [0.0, f64::MAX];
     cfg.output.sample_every = case.sample_every;
     let mut state = random_packing(case.n, case.phi, cfg.system.seed);
-    let mut nl = NeighborList::new(&mut state, cfg.neighbor.skin)?;
+    let mut nl = NeighborList::with(&mut state, &cfg.neighbor)?;
     let fire = minimize::FireParams { force_tol: 1e-6, ..cfg.fire };
     minimize::fire(&mut state, &mut nl, &cfg.contact, &fire)?;
     let settings = ShearSettings::from_config(&cfg, 0.0);
@@ -506,7 +509,7 @@ impl Bench<'_> {
             };
             let lmp_med = lmp.as_ref().map(|v| median(v));
             say(format!(
-                "{:>7} {:>6} {:>8.1e} {:>5} {:>14.4e} {:>14} {:>7} {:>6.2}",
+                "{:>7} {:>6} {:>8.1e} {:>5} {:>14.4e} {:>14} {:>7} {:>6.2} {:>6.2}",
                 c.n,
                 c.phi,
                 c.rate,
@@ -514,7 +517,8 @@ impl Bench<'_> {
                 t.median,
                 lmp_med.map_or("-".into(), |v| format!("{v:.4e}")),
                 lmp_med.map_or("-".into(), |v| format!("{:.2}x", t.median / v)),
-                t.mean_neighbors
+                t.mean_neighbors,
+                t.mean_near
             ));
             rows.push(serde_json::json!({
                 "softshear": t,
@@ -524,7 +528,7 @@ impl Bench<'_> {
         }
         say(format!(
             "particle-steps/s, median of {} repeats on {} thread(s); nbrs = half-list neighbours \
-             per particle",
+             per particle, near = those of the inner list",
             a.repeats, a.threads
         ));
         Ok(rows.into())

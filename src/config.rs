@@ -9,7 +9,7 @@ use crate::contact::{SpringDashpot, DEFAULT_MASS};
 use crate::error::Error;
 use crate::integrate::{Dynamics, DEFAULT_MAX_DT, DEFAULT_MAX_STRAIN_STEP};
 use crate::minimize::FireParams;
-use crate::neighbor::DEFAULT_SKIN;
+use crate::neighbor::{DEFAULT_MARGIN, DEFAULT_SKIN};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
@@ -152,11 +152,14 @@ impl Default for ShearConfig {
 pub struct NeighborConfig {
     /// Verlet skin in d.
     pub skin: f64,
+    /// Gap margin in d of the inner list that the force loop visits (docs/model.md §3.4);
+    /// 0 visits the whole list. Changes the speed only, never the bits.
+    pub margin: f64,
 }
 
 impl Default for NeighborConfig {
     fn default() -> Self {
-        Self { skin: DEFAULT_SKIN }
+        Self { skin: DEFAULT_SKIN, margin: DEFAULT_MARGIN }
     }
 }
 
@@ -270,6 +273,10 @@ impl Config {
         }
         if !(self.neighbor.skin > 0.0 && self.neighbor.skin <= 2.0) {
             return bad("neighbor.skin", self.neighbor.skin.to_string(), "in (0, 2] d");
+        }
+        if !(self.neighbor.margin >= 0.0 && self.neighbor.margin <= self.neighbor.skin) {
+            let m = self.neighbor.margin.to_string();
+            return bad("neighbor.margin", m, "in [0, neighbor.skin] d");
         }
         let f = &self.fire;
         if !(f.force_tol > 0.0) {

@@ -17,7 +17,7 @@
 //! are evaluated twice; nothing is buffered.
 
 use crate::contact::SpringDashpot;
-use crate::neighbor::{unpack, CrossPairs, NeighborList};
+use crate::neighbor::{unpack, CrossPairs, NeighborList, PairTable};
 use crate::parallel::{parallel_blocks, split_at, Balance, CHUNK};
 use crate::space::ImageShifts;
 use crate::state::State;
@@ -173,7 +173,7 @@ fn evaluate<const LEVEL: u8>(
         pos: &state.pos,
         vel: &state.vel,
         radius: &state.radius,
-        nl,
+        nl: nl.active(),
         shifts: &shifts,
         law: field.law,
         gd: if field.law.dashpot_affine { field.shear_rate } else { 0.0 },
@@ -193,7 +193,8 @@ struct Pairs<'a> {
     pos: &'a [DVec3],
     vel: &'a [DVec3],
     radius: &'a [f64],
-    nl: &'a NeighborList,
+    /// The pairs to visit: the inner list (docs/model.md §3.4).
+    nl: &'a PairTable,
     shifts: &'a ImageShifts,
     law: SpringDashpot,
     gd: f64,

@@ -77,7 +77,12 @@ impl ShearIntegrator {
         let y0 = 0.5 * state.space.l;
         let dt = self.dt;
         let sllod = self.dynamics == Dynamics::Sllod;
-        let one = |((p, u), (f, d)): BlockRefs| -> f64 {
+        // The largest displacement since the inner list's refresh too, from its reference
+        // displacements (empty when there is no inner list), while d is in cache.
+        let since = |d: &[DVec3], r: &[DVec3]| -> u64 {
+            d.iter().zip(r).map(|(d, r)| (*d - *r).length_squared().to_bits()).max().unwrap_or(0)
+        };
+        let one = |(((p, u), (f, d)), r): BlockRefs| -> (f64, u64) {
             if sllod {
                 for ((p, u), (f, d)) in
                     p.iter_mut().zip(u.iter_mut()).zip(f.iter().zip(d.iter_mut()))
@@ -93,18 +98,18 @@ impl ShearIntegrator {
                     *p += step;
                     *d += step;
                 }
-                return max_length_squared(d);
+                return (max_length_squared(d), since(d, r));
             }
             // The same arithmetic in the same order per particle, as three passes over each
             // tile of TILE particles (small enough to stay in L1 between them): the affine
             // shift (from the pre-drift y), kick and drift over the flat components, which
             // vectorise (3-vectors do not fill SIMD lanes), and the largest displacement.
-            let mut max_bits = 0u64;
+            let (mut max_bits, mut since_bits) = (0u64, 0u64);
             let tiles = p
                 .chunks_mut(TILE)
                 .zip(u.chunks_mut(TILE))
                 .zip(f.chunks(TILE).zip(d.chunks_mut(TILE)));
-            for ((p, u), (f, d)) in tiles {
+            for (k, ((p, u), (f, d))) in tiles.enumerate() {
                 for p in p.iter_mut() {
                     p.x += dg * (p.y - y0);
                 }
@@ -123,26 +128,36 @@ impl ShearIntegrator {
                 }
                 // (Bit patterns order as the values here, NaN above all.)
                 max_bits = max_bits.max(max_length_squared(d).to_bits());
+                if !r.is_empty() {
+                    since_bits = since_bits.max(since(d, &r[k * TILE..k * TILE + d.len()]));
+                }
             }
-            f64::from_bits(max_bits)
+            (f64::from_bits(max_bits), since_bits)
         };
         let cuts = block_bounds(state.len(), parallel_blocks(state.len()));
         let force = &state.force;
+        let (disp, reference) = nl.displacements();
+        let inner = !reference.is_empty();
         let parts = split_at(&mut state.pos, cuts.iter().copied())
             .into_iter()
             .zip(split_at(&mut state.vel, cuts.iter().copied()))
             .zip(
                 cuts.windows(2)
                     .map(|w| &force[w[0]..w[1]])
-                    .zip(split_at(&mut nl.disp, cuts.iter().copied())),
-            );
-        let per: Vec<f64> = if cuts.len() > 2 {
+                    .zip(split_at(disp, cuts.iter().copied())),
+            )
+            .zip(cuts.windows(2).map(|w| reference.get(w[0]..w[1]).unwrap_or(&[])));
+        let per: Vec<(f64, u64)> = if cuts.len() > 2 {
             parts.collect::<Vec<_>>().into_par_iter().map(one).collect()
         } else {
             parts.map(one).collect()
         };
-        let max2 = per.iter().map(|m| m.to_bits()).max().map_or(0.0, f64::from_bits);
+        let max2 = per.iter().map(|m| m.0.to_bits()).max().map_or(0.0, f64::from_bits);
         nl.note_displacement(max2.sqrt());
+        if inner {
+            let since2 = per.iter().map(|m| m.1).max().map_or(0.0, f64::from_bits);
+            nl.note_near_displacement(since2.sqrt());
+        }
         state.step += 1;
         state.space.strain = strain0 + state.step as f64 * dg;
     }
@@ -173,5 +188,7 @@ impl ShearIntegrator {
     }
 }
 
-/// A block's positions, velocities, forces and displacements since the last list build.
-type BlockRefs<'a> = ((&'a mut [DVec3], &'a mut [DVec3]), (&'a [DVec3], &'a mut [DVec3]));
+/// A block's positions, velocities, forces and displacements since the last list build, and
+/// the displacements at the inner list's refresh (empty without one).
+type BlockRefs<'a> =
+    (((&'a mut [DVec3], &'a mut [DVec3]), (&'a [DVec3], &'a mut [DVec3])), &'a [DVec3]);

@@ -28,7 +28,7 @@
 
 use crate::error::Error;
 use crate::parallel::{block_bounds, parallel_blocks};
-use crate::space::{image_code, LeesEdwardsBox};
+use crate::space::{image_code, ImageShifts, LeesEdwardsBox};
 use crate::state::State;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -62,14 +62,10 @@ pub struct NeighborList {
     pub skin: f64,
     /// Largest contact distance R_i + R_j over all pairs.
     pub contact_max: f64,
-    /// CSR row starts, N + 1 of them.
-    pub start: Vec<u32>,
-    /// Half-list entries (j > i); the position is the pair index.
-    pub entries: Vec<u32>,
-    /// CSR starts of the incidence list, N + 1 of them.
-    pub inc_start: Vec<u32>,
-    /// Indices of the pairs whose second member is the particle, in pair order.
-    pub incidence: Vec<u32>,
+    /// The pairs within the cutoff at the build (serialised at the top level, as before the
+    /// inner list existed, so that older checkpoints load).
+    #[serde(flatten)]
+    pub table: PairTable,
     pub offset_build: f64,
     pub strain_build: f64,
     /// Non-affine displacement of each particle since the build.
@@ -79,8 +75,57 @@ pub struct NeighborList {
     /// Accumulated |ln lambda| of isotropic box rescalings since the build.
     pub dilation: f64,
     pub builds: u64,
+    /// Gap margin of the inner list (0: no inner list); a checkpoint written before it
+    /// existed gets the default.
+    #[serde(default = "default_margin")]
+    pub margin: f64,
+    /// The inner list, derived from the list and the positions; never serialised.
+    #[serde(skip)]
+    near: Near,
+}
+
+fn default_margin() -> f64 {
+    DEFAULT_MARGIN
+}
+
+/// Default gap margin of the inner list in d (chosen with `softshear bench --set
+/// neighbor.margin=...`, docs/model.md §3.4).
+pub const DEFAULT_MARGIN: f64 = 0.05;
+
+/// A half list in CSR form (row i holds entries j > i, the position of an entry is its pair
+/// index) with its incidence list.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PairTable {
+    /// CSR row starts, N + 1 of them.
+    pub start: Vec<u32>,
+    /// Half-list entries (j > i); the position is the pair index.
+    pub entries: Vec<u32>,
+    /// CSR starts of the incidence list, N + 1 of them.
+    pub inc_start: Vec<u32>,
+    /// Indices of the pairs whose second member is the particle, in pair order.
+    pub incidence: Vec<u32>,
     #[serde(skip)]
     cross: CrossCache,
+}
+
+/// The inner level of the list: the entries whose gap r - R_i - R_j was below the margin at
+/// the last refresh, in list order. The force loop adds contact terms in entry order and a
+/// pair out of contact adds nothing, so an ordered subset holding every contact gives the
+/// bits of the full list; the refresh criterion (module docs, with the margin for the skin
+/// and displacements counted from the refresh) guarantees that it holds every contact.
+#[derive(Clone, Debug, Default, PartialEq)]
+struct Near {
+    /// Whether `table` is the inner list of the current build.
+    valid: bool,
+    table: PairTable,
+    /// The list's `disp` at the refresh.
+    disp_ref: Vec<DVec3>,
+    strain_ref: f64,
+    dilation_ref: f64,
+    /// The largest displacement since the refresh as a mover noted it after its last move
+    /// (None: not noted, so the check measures it).
+    moved: Option<f64>,
+    refreshes: u64,
 }
 
 /// For a split of the particles into contiguous blocks, the pairs reaching into each block
@@ -96,7 +141,7 @@ pub struct CrossPairs {
 }
 
 impl CrossPairs {
-    fn new(nl: &NeighborList, bounds: &[usize]) -> Self {
+    fn new(nl: &PairTable, bounds: &[usize]) -> Self {
         let mut start = vec![0u32];
         let mut pairs = Vec::new();
         for w in bounds[1..].windows(2) {
@@ -152,19 +197,25 @@ impl NeighborList {
         let mut nl = Self {
             skin,
             contact_max,
-            start: Vec::new(),
-            entries: Vec::new(),
-            inc_start: Vec::new(),
-            incidence: Vec::new(),
+            table: PairTable::default(),
             offset_build: 0.0,
             strain_build: 0.0,
             disp: Vec::new(),
             max_disp: 0.0,
             dilation: 0.0,
             builds: 0,
-            cross: CrossCache::default(),
+            margin: DEFAULT_MARGIN,
+            near: Near::default(),
         };
         nl.build(state);
+        Ok(nl)
+    }
+
+    /// [`Self::new`] with the configured skin and inner-list margin.
+    pub fn with(state: &mut State, c: &crate::config::NeighborConfig) -> Result<Self, Error> {
+        let mut nl = Self::new(state, c.skin)?;
+        nl.set_margin(c.margin);
+        nl.refresh_near(state);
         Ok(nl)
     }
 
@@ -242,9 +293,10 @@ impl NeighborList {
                 ends.push((entries.len() - first) as u32);
             }
         };
-        self.start.clear();
-        self.entries.clear();
-        self.start.push(0);
+        let t = &mut self.table;
+        t.start.clear();
+        t.entries.clear();
+        t.start.push(0);
         // Rows are independent: large systems build them in the force loop's blocks, then
         // join them in row order, so the list is the same for any number of blocks.
         let bounds = block_bounds(n, parallel_blocks(n));
@@ -258,15 +310,14 @@ impl NeighborList {
                 })
                 .collect();
             for (entries, ends) in parts {
-                let base = self.entries.len() as u32;
-                self.start.extend(ends.iter().map(|&e| base + e));
-                self.entries.extend_from_slice(&entries);
+                let base = t.entries.len() as u32;
+                t.start.extend(ends.iter().map(|&e| base + e));
+                t.entries.extend_from_slice(&entries);
             }
         } else {
-            rows(0, n, &mut self.entries, &mut self.start);
+            rows(0, n, &mut t.entries, &mut t.start);
         }
-        self.build_incidence(n);
-        self.cross = CrossCache::default();
+        t.build_incidence(n);
         self.offset_build = space.offset();
         self.strain_build = space.strain;
         self.disp.clear();
@@ -274,12 +325,15 @@ impl NeighborList {
         self.max_disp = 0.0;
         self.dilation = 0.0;
         self.builds += 1;
+        self.near.valid = false;
+        self.refresh_near(state);
     }
 
     /// Rebuild if the criterion says so; true when it rebuilt. A non-finite displacement
     /// (NaN or infinite positions) is an error, reported with the step and strain.
     pub fn update(&mut self, state: &mut State) -> Result<bool, Error> {
         if !self.needs_rebuild(state.space.strain) {
+            self.refresh_near(state);
             return Ok(false);
         }
         if !self.max_disp.is_finite() {
@@ -293,6 +347,136 @@ impl NeighborList {
         Ok(true)
     }
 
+    /// The pairs the force loop must visit: the inner list when it is current, else the whole
+    /// list (the same bits either way).
+    pub fn active(&self) -> &PairTable {
+        if self.near.valid {
+            &self.near.table
+        } else {
+            &self.table
+        }
+    }
+
+    /// Refreshes of the inner list since the list was made.
+    pub fn near_refreshes(&self) -> u64 {
+        self.near.refreshes
+    }
+
+    /// Whether the inner list may miss a contact: the list's criterion with the margin for
+    /// the skin, the strain and dilation counted from the refresh, and D the largest
+    /// non-affine displacement since the refresh.
+    fn near_stale(&self, strain: f64) -> bool {
+        let nr = &self.near;
+        if !nr.valid {
+            return true;
+        }
+        let dg = (strain - nr.strain_ref).abs();
+        let stale = |d: f64| {
+            let scale = (self.dilation - nr.dilation_ref).exp_m1()
+                * (self.contact_max + self.margin + 2.0 * d);
+            !(2.0 * d + dg * (self.contact_max + 4.0 * d) + scale < self.margin)
+        };
+        if let Some(moved) = nr.moved {
+            return stale(moved);
+        }
+        // |disp - disp_ref| <= 2 max_disp: a pass over the particles only when that bound fails.
+        if !stale(2.0 * self.max_disp) {
+            return false;
+        }
+        let moved: f64 = self
+            .disp
+            .iter()
+            .zip(&nr.disp_ref)
+            .map(|(d, r)| (*d - *r).length_squared().to_bits())
+            .max()
+            .map_or(0.0, f64::from_bits);
+        stale(moved.sqrt())
+    }
+
+    /// The displacements since the build, to be advanced by a mover, and those at the inner
+    /// list's refresh (empty when there is none) for [`Self::note_near_displacement`].
+    pub fn displacements(&mut self) -> (&mut [DVec3], &[DVec3]) {
+        let reference = if self.near.valid { &self.near.disp_ref[..] } else { &[] };
+        (&mut self.disp, reference)
+    }
+
+    /// Record max_i |disp_i - disp_ref_i| after a move, which spares the next check its pass
+    /// over the particles. Only the next check uses it.
+    pub fn note_near_displacement(&mut self, moved: f64) {
+        self.near.moved = Some(if moved.is_nan() { f64::INFINITY } else { moved });
+    }
+
+    /// Refresh the inner list if it is stale (or drop it if the margin is 0). The caller has
+    /// just checked (or rebuilt) the list itself.
+    fn refresh_near(&mut self, state: &State) {
+        if !(self.margin > 0.0) {
+            self.near.valid = false;
+            return;
+        }
+        let stale = self.near_stale(state.space.strain);
+        self.near.moved = None;
+        if !stale {
+            return;
+        }
+        let shifts = ImageShifts::new(&state.space, self.offset_build, self.strain_build);
+        let n = state.len();
+        let (pos, radius, margin) = (&state.pos[..n], &state.radius[..n], self.margin);
+        let (outer, near) = (&self.table, &mut self.near);
+        let t = &mut near.table;
+        t.start.clear();
+        t.entries.clear();
+        t.start.push(0);
+        for i in 0..n {
+            let ri = pos[i];
+            t.entries.extend(outer.neighbors(i).iter().copied().filter(|&e| {
+                let (j, code) = unpack(e);
+                let d = ri - pos[j] - shifts.shift[code];
+                let reach = radius[i] + radius[j] + margin;
+                d.length_squared() < reach * reach
+            }));
+            t.start.push(t.entries.len() as u32);
+        }
+        t.build_incidence(n);
+        near.disp_ref.clone_from(&self.disp);
+        near.strain_ref = state.space.strain;
+        near.dilation_ref = self.dilation;
+        near.valid = true;
+        near.refreshes += 1;
+    }
+
+    /// Set the inner list's margin (0 turns it off); takes effect at the next update.
+    pub fn set_margin(&mut self, margin: f64) {
+        self.margin = margin;
+        self.near.valid = false;
+    }
+
+    /// The half-list row of i: neighbours j > i.
+    pub fn neighbors(&self, i: usize) -> &[u32] {
+        self.table.neighbors(i)
+    }
+
+    /// Pairs in which `p` is the second member.
+    pub fn incident(&self, p: usize) -> &[u32] {
+        self.table.incident(p)
+    }
+
+    /// Pairs (i, j, image code) with i < j, in pair-index order.
+    pub fn pairs(&self) -> impl Iterator<Item = (usize, usize, usize)> + '_ {
+        self.table.pairs()
+    }
+
+    /// Mean number of half-list neighbours (pairs) per particle.
+    pub fn mean_neighbors(&self) -> f64 {
+        self.table.mean_neighbors()
+    }
+
+    /// Mean number of inner-list pairs per particle (the pairs the force loop visits).
+    pub fn mean_near(&self) -> f64 {
+        self.active().mean_neighbors()
+    }
+}
+
+impl PairTable {
     /// For every particle the pairs in which it is the second member, in pair order.
     fn build_incidence(&mut self, n: usize) {
         let mut count = vec![0u32; n + 1];
@@ -310,6 +494,7 @@ impl NeighborList {
             self.incidence[count[j] as usize] = k as u32;
             count[j] += 1;
         }
+        self.cross = CrossCache::default();
     }
 
     /// The row (first member) of pair `pair`.

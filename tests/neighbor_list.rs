@@ -11,13 +11,23 @@ use softshear::prepare::random_packing;
 use softshear::protocol::shear::{Discard, ShearRun, ShearSettings};
 use softshear::space::ImageShifts;
 
-fn check_run(n: usize, phi: f64, rate: f64, strain: f64, skin: f64) -> (u64, f64) {
+/// Shear with the given skin and inner-list margin, checking both levels of the list against
+/// brute force at every step; returns (list builds, inner refreshes, final strain).
+fn check_run(
+    n: usize,
+    phi: f64,
+    rate: f64,
+    strain: f64,
+    skin: f64,
+    margin: f64,
+) -> (u64, u64, f64) {
     let mut cfg = small_config(n, phi, rate, strain);
     // Large strain steps: the offset wraps strain times, and lists age quickly.
     cfg.shear.max_strain_step = 2e-3;
     cfg.neighbor.skin = skin;
     let mut state = random_packing(n, phi, 5);
     let mut nl = NeighborList::new(&mut state, skin).unwrap();
+    nl.set_margin(margin);
     minimize::fire(&mut state, &mut nl, &cfg.contact, &cfg.fire).unwrap();
     let settings = ShearSettings::from_config(&cfg, 0.0);
     let mut run = ShearRun::new(state, nl, settings, cfg.shear.window);
@@ -28,19 +38,28 @@ fn check_run(n: usize, phi: f64, rate: f64, strain: f64, skin: f64) -> (u64, f64
         run.advance(next, &mut Discard).unwrap();
         let s = &run.state;
         let shifts = ImageShifts::new(&s.space, run.nl.offset_build, run.nl.strain_build);
-        for (i, j, d) in brute_contacts(s) {
-            let hit = run.nl.neighbors(i).iter().map(|&e| unpack(e)).find(|&(k, _)| k == j);
-            let (_, code) = hit.unwrap_or_else(|| {
-                panic!("step {}: contact ({i},{j}) missing from the list", s.step)
-            });
-            // The stored image gives the minimum-image separation.
-            let dl = s.pos[i] - s.pos[j] - shifts.shift[code];
-            assert!((dl - d).length() < 1e-9, "step {}: wrong image for ({i},{j})", s.step);
-            // ... and the second member finds the pair in its incidence list.
-            let k = (run.nl.start[i] as usize
-                + run.nl.neighbors(i).iter().position(|&e| unpack(e).0 == j).unwrap())
-                as u32;
-            assert!(run.nl.incident(j).contains(&k));
+        let near = run.nl.active();
+        assert!(std::ptr::eq(near, &run.nl.table) == (margin == 0.0), "inner list in use");
+        for table in [&run.nl.table, near] {
+            for (i, j, d) in brute_contacts(s) {
+                let hit = table.neighbors(i).iter().map(|&e| unpack(e)).find(|&(k, _)| k == j);
+                let (_, code) = hit.unwrap_or_else(|| {
+                    panic!("step {}: contact ({i},{j}) missing from the list", s.step)
+                });
+                // The stored image gives the minimum-image separation.
+                let dl = s.pos[i] - s.pos[j] - shifts.shift[code];
+                assert!((dl - d).length() < 1e-9, "step {}: wrong image for ({i},{j})", s.step);
+                // ... and the second member finds the pair in its incidence list.
+                let k = (table.start[i] as usize
+                    + table.neighbors(i).iter().position(|&e| unpack(e).0 == j).unwrap())
+                    as u32;
+                assert!(table.incident(j).contains(&k));
+            }
+        }
+        // The inner rows are ordered subsets of the list's rows (what keeps the bits).
+        for i in 0..s.len() {
+            let mut outer = run.nl.neighbors(i).iter();
+            assert!(near.neighbors(i).iter().all(|e| outer.any(|o| o == e)), "row {i} reordered");
         }
         // Forces from the list equal brute-force forces.
         let mut s2 = run.state.clone();
@@ -59,21 +78,24 @@ fn check_run(n: usize, phi: f64, rate: f64, strain: f64, skin: f64) -> (u64, f64
             assert!((*f - *b).length() < 1e-12, "force mismatch at step {}", s2.step);
         }
     }
-    (run.nl.builds, run.state.space.strain)
+    (run.nl.builds, run.nl.near_refreshes(), run.state.space.strain)
 }
 
 #[test]
 fn list_matches_brute_force_through_many_wraps_cell_path() {
     // N = 300 at phi = 0.64: L = 7.7, three or more cells per edge.
-    let (builds, strain) = check_run(300, 0.64, 1e-2, 3.0, 0.3);
+    let (builds, refreshes, strain) = check_run(300, 0.64, 1e-2, 3.0, 0.3, 0.05);
     assert!(builds > 20, "only {builds} rebuilds");
+    assert!(refreshes > 3 * builds, "only {refreshes} inner refreshes for {builds} builds");
     assert!(strain >= 3.0 - 1e-9);
+    // Without the inner level the force loop visits the whole list.
+    check_run(300, 0.64, 1e-2, 0.5, 0.3, 0.0);
 }
 
 #[test]
 fn list_matches_brute_force_small_box_path() {
     // N = 64: fewer than 3 cells per edge, so the O(N^2) builder is used.
-    let (builds, _) = check_run(64, 0.62, 1e-2, 2.0, 0.2);
+    let (builds, _, _) = check_run(64, 0.62, 1e-2, 2.0, 0.2, 0.02);
     assert!(builds > 10, "only {builds} rebuilds");
 }
 
@@ -103,7 +125,7 @@ fn list_follows_affine_drift() {
         for (i, j, _) in brute_contacts(&run.state) {
             touched = true;
             assert!(
-                run.nl.neighbors(i).iter().any(|&e| unpack(e).0 == j),
+                run.nl.active().neighbors(i).iter().any(|&e| unpack(e).0 == j),
                 "step {}: affine contact missed",
                 run.state.step
             );
@@ -124,7 +146,7 @@ fn the_list_built_in_blocks_is_the_serial_list() {
             let mut state = random_packing(n, 0.64, 3);
             state.space.strain = 0.3;
             let nl = NeighborList::new(&mut state, 0.3).unwrap();
-            (nl.start, nl.entries, state.pos)
+            (nl.table.start, nl.table.entries, state.pos)
         })
     };
     let serial = build(1);

@@ -212,7 +212,7 @@ pub fn start_sample(cfg: &Config, seed: u64, stop: &AtomicBool) -> Result<(AqsRu
     let j = &cfg.jamming;
     let target = PressureTarget { pressure: j.pressure, tolerance: j.pressure_tol };
     let (mut state, _) = initial_state(cfg, seed)?;
-    let mut nl = NeighborList::new(&mut state, cfg.neighbor.skin)?;
+    let mut nl = NeighborList::with(&mut state, &cfg.neighbor)?;
     let (law, fire) = (&cfg.contact, &cfg.fire);
     let rep = minimize::fire_at_pressure_or_stop(&mut state, &mut nl, law, fire, &target, stop)?;
     let settings = AqsSettings {

@@ -471,6 +471,7 @@ fn physics_of(protocol: Protocol, c: &Config) -> Config {
         let mut c = c.clone();
         c.run.threads = 0;
         c.output.checkpoint_interval = 0.0;
+        c.neighbor.margin = Default::default();
         c.flow_curve = Default::default();
         if protocol != Protocol::Aqs {
             c.aqs = Default::default();
@@ -527,7 +528,7 @@ pub fn relaxed_start(
     (ctl.progress)(relax(0, f64::NAN));
     let t = Instant::now();
     let (mut state, source) = initial_state(cfg, cfg.system.seed)?;
-    let mut nl = NeighborList::new(&mut state, cfg.neighbor.skin)?;
+    let mut nl = NeighborList::with(&mut state, &cfg.neighbor)?;
     let fire = if cfg.system.relax {
         let mut report = |k: u64, fmax: f64| (ctl.progress)(relax(k, fmax));
         let watch = minimize::Watch { stop: ctl.stop, report: &mut report };
