@@ -280,3 +280,20 @@ fn a_preempted_slurm_task_requeues_itself_and_resumes_exactly() {
         );
     }
 }
+
+#[test]
+fn a_key_added_with_its_default_keeps_the_identity_of_earlier_runs() {
+    // The hash of the low-rate campaign's first task as the build of commit 3298c77 wrote it
+    // (`sweep plan results/lowrate/sweep_input.toml`), before `neighbor.margin` existed.
+    let input = Path::new(env!("CARGO_MANIFEST_DIR")).join("results/lowrate/sweep_input.toml");
+    let t = sweep::plan(&input).unwrap();
+    assert_eq!(t.tasks[0].name, "rate=1e-6_phi=0.62_seed=1");
+    assert_eq!(t.tasks[0].hash, "b433113a7be818b1");
+    // A key away from its default is part of the identity.
+    let mut other = t.tasks[0].config.clone();
+    other.shear.strain = 2.0;
+    assert_ne!(
+        softshear::run::physics_hash(softshear::run::Protocol::Shear, &other),
+        t.tasks[0].hash
+    );
+}

@@ -459,10 +459,42 @@ pub fn same_physics(protocol: Protocol, a: &Config, b: &Config) -> bool {
 /// The identity of a run: a 64-bit FNV-1a hash (hex) of the config as [`same_physics`]
 /// compares it, so equal for configs that give the same bits.
 pub fn physics_hash(protocol: Protocol, cfg: &Config) -> String {
-    let text = physics_of(protocol, cfg).to_toml();
+    let text = without_added_defaults(&physics_of(protocol, cfg).to_toml());
     let h =
         text.bytes().fold(0xcbf29ce484222325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3));
     format!("{h:016x}")
+}
+
+/// Config keys added since run identities were first hashed. Each is hashed only when it
+/// differs from its default, so that adding a key with a default (the old behaviour) keeps the
+/// identity of every run made before it.
+const ADDED_KEYS: &[&str] = &["neighbor.margin"];
+
+/// The TOML text of a config without the lines of [`ADDED_KEYS`] that hold their default.
+fn without_added_defaults(text: &str) -> String {
+    let keyed_lines = |t: &str| -> Vec<(String, String)> {
+        let mut section = String::new();
+        let mut out = Vec::new();
+        for line in t.lines() {
+            if let Some(name) = line.strip_prefix('[').and_then(|l| l.strip_suffix(']')) {
+                section = name.to_string();
+            }
+            let key = line.split_once(" = ").map(|(k, _)| format!("{section}.{k}"));
+            out.push((key.unwrap_or_default(), line.to_string()));
+        }
+        out
+    };
+    let defaults = keyed_lines(&Config::default().to_toml());
+    let mut out = String::new();
+    for (key, line) in keyed_lines(text) {
+        let added_default = ADDED_KEYS.contains(&key.as_str())
+            && defaults.iter().any(|d| d.0 == key && d.1 == line);
+        if !added_default {
+            out.push_str(&line);
+            out.push('\n');
+        }
+    }
+    out
 }
 
 /// `c` without what does not change a run of `protocol`.
@@ -471,7 +503,7 @@ fn physics_of(protocol: Protocol, c: &Config) -> Config {
         let mut c = c.clone();
         c.run.threads = 0;
         c.output.checkpoint_interval = 0.0;
-        c.neighbor.margin = Default::default();
+        c.neighbor.margin = crate::config::NeighborConfig::default().margin;
         c.flow_curve = Default::default();
         if protocol != Protocol::Aqs {
             c.aqs = Default::default();
