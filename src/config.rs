@@ -22,6 +22,7 @@ pub struct Config {
     pub system: SystemConfig,
     pub contact: SpringDashpot,
     pub shear: ShearConfig,
+    pub drag: DragConfig,
     pub neighbor: NeighborConfig,
     pub fire: FireParams,
     pub output: OutputConfig,
@@ -29,6 +30,15 @@ pub struct Config {
     pub aqs: AqsConfig,
     pub jamming: JammingConfig,
     pub flow_curve: FlowCurveConfig,
+}
+
+/// A background drag on the peculiar velocity, F_i += -zeta u_i (docs/model.md §3.7): the
+/// mean-field ("reservoir", Durian bubble-model) dissipation beside or instead of the dashpot.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DragConfig {
+    /// zeta (units of eta_0 = sqrt(2 m k), the paper's dashpot); 0, the default, is the paper.
+    pub coefficient: f64,
 }
 
 /// Athermal quasistatic shear (docs/model.md §4.2): Delta gamma = 5e-5 per step, FIRE to `fire.force_tol`.
@@ -172,6 +182,9 @@ pub struct OutputConfig {
     pub series_every: f64,
     /// Strain between trajectory frames (extended XYZ); 0 disables the trajectory.
     pub trajectory_every: f64,
+    /// Strain between samples of the velocity correlations in the window (docs/model.md
+    /// §6.6); 0, the default, computes none.
+    pub correlation_every: f64,
     /// Wall-clock seconds between checkpoints.
     pub checkpoint_interval: f64,
 }
@@ -182,6 +195,7 @@ impl Default for OutputConfig {
             sample_every: 5,
             series_every: 1e-4,
             trajectory_every: 0.0,
+            correlation_every: 0.0,
             checkpoint_interval: 300.0,
         }
     }
@@ -202,13 +216,36 @@ impl Config {
         for o in overrides {
             apply_override(&mut table, o)?;
         }
-        let cfg: Config = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(
+        let damping_given = table.get("contact").and_then(|c| c.get("damping")).is_some();
+        let mut cfg: Config = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(
             |e: serde_path_to_error::Error<toml::de::Error>| {
                 Error::Config(format!("{}: {}", e.path(), one_line(&e.inner().to_string())))
             },
         )?;
+        cfg.resolve_restitution(damping_given)?;
         cfg.validate()?;
         Ok(cfg)
+    }
+
+    /// `contact.restitution` given: set the dashpot that gives it. Given with a
+    /// `contact.damping` of another value (a config.toml written by a run holds both, agreeing),
+    /// it is an error.
+    fn resolve_restitution(&mut self, damping_given: bool) -> Result<(), Error> {
+        let Some(e) = self.contact.restitution else { return Ok(()) };
+        if !(0.0..1.0).contains(&e) {
+            return Err(Error::Config(format!("contact.restitution = {e}: must be in [0, 1)")));
+        }
+        let c = &mut self.contact;
+        let eta = crate::contact::damping_for_restitution(e, c.stiffness, self.system.mass);
+        if damping_given && (c.damping - eta).abs() > 1e-12 * eta {
+            return Err(Error::Config(format!(
+                "contact.damping = {} and contact.restitution = {e} both given: give one \
+                 (restitution {e} means damping {eta:.6})",
+                c.damping
+            )));
+        }
+        c.damping = eta;
+        Ok(())
     }
 
     /// Read a config file (see [`Config::from_toml`]).
@@ -250,6 +287,10 @@ impl Config {
         if !(c.damping >= 0.0 && c.damping.is_finite()) {
             return bad("contact.damping", c.damping.to_string(), ">= 0");
         }
+        let zeta = self.drag.coefficient;
+        if !(zeta >= 0.0 && zeta.is_finite()) {
+            return bad("drag.coefficient", zeta.to_string(), ">= 0");
+        }
         let sh = &self.shear;
         if !(sh.rate > 0.0 && sh.rate.is_finite()) {
             return bad("shear.rate", sh.rate.to_string(), "> 0 (1/t0)");
@@ -270,6 +311,13 @@ impl Config {
         }
         if !(sh.max_strain_step > 0.0 && sh.max_strain_step <= 1e-2) {
             return bad("shear.max_strain_step", sh.max_strain_step.to_string(), "in (0, 1e-2]");
+        }
+        let (dt, _) = crate::integrate::step_schedule(sh.rate, sh.max_dt, sh.max_strain_step);
+        let zeta_max = s.mass / dt;
+        if !(zeta < zeta_max) {
+            let allowed =
+                format!("< m / dt = {zeta_max} (the explicit drag step is unstable past it)");
+            return bad("drag.coefficient", zeta.to_string(), &allowed);
         }
         if !(self.neighbor.skin > 0.0 && self.neighbor.skin <= 2.0) {
             return bad("neighbor.skin", self.neighbor.skin.to_string(), "in (0, 2] d");
@@ -298,6 +346,10 @@ impl Config {
         }
         if !(o.series_every > 0.0) {
             return bad("output.series_every", o.series_every.to_string(), "> 0 (strain)");
+        }
+        if !(o.correlation_every >= 0.0 && o.correlation_every.is_finite()) {
+            let c = o.correlation_every.to_string();
+            return bad("output.correlation_every", c, ">= 0 (strain; 0 = none)");
         }
         if !(o.trajectory_every >= 0.0) {
             return bad(

@@ -26,6 +26,20 @@ pub struct SpringDashpot {
     pub dashpot_affine: bool,
     /// A7: clip the total normal force at zero (no attractive dashpot tail).
     pub clip_attractive: bool,
+    /// The two-body restitution coefficient e in [0, 1), given instead of `damping`; the
+    /// config resolves it into `damping` ([`damping_for_restitution`]), which the force law
+    /// uses. Kept for the record only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub restitution: Option<f64>,
+}
+
+/// The dashpot that gives restitution `e` to a head-on collision of two particles of mass m
+/// (reduced mass m/2): the inverse of [`SpringDashpot::restitution`],
+/// eta = sqrt(2 m k / (1 + (pi / ln e)^2)), and at e = 0 critical damping sqrt(2 m k)
+/// (docs/model.md §2.1).
+pub fn damping_for_restitution(e: f64, stiffness: f64, mass: f64) -> f64 {
+    let q = (std::f64::consts::PI / e.ln()).powi(2);
+    (2.0 * mass * stiffness / (1.0 + q)).sqrt()
 }
 
 impl Default for SpringDashpot {
@@ -35,6 +49,7 @@ impl Default for SpringDashpot {
             damping: DEFAULT_DAMPING,
             dashpot_affine: true,
             clip_attractive: false,
+            restitution: None,
         }
     }
 }
@@ -80,6 +95,20 @@ mod tests {
         assert_eq!(SpringDashpot::default().restitution(DEFAULT_MASS), 0.0);
         let under = SpringDashpot { damping: 0.5, ..Default::default() };
         assert!(under.restitution(DEFAULT_MASS) > 0.0);
+    }
+
+    #[test]
+    fn restitution_and_damping_are_inverse() {
+        // The paper's critical damping is e = 0 exactly (eta = 1 with today's bits).
+        assert_eq!(damping_for_restitution(0.0, 1.0, DEFAULT_MASS), DEFAULT_DAMPING);
+        for e in [0.05, 0.3, 0.7, 0.95] {
+            let law = SpringDashpot {
+                damping: damping_for_restitution(e, 2.0, 0.8),
+                stiffness: 2.0,
+                ..Default::default()
+            };
+            assert!((law.restitution(0.8) - e).abs() < 1e-12, "e = {e}");
+        }
     }
 
     #[test]

@@ -81,6 +81,17 @@ pub struct ForceField {
     pub shear_rate: f64,
     /// Include the dashpot; off for minimisation, which follows the energy gradient only.
     pub damped: bool,
+    /// Background drag zeta: F_i += -zeta u_i on the peculiar velocity when damped
+    /// (docs/model.md §3.7); 0 in the paper, and in checkpoints written before it existed.
+    #[serde(default)]
+    pub drag: f64,
+}
+
+impl ForceField {
+    /// The contact law alone, undamped (what minimisation follows).
+    pub fn undamped(law: SpringDashpot) -> Self {
+        Self { law, shear_rate: 0.0, damped: false, drag: 0.0 }
+    }
 }
 
 /// A contact's observable terms.
@@ -183,6 +194,12 @@ fn evaluate<const LEVEL: u8>(
     } else {
         ctx.run::<LEVEL, false>(&bounds, &mut force, scratch)
     };
+    if field.damped && field.drag != 0.0 {
+        // The half-step velocities, as the dashpot uses them (docs/model.md §3.5).
+        for (f, u) in force.iter_mut().zip(&state.vel) {
+            *f -= *u * field.drag;
+        }
+    }
     state.force = force;
     sums
 }

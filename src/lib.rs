@@ -29,6 +29,7 @@
 pub mod bench;
 pub mod config;
 pub mod contact;
+pub mod correlation;
 pub mod error;
 pub mod fit;
 pub mod forces;

@@ -371,7 +371,7 @@ fn minimise_here(
     let bx = target.map(|target| BoxDof { target, v: 0.0, f: 0.0, pressure: 0.0 });
     let what = if bx.is_some() { "pressure-controlled FIRE" } else { "FIRE" };
     let c = params.variant.constants();
-    let field = ForceField { law: *law, shear_rate: 0.0, damped: false };
+    let field = ForceField::undamped(*law);
     let mut m = Minimiser { nl, field, per: Scratch::default(), bx, c, params, what };
     zero(state, &mut m.bx);
     m.evaluate(state);

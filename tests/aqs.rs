@@ -34,7 +34,7 @@ fn go(c: &Config, dir: &Path, halt: Option<u64>) -> Outcome<AqsSummary> {
 
 fn energy(s: &mut softshear::state::State) -> f64 {
     let nl = NeighborList::new(s, 0.3).unwrap();
-    let field = ForceField { law: SpringDashpot::default(), shear_rate: 0.0, damped: false };
+    let field = ForceField::undamped(SpringDashpot::default());
     let sums = forces::compute::<true>(s, &nl, &field, &mut Scratch::default());
     Observables::from_sums(s, &sums, 1.0).energy
 }

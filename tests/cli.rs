@@ -527,6 +527,10 @@ fn every_config_rule_refuses_with_one_line_naming_its_field() {
         ("shear.max_dt=0.6", "shear.max_dt = 0.6: must be in (0, 0.5] t0"),
         ("shear.max_strain_step=0.1", "shear.max_strain_step = 0.1: must be in (0, 1e-2]"),
         ("neighbor.skin=3", "neighbor.skin = 3: must be in (0, 2] d"),
+        ("neighbor.margin=0.5", "neighbor.margin = 0.5: must be in [0, neighbor.skin] d"),
+        ("contact.restitution=1", "contact.restitution = 1: must be in [0, 1)"),
+        ("drag.coefficient=-1", "drag.coefficient = -1: must be >= 0"),
+        ("drag.coefficient=6", "drag.coefficient = 6: must be < m / dt = 5 (the explicit"),
         ("fire.force_tol=0", "fire.force_tol = 0: must be finite and > 0"),
         (
             "fire.dt_start=0.5",
@@ -536,6 +540,7 @@ fn every_config_rule_refuses_with_one_line_naming_its_field() {
         ("output.sample_every=0", "output.sample_every = 0: must be >= 1 step"),
         ("output.series_every=0", "output.series_every = 0: must be > 0 (strain)"),
         ("output.trajectory_every=-1", "output.trajectory_every = -1: must be >= 0"),
+        ("output.correlation_every=-1", "output.correlation_every = -1: must be >= 0 (strain"),
         ("output.checkpoint_interval=0", "output.checkpoint_interval = 0: must be > 0 s"),
         ("aqs.strain_step=0", "aqs.strain_step = 0: must be in (0, 0.1]"),
         ("aqs.window=[0.5,0.2]", "aqs.window = [0.5, 0.2]"),

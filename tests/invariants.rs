@@ -92,7 +92,7 @@ fn md(
     mut each: impl FnMut(&State, f64),
 ) {
     let mut nl = NeighborList::new(state, 0.3).unwrap();
-    let field = ForceField { law, shear_rate: rate, damped: true };
+    let field = ForceField { law, shear_rate: rate, damped: true, drag: 0.0 };
     let integ = ShearIntegrator { dt: 0.01, rate, mass: 0.5, dynamics: Dynamics::Paper };
     let mut per = Scratch::default();
     forces::compute::<false>(state, &nl, &field, &mut per);
@@ -180,7 +180,7 @@ fn fire_relaxes_a_random_dense_packing() {
             *p += DVec3::new(rng.symmetric(), rng.symmetric(), rng.symmetric()) * 1e-5;
         }
         let nl2 = NeighborList::new(&mut probe, 0.3).unwrap();
-        let field = ForceField { law: SpringDashpot::default(), shear_rate: 0.0, damped: false };
+        let field = ForceField::undamped(SpringDashpot::default());
         let sums = forces::compute::<true>(&mut probe, &nl2, &field, &mut Scratch::default());
         let e = Observables::from_sums(&probe, &sums, 1.0).energy;
         assert!(e > r.energy, "{variant:?}: perturbed energy {e:e} <= minimum {:e}", r.energy);

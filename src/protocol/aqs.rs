@@ -135,7 +135,7 @@ impl AqsRun {
     }
 
     fn observe(&mut self, rep: &FireReport) -> AqsRow {
-        let field = ForceField { law: self.settings.law, shear_rate: 0.0, damped: false };
+        let field = ForceField::undamped(self.settings.law);
         let mut per = Scratch::default();
         let sums = forces::compute::<true>(&mut self.state, &self.nl, &field, &mut per);
         let mut o = Observables::from_sums(&self.state, &sums, 1.0);

@@ -48,6 +48,10 @@ pub struct ShearSettings {
     pub series_interval: u64,
     /// 0 = no trajectory.
     pub trajectory_interval: u64,
+    /// Steps between velocity-correlation samples in the window; 0 = none (and in
+    /// checkpoints written before they existed).
+    #[serde(default)]
+    pub correlation_interval: u64,
     pub total_steps: u64,
     /// Strain of the configuration the run started from; the run's strain is measured from it.
     pub strain0: f64,
@@ -65,11 +69,21 @@ impl ShearSettings {
                 mass: cfg.system.mass,
                 dynamics: sh.dynamics,
             },
-            field: ForceField { law: cfg.contact, shear_rate: sh.rate, damped: true },
+            field: ForceField {
+                law: cfg.contact,
+                shear_rate: sh.rate,
+                damped: true,
+                drag: cfg.drag.coefficient,
+            },
             sample_every: cfg.output.sample_every,
             series_interval: steps_for(cfg.output.series_every),
             trajectory_interval: if cfg.output.trajectory_every > 0.0 {
                 steps_for(cfg.output.trajectory_every)
+            } else {
+                0
+            },
+            correlation_interval: if cfg.output.correlation_every > 0.0 {
+                steps_for(cfg.output.correlation_every)
             } else {
                 0
             },
@@ -113,6 +127,9 @@ pub struct ShearRun {
     pub timers: StageTimers,
     /// The most recent observation.
     pub last: Observables,
+    /// Velocity correlations over the window (empty unless sampled).
+    #[serde(default)]
+    pub correlation: crate::correlation::VelocityCorrelation,
     #[serde(skip)]
     per: Scratch,
 }
@@ -138,6 +155,7 @@ impl ShearRun {
             settings,
             timers: StageTimers::default(),
             last,
+            correlation: Default::default(),
             per,
         }
     }
@@ -199,7 +217,11 @@ impl ShearRun {
             let series = step % s.series_interval == 0 || step == s.total_steps;
             let frame = s.trajectory_interval > 0
                 && (step % s.trajectory_interval == 0 || step == s.total_steps);
-            let sums = if sample || series || frame {
+            // Correlations of full-step velocities, so on an observed step.
+            let correlate = s.correlation_interval > 0
+                && step % s.correlation_interval == 0
+                && self.stats.contains(self.state.space.strain - s.strain0);
+            let sums = if sample || series || frame || correlate {
                 Some(forces::compute::<true>(&mut self.state, &self.nl, &s.field, &mut self.per))
             } else {
                 forces::compute::<false>(&mut self.state, &self.nl, &s.field, &mut self.per);
@@ -227,6 +249,9 @@ impl ShearRun {
                 }
                 if sample {
                     self.stats.add(&o);
+                }
+                if correlate {
+                    self.correlation.add(&self.state);
                 }
                 if series {
                     obs.series(&o)?;

@@ -468,7 +468,7 @@ pub fn physics_hash(protocol: Protocol, cfg: &Config) -> String {
 /// Config keys added since run identities were first hashed. Each is hashed only when it
 /// differs from its default, so that adding a key with a default (the old behaviour) keeps the
 /// identity of every run made before it.
-const ADDED_KEYS: &[&str] = &["neighbor.margin"];
+const ADDED_KEYS: &[&str] = &["neighbor.margin", "drag.coefficient", "output.correlation_every"];
 
 /// The TOML text of a config without the lines of [`ADDED_KEYS`] that hold their default.
 fn without_added_defaults(text: &str) -> String {
@@ -485,14 +485,25 @@ fn without_added_defaults(text: &str) -> String {
         out
     };
     let defaults = keyed_lines(&Config::default().to_toml());
+    let kept: Vec<String> = keyed_lines(text)
+        .into_iter()
+        .filter(|(key, line)| {
+            let added = ADDED_KEYS.contains(&key.as_str());
+            !(added && defaults.iter().any(|d| &d.0 == key && &d.1 == line))
+        })
+        .map(|(_, line)| line)
+        .collect();
+    // A section left empty (one added with its keys) goes too, with its blank line.
     let mut out = String::new();
-    for (key, line) in keyed_lines(text) {
-        let added_default = ADDED_KEYS.contains(&key.as_str())
-            && defaults.iter().any(|d| d.0 == key && d.1 == line);
-        if !added_default {
-            out.push_str(&line);
-            out.push('\n');
+    let mut k = 0;
+    while k < kept.len() {
+        if kept[k].starts_with('[') && kept.get(k + 1).is_none_or(|l| l.is_empty()) {
+            k += 2;
+            continue;
         }
+        out.push_str(&kept[k]);
+        out.push('\n');
+        k += 1;
     }
     out
 }
@@ -504,6 +515,8 @@ fn physics_of(protocol: Protocol, c: &Config) -> Config {
         c.run.threads = 0;
         c.output.checkpoint_interval = 0.0;
         c.neighbor.margin = crate::config::NeighborConfig::default().margin;
+        // The dashpot it resolved into carries the physics.
+        c.contact.restitution = None;
         c.flow_curve = Default::default();
         if protocol != Protocol::Aqs {
             c.aqs = Default::default();

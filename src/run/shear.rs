@@ -18,6 +18,10 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 pub const SERIES: &str = "timeseries.csv";
+/// The velocity correlation functions, when sampled (docs/model.md §6.6).
+pub const CORRELATION: &str = "velocity_correlation.csv";
+const CORRELATION_COLUMNS: [&str; 5] =
+    ["r", "c_full", "c_transverse", "pairs_full", "pairs_transverse"];
 
 /// Columns of timeseries.csv.
 pub const SERIES_COLUMNS: [&str; 10] = [
@@ -64,6 +68,10 @@ pub struct Summary {
     pub preparation: Preparation,
     pub schedule: Schedule,
     pub steady_state: WindowSummary,
+    /// The velocity correlations' length scales, when `output.correlation_every` > 0
+    /// (`velocity_correlation.csv` holds the functions).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity_correlation: Option<crate::correlation::CorrelationSummary>,
     /// Raw window moments (sample count, sums, sums of squares, local mean squares), so that
     /// ensembles can pool samples (empty in summaries of builds that did not record them).
     #[serde(default)]
@@ -149,6 +157,16 @@ impl Job for Checkpoint {
 
     fn finish(&mut self, dir: &Path, _files: RunFiles) -> Result<Summary, Error> {
         io::write_atomic(&dir.join(FINAL), xyz::frame(&self.run.state, None).as_bytes())?;
+        let c = &self.run.correlation;
+        if c.samples > 0 {
+            let mut t = Table::open(dir.join(CORRELATION), &CORRELATION_COLUMNS, true, 0)?;
+            for r in c.rows() {
+                let row =
+                    [r.r, r.full, r.transverse, r.full_pairs as f64, r.transverse_pairs as f64];
+                t.row(&row)?;
+            }
+            t.flush()?;
+        }
         Ok(summarize(&self.config, self))
     }
 }
@@ -172,6 +190,7 @@ fn summarize(cfg: &Config, ck: &Checkpoint) -> Summary {
             window: cfg.shear.window,
         },
         steady_state: r.stats.summary(),
+        velocity_correlation: (r.correlation.samples > 0).then(|| r.correlation.summary()),
         window_totals: r.stats.totals(),
         performance: Performance {
             shear_wall_s: ck.shear_wall_s,

@@ -67,6 +67,10 @@ pub struct EnsembleRow {
     /// The per-sample values behind chi_sigma and chi_z (in seed order), for the peak bootstrap.
     pub chi_sigma_samples: Vec<f64>,
     pub chi_z_samples: Vec<f64>,
+    /// The velocity-correlation length xi over the samples that found one (docs/model.md
+    /// §6.6); absent where no task sampled the correlations.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub xi: Option<Stat>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -181,6 +185,14 @@ pub fn collect(dir: &Path) -> Result<Collected, Error> {
             chi_z_pooled: cz,
             chi_sigma_samples: col(|s| s.steady_state.chi_sigma.mean),
             chi_z_samples: col(|s| s.steady_state.chi_z.mean),
+            xi: {
+                let xi: Vec<f64> = members
+                    .iter()
+                    .filter_map(|(_, s)| s.velocity_correlation.map(|c| c.xi))
+                    .filter(|x| x.is_finite())
+                    .collect();
+                (!xi.is_empty()).then(|| stat(&xi, &mut rng))
+            },
         });
         // Steady-state sigma_el series of all samples of this point.
         let mut sig = Vec::new();
@@ -237,7 +249,7 @@ pub fn collect(dir: &Path) -> Result<Collected, Error> {
 
 fn write_tables(out: &Path, rows: &[EnsembleRow], widom: &[WidomRow]) -> Result<(), Error> {
     let mut w = csv::Writer::from_path(out.join("ensemble.csv")).map_err(|e| csv_err(out, e))?;
-    w.write_record([
+    let header = [
         "point",
         "n",
         "phi",
@@ -261,8 +273,12 @@ fn write_tables(out: &Path, rows: &[EnsembleRow], widom: &[WidomRow]) -> Result<
         "chi_z_hi",
         "chi_sigma_pooled",
         "chi_z_pooled",
-    ])
-    .map_err(|e| csv_err(out, e))?;
+    ];
+    // The correlation length's columns only where some task sampled it.
+    let with_xi = rows.iter().any(|r| r.xi.is_some());
+    let xi_header = ["xi", "xi_se", "xi_lo", "xi_hi"];
+    let header = header.iter().chain(xi_header.iter().filter(|_| with_xi));
+    w.write_record(header).map_err(|e| csv_err(out, e))?;
     for r in rows {
         let mut rec = vec![
             r.point.clone(),
@@ -276,6 +292,15 @@ fn write_tables(out: &Path, rows: &[EnsembleRow], widom: &[WidomRow]) -> Result<
         }
         rec.push(format!("{:e}", r.chi_sigma_pooled));
         rec.push(format!("{:e}", r.chi_z_pooled));
+        if with_xi {
+            let x = r.xi.unwrap_or(Stat {
+                mean: f64::NAN,
+                se: f64::NAN,
+                ci_lo: f64::NAN,
+                ci_hi: f64::NAN,
+            });
+            rec.extend([x.mean, x.se, x.ci_lo, x.ci_hi].iter().map(|v| format!("{v:e}")));
+        }
         w.write_record(&rec).map_err(|e| csv_err(out, e))?;
     }
     w.flush().map_err(|e| Error::io(out, e))?;
