@@ -2,11 +2,15 @@
 //! cell as `Lattice`. A Lees-Edwards box of edge L at offset Delta is the periodic lattice
 //! a = (L,0,0), b = (Delta,L,0), c = (0,0,L), so the cell is exact, not a drawing aid.
 //!
-//! Comment line keys: `Lattice`, `Properties=species:S:1:pos:R:3:radius:R:1:velo:R:3[...]`,
-//! `strain` (the accumulated strain, which the offset alone loses), `step`, `softshear`.
-//! Species S (d = 1) or L (d = 1.4). Per-particle extras (sigma_i, z_i) may follow and are
-//! ignored on reading. Numbers are written in shortest round-trip form, so a configuration
-//! read back is bit-identical.
+//! Comment line keys: `Lattice`,
+//! `Properties=species:S:1:type:S:1:pos:R:3:radius:R:1:velo:R:3[...]`, `strain` (the
+//! accumulated strain, which the offset alone loses), `step`, `softshear`. The species are
+//! element placeholders, H for the small spheres (d = 1) and He for the large (d = 1.4), because
+//! ASE, the common Python reader, takes species as element symbols; the `type` column keeps
+//! the names S and L for OVITO and for people. Files of earlier builds (species S or L, no
+//! type column) read as before. Per-particle extras (sigma_i, z_i) may follow and are ignored
+//! on reading. Numbers are written in shortest round-trip form, so a configuration read back is
+//! bit-identical.
 
 use crate::error::Error;
 use crate::space::LeesEdwardsBox;
@@ -27,9 +31,9 @@ pub fn frame(state: &State, extras: Option<Extras>) -> String {
     let l = sp.l;
     let mut s = String::with_capacity(state.len() * 120 + 300);
     let props = if extras.is_some() {
-        "species:S:1:pos:R:3:radius:R:1:velo:R:3:sigma_i:R:1:z_i:I:1"
+        "species:S:1:type:S:1:pos:R:3:radius:R:1:velo:R:3:sigma_i:R:1:z_i:I:1"
     } else {
-        "species:S:1:pos:R:3:radius:R:1:velo:R:3"
+        "species:S:1:type:S:1:pos:R:3:radius:R:1:velo:R:3"
     };
     let _ = writeln!(s, "{}", state.len());
     let _ = writeln!(
@@ -46,8 +50,12 @@ pub fn frame(state: &State, extras: Option<Extras>) -> String {
         let p = sp.wrap(state.pos[k]);
         let u = state.vel[k];
         let r = state.radius[k];
-        let species = if 2.0 * r < 0.5 * (SMALL_DIAMETER + LARGE_DIAMETER) { "S" } else { "L" };
-        let _ = write!(s, "{species} {} {} {} {r} {} {} {}", p.x, p.y, p.z, u.x, u.y, u.z);
+        let (species, kind) = if 2.0 * r < 0.5 * (SMALL_DIAMETER + LARGE_DIAMETER) {
+            ("H", "S")
+        } else {
+            ("He", "L")
+        };
+        let _ = write!(s, "{species} {kind} {} {} {} {r} {} {} {}", p.x, p.y, p.z, u.x, u.y, u.z);
         if let Some(e) = &extras {
             let _ = write!(s, " {} {}", e.sigma_i[k], e.z_i[k]);
         }
@@ -123,11 +131,12 @@ pub fn parse(text: &str) -> Result<State, String> {
         radius.push(match (rad_c, spec_c) {
             (Some(c), _) => num(c)?,
             (None, Some(c)) => match f.get(c) {
-                Some(&"S") => 0.5 * SMALL_DIAMETER,
-                Some(&"L") => 0.5 * LARGE_DIAMETER,
-                other => {
-                    return Err(format!("particle line {}: species {other:?} is not S or L", k + 1))
-                }
+                Some(&"S") | Some(&"H") => 0.5 * SMALL_DIAMETER,
+                Some(&"L") | Some(&"He") => 0.5 * LARGE_DIAMETER,
+                other => return Err(format!(
+                    "particle line {}: species {other:?} is not S or H (small), L or He (large)",
+                    k + 1
+                )),
             },
             (None, None) => return Err("Properties: need radius or species".into()),
         });
@@ -199,6 +208,22 @@ mod tests {
             assert_eq!(back.vel[k], s.vel[k]);
             assert_eq!(back.radius[k], s.radius[k]);
         }
+    }
+
+    #[test]
+    fn species_are_elements_for_ase_and_files_of_earlier_builds_still_read() {
+        let s = random_packing(4, 0.3, 2);
+        let text = frame(&s, None);
+        let mut lines = text.lines().skip(2);
+        let small = lines.next().unwrap();
+        assert!(small.starts_with("H S "), "{small}");
+        // The form earlier builds wrote: species S/L and no type column, radius from species.
+        let old = "2\nLattice=\"5 0 0 0 5 0 0 0 5\" Properties=species:S:1:pos:R:3\n\
+                   S 1 1 1\nL 3 3 3\n";
+        let back = parse(old).unwrap();
+        assert_eq!(back.radius, vec![0.5 * SMALL_DIAMETER, 0.5 * LARGE_DIAMETER]);
+        let new = old.replace("\nS ", "\nH ").replace("\nL ", "\nHe ");
+        assert_eq!(parse(&new).unwrap().radius, back.radius);
     }
 
     #[test]
