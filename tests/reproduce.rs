@@ -4,7 +4,7 @@
 use softshear::reproduce::{self, Done, Preset, Stages};
 use std::sync::atomic::AtomicBool;
 
-const FIGURES: [&str; 9] = [
+const FIGURES: [&str; 10] = [
     "fig1a_sigma",
     "fig1b_chi_sigma",
     "fig3_widom",
@@ -14,6 +14,7 @@ const FIGURES: [&str; 9] = [
     "figA2_jamming",
     "figA5a_ising_m",
     "figA5b_ising_chi",
+    "xi",
 ];
 
 #[test]
@@ -55,6 +56,8 @@ fn tiny_reproduction_draws_every_figure_and_reports() {
         "chi_sigma",
         "chi_z",
         "chi_sigma_pooled",
+        "xi",
+        "xi_se",
     ] {
         assert!(header.contains(&c), "ensemble.csv lacks {c}");
     }

@@ -133,10 +133,12 @@ pub fn parse(text: &str) -> Result<State, String> {
             (None, Some(c)) => match f.get(c) {
                 Some(&"S") | Some(&"H") => 0.5 * SMALL_DIAMETER,
                 Some(&"L") | Some(&"He") => 0.5 * LARGE_DIAMETER,
-                other => return Err(format!(
+                other => {
+                    return Err(format!(
                     "particle line {}: species {other:?} is not S or H (small), L or He (large)",
                     k + 1
-                )),
+                ))
+                }
             },
             (None, None) => return Err("Properties: need radius or species".into()),
         });

@@ -240,6 +240,50 @@ fn ensemble_figures(d: &Data) -> Vec<Figure> {
         .collect()
 }
 
+/// xi(phi) per rate beside the chi_sigma peaks, where the sweep sampled the velocity
+/// correlations (`output.correlation_every`, docs/model.md §6.6): does xi peak where chi_sigma
+/// does?
+fn xi_figure(d: &Data) -> Option<Figure> {
+    if !d.col.ensemble.iter().any(|r| r.xi.is_some()) {
+        return None;
+    }
+    let series = d
+        .rates
+        .iter()
+        .map(|&g| {
+            let rows: Vec<(f64, collect::Stat)> =
+                d.by_rate(g).iter().filter_map(|r| r.xi.map(|x| (r.phi, x))).collect();
+            Series::markers(
+                format!("rate {}", plot::decade(g.log10().round() as i32)),
+                rows.iter().map(|(phi, x)| (*phi, x.mean)).collect(),
+            )
+            .with_bars(rows.iter().map(|(_, x)| (x.mean - x.se, x.mean + x.se)).collect())
+        })
+        .collect();
+    let caption = "xi vs phi per rate: the first minimum of the transverse velocity \
+                   correlation along the flow (dotted: the chi_sigma peaks)";
+    let peaks = d
+        .col
+        .widom
+        .iter()
+        .filter(|w| w.observable == "chi_sigma" && !w.point.at_edge)
+        .map(|w| (w.point.phi_peak, format!("chi_sigma peak, rate {:e}", w.rate)))
+        .collect();
+    Some(Figure {
+        name: "xi".into(),
+        section: "Beyond",
+        caption: caption.into(),
+        chart: Chart {
+            title: "velocity-correlation length".into(),
+            xlabel: "phi".into(),
+            ylabel: "xi (d)".into(),
+            series,
+            vlines: peaks,
+            ..Default::default()
+        },
+    })
+}
+
 fn widom_figure(d: &Data) -> Figure {
     let series = |obs: &str, label: &str| {
         let pts: Vec<&collect::WidomRow> =
@@ -474,6 +518,7 @@ pub fn figures_and_report(out: &Path) -> Result<Headline, Error> {
     figs.push(flow_curve_figure(&d));
     figs.extend(jamming_figure(&d, out)?);
     figs.extend(ising_figures());
+    figs.extend(xi_figure(&d));
     let dir = out.join("figures");
     std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
     for f in &figs {

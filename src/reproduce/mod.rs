@@ -190,7 +190,9 @@ pub fn plan(preset: Preset) -> Plan {
             jam.jamming.pressure = 1e-3;
             Plan {
                 preset,
-                sweep_toml: sweep_text(64, &[0.62, 0.64, 0.66], &[1e-3, 1e-2], 2, 0.3, 0.1, 1e-3),
+                // With the velocity correlations, so that the test walks their figure too.
+                sweep_toml: sweep_text(64, &[0.62, 0.64, 0.66], &[1e-3, 1e-2], 2, 0.3, 0.1, 1e-3)
+                    .replace("\n\n[grid]", "\n\"output.correlation_every\" = 1e-2\n\n[grid]"),
                 aqs,
                 jamming: jam,
                 reductions: vec!["tiny test preset: N = 64, seconds".into()],

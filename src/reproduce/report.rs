@@ -8,7 +8,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 /// Report sections with figures, in order, and their headings.
-const SECTIONS: [(&str, &str); 9] = [
+const SECTIONS: [(&str, &str); 10] = [
     ("Fig. 1", "Fig. 1: stress and its susceptibility"),
     ("Fig. 2", "Fig. 2: stress-strain curves"),
     ("Fig. 3", "Fig. 3: Widom lines"),
@@ -18,6 +18,7 @@ const SECTIONS: [(&str, &str); 9] = [
     ("Fig. A3", "Fig. A3: stress-strain curves, linear"),
     ("Fig. A4", "Fig. A4: stress distributions"),
     ("Fig. A5", "Fig. A5: the mean-field Ising model"),
+    ("Beyond", "Beyond the paper: the velocity-correlation length"),
 ];
 
 fn fnum(v: f64) -> String {
