@@ -180,8 +180,10 @@ pub struct OutputConfig {
     pub sample_every: u64,
     /// Strain between rows of timeseries.csv (docs/model.md §6.4: 1e-4).
     pub series_every: f64,
-    /// Strain between trajectory frames (extended XYZ); 0 disables the trajectory.
+    /// Strain between trajectory frames; 0 disables the trajectory.
     pub trajectory_every: f64,
+    /// The trajectory's format: "xyz" (extended XYZ, exact) or "gsd" (HOOMD schema).
+    pub trajectory_format: TrajectoryFormat,
     /// Strain between samples of the velocity correlations in the window (docs/model.md
     /// §6.6); 0, the default, computes none.
     pub correlation_every: f64,
@@ -195,10 +197,22 @@ impl Default for OutputConfig {
             sample_every: 5,
             series_every: 1e-4,
             trajectory_every: 0.0,
+            trajectory_format: TrajectoryFormat::Xyz,
             correlation_every: 0.0,
             checkpoint_interval: 300.0,
         }
     }
+}
+
+/// Trajectory file formats (`output.trajectory_format`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TrajectoryFormat {
+    /// `trajectory.xyz`, extended XYZ (OVITO, ASE), exact.
+    #[default]
+    Xyz,
+    /// `trajectory.gsd`, the HOOMD schema (HOOMD-blue, OVITO, freud, `gsd`), single precision.
+    Gsd,
 }
 
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]

@@ -540,6 +540,7 @@ fn every_config_rule_refuses_with_one_line_naming_its_field() {
         ("output.sample_every=0", "output.sample_every = 0: must be >= 1 step"),
         ("output.series_every=0", "output.series_every = 0: must be > 0 (strain)"),
         ("output.trajectory_every=-1", "output.trajectory_every = -1: must be >= 0"),
+        ("output.trajectory_format=pdb", "output.trajectory_format: unknown variant `pdb`"),
         ("output.correlation_every=-1", "output.correlation_every = -1: must be >= 0 (strain"),
         ("output.checkpoint_interval=0", "output.checkpoint_interval = 0: must be > 0 s"),
         ("aqs.strain_step=0", "aqs.strain_step = 0: must be in (0, 0.1]"),

@@ -1,5 +1,6 @@
 //! File formats and atomic writes. Everything here round-trips: what softshear writes, it reads.
 
+pub mod gsd;
 pub mod table;
 pub mod xyz;
 

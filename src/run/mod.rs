@@ -39,6 +39,8 @@ use std::time::Instant;
 pub const CHECKPOINT: &str = "checkpoint.json";
 pub const SUMMARY: &str = "summary.json";
 pub const TRAJECTORY: &str = "trajectory.xyz";
+/// The trajectory with `output.trajectory_format = "gsd"`.
+pub const TRAJECTORY_GSD: &str = "trajectory.gsd";
 pub const FINAL: &str = "final.xyz";
 pub const CONFIG: &str = "config.toml";
 pub const LOCK: &str = "run.lock";
@@ -468,7 +470,12 @@ pub fn physics_hash(protocol: Protocol, cfg: &Config) -> String {
 /// Config keys added since run identities were first hashed. Each is hashed only when it
 /// differs from its default, so that adding a key with a default (the old behaviour) keeps the
 /// identity of every run made before it.
-const ADDED_KEYS: &[&str] = &["neighbor.margin", "drag.coefficient", "output.correlation_every"];
+const ADDED_KEYS: &[&str] = &[
+    "neighbor.margin",
+    "drag.coefficient",
+    "output.correlation_every",
+    "output.trajectory_format",
+];
 
 /// The TOML text of a config without the lines of [`ADDED_KEYS`] that hold their default.
 fn without_added_defaults(text: &str) -> String {

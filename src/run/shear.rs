@@ -3,8 +3,8 @@
 //! `summary.json` with the steady-state window statistics.
 
 use super::{execute_in_dir, in_pool, relaxed_start, Control, Job, Outcome, Phase, Preparation};
-use super::{Protocol, CHECKPOINT_FORMAT, FINAL, TRAJECTORY};
-use crate::config::Config;
+use super::{Protocol, CHECKPOINT_FORMAT, FINAL, TRAJECTORY, TRAJECTORY_GSD};
+use crate::config::{Config, TrajectoryFormat};
 use crate::error::Error;
 use crate::io::{self, xyz, Table};
 use crate::observe::Observables;
@@ -206,7 +206,12 @@ fn summarize(cfg: &Config, ck: &Checkpoint) -> Summary {
 /// The series and trajectory files of a shear run directory.
 struct RunFiles {
     series: Table,
-    traj: Option<(BufWriter<File>, PathBuf)>,
+    traj: Option<Trajectory>,
+}
+
+enum Trajectory {
+    Xyz(BufWriter<File>, PathBuf),
+    Gsd(Box<io::gsd::GsdTrajectory>),
 }
 
 impl RunFiles {
@@ -218,11 +223,17 @@ impl RunFiles {
         cfg: &Config,
     ) -> Result<Self, Error> {
         let series = Table::open(dir.join(SERIES), &SERIES_COLUMNS, fresh, series_len)?;
-        let traj = if cfg.output.trajectory_every > 0.0 {
-            let p = dir.join(TRAJECTORY);
-            Some((BufWriter::new(io::table::open_at(&p, fresh, traj_len)?), p))
-        } else {
-            None
+        // The trajectory's length: its bytes (extended XYZ) or its frames (GSD).
+        let traj = match (cfg.output.trajectory_every > 0.0, cfg.output.trajectory_format) {
+            (false, _) => None,
+            (true, TrajectoryFormat::Xyz) => {
+                let p = dir.join(TRAJECTORY);
+                Some(Trajectory::Xyz(BufWriter::new(io::table::open_at(&p, fresh, traj_len)?), p))
+            }
+            (true, TrajectoryFormat::Gsd) => {
+                let p = dir.join(TRAJECTORY_GSD);
+                Some(Trajectory::Gsd(Box::new(io::gsd::GsdTrajectory::open(&p, fresh, traj_len)?)))
+            }
         };
         Ok(Self { series, traj })
     }
@@ -231,10 +242,14 @@ impl RunFiles {
     fn flush(&mut self) -> Result<(u64, u64), Error> {
         let s = self.series.flush()?;
         let t = match &mut self.traj {
-            Some((w, p)) => {
+            Some(Trajectory::Xyz(w, p)) => {
                 w.flush().map_err(|e| Error::io(&*p, e))?;
                 w.get_ref().sync_data().map_err(|e| Error::io(&*p, e))?;
                 w.get_ref().metadata().map_err(|e| Error::io(&*p, e))?.len()
+            }
+            Some(Trajectory::Gsd(g)) => {
+                g.sync()?;
+                g.frames()
             }
             None => 0,
         };
@@ -260,11 +275,14 @@ impl ShearObserver for RunFiles {
     }
 
     fn frame(&mut self, state: &State, sigma_i: &[f64], z_i: &[u32]) -> Result<(), Error> {
-        if let Some((w, p)) = &mut self.traj {
-            let text = xyz::frame(state, Some(xyz::Extras { sigma_i, z_i }));
-            w.write_all(text.as_bytes()).map_err(|e| Error::io(&*p, e))?;
+        match &mut self.traj {
+            Some(Trajectory::Xyz(w, p)) => {
+                let text = xyz::frame(state, Some(xyz::Extras { sigma_i, z_i }));
+                w.write_all(text.as_bytes()).map_err(|e| Error::io(&*p, e))
+            }
+            Some(Trajectory::Gsd(g)) => g.frame(state, sigma_i, z_i),
+            None => Ok(()),
         }
-        Ok(())
     }
 }
 
