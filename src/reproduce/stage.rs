@@ -10,17 +10,42 @@ use crate::protocol::shear::ShearSettings;
 use crate::sweep;
 use std::path::Path;
 
-/// The sweep's cost at the speed measured on this machine.
+/// FIRE iterations per AQS step at N = 1000, phi = 0.65, Delta gamma = 5e-5 (the AQS stage):
+/// 5.2e5 iterations for 400 steps, measured on this project's 2-core machine (issue 17 notes).
+const AQS_ITERATIONS_PER_STEP: f64 = 1.3e3;
+/// Pressure-controlled FIRE iterations per AQS step of the jamming protocol at N = 1000
+/// (P_t = 1e-5, Delta gamma = 1e-3): 6.5e4, and 2e4 at N = 256 (examples/jamming.toml).
+const JAMMING_ITERATIONS_PER_STEP: f64 = 6.5e4;
+/// Growth of the iterations per step with N, from those two sizes: (6.5e4 / 2e4) = (1000 /
+/// 256)^0.87. Used for both minimising stages at other N.
+const ITERATIONS_N_EXPONENT: f64 = 0.87;
+
+/// The cost of every stage at the speed measured on this machine. FIRE iterations are costed
+/// as shear steps (one force evaluation each; they measure somewhat cheaper), so the AQS and
+/// jamming estimates err high.
 #[derive(Clone, Copy, Debug)]
 pub struct CostEstimate {
     pub tasks: usize,
     pub particle_steps: f64,
+    /// Particle-iterations of the AQS stage and of the jamming protocol.
+    pub aqs_particle_steps: f64,
+    pub jamming_particle_steps: f64,
     pub particle_steps_per_s: f64,
 }
 
 impl CostEstimate {
+    fn hours(&self, particle_steps: f64) -> f64 {
+        particle_steps / self.particle_steps_per_s / 3600.0
+    }
+
+    /// The sweep alone.
     pub fn core_hours(&self) -> f64 {
-        self.particle_steps / self.particle_steps_per_s / 3600.0
+        self.hours(self.particle_steps)
+    }
+
+    /// Every stage.
+    pub fn total_core_hours(&self) -> f64 {
+        self.hours(self.particle_steps + self.aqs_particle_steps + self.jamming_particle_steps)
     }
 }
 
@@ -28,18 +53,29 @@ impl std::fmt::Display for CostEstimate {
     fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
         write!(
             f,
-            "estimated cost of the sweep: {} tasks, {:.3e} particle-steps at {:.3e} \
-             particle-steps/s per core = {:.0} core-hours (plus AQS and the jamming protocol)",
+            "estimated cost at {:.3e} particle-steps/s per core (measured now): sweep {} tasks, \
+             {:.3e} particle-steps = {:.1} core-hours; AQS {:.1}; jamming point {:.1}; \
+             total {:.1} core-hours",
+            self.particle_steps_per_s,
             self.tasks,
             self.particle_steps,
-            self.particle_steps_per_s,
-            self.core_hours()
+            self.core_hours(),
+            self.hours(self.aqs_particle_steps),
+            self.hours(self.jamming_particle_steps),
+            self.total_core_hours()
         )
     }
 }
 
-/// Write the plan's sweep file into `out` and estimate its cost from a short benchmark of the
-/// shear loop (N = 1000, phi 0.64, rate 1e-4, one core).
+/// Particle-iterations of a minimising stage of `steps` AQS steps at `n` particles, from its
+/// iterations per step at N = 1000.
+fn minimising_cost(n: usize, steps: f64, per_step_at_1000: f64) -> f64 {
+    let per_step = per_step_at_1000 * (n as f64 / 1000.0).powf(ITERATIONS_N_EXPONENT);
+    steps * per_step * n as f64
+}
+
+/// Write the plan's sweep file into `out` and estimate the cost of every stage from a short
+/// benchmark of the shear loop (N = 1000, phi 0.64, rate 1e-4, one core).
 pub fn estimate_cost(plan: &Plan, out: &Path) -> Result<CostEstimate, Error> {
     let case = bench::Case {
         n: 1000,
@@ -62,7 +98,17 @@ pub fn estimate_cost(plan: &Plan, out: &Path) -> Result<CostEstimate, Error> {
             ShearSettings::from_config(&x.config, 0.0).total_steps as f64 * x.config.system.n as f64
         })
         .sum();
-    Ok(CostEstimate { tasks: table.tasks.len(), particle_steps, particle_steps_per_s: t.median })
+    let a = &plan.aqs;
+    let aqs_steps = (a.aqs.strain / a.aqs.strain_step).round();
+    let j = &plan.jamming;
+    let jam_steps = (j.jamming.strain / j.jamming.strain_step).round() * j.jamming.samples as f64;
+    Ok(CostEstimate {
+        tasks: table.tasks.len(),
+        particle_steps,
+        aqs_particle_steps: minimising_cost(a.system.n, aqs_steps, AQS_ITERATIONS_PER_STEP),
+        jamming_particle_steps: minimising_cost(j.system.n, jam_steps, JAMMING_ITERATIONS_PER_STEP),
+        particle_steps_per_s: t.median,
+    })
 }
 
 /// Plan the sweep in `out/sweep`, write the AQS and jamming stages as `aqs.toml` and
