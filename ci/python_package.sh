@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# The Python package (python/): build the abi3 wheel with maturin in a fresh virtual
+# environment, install it, and run its tests (same bits as the CLI, ValueError messages,
+# Ctrl-C checkpoints and resumes). Needs a built target/release/softshear.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+root=$PWD
+venv=$(mktemp -d /tmp/softshear-py.XXXXXX)
+trap 'rm -rf "$venv"' EXIT
+py=python3
+if ! "$py" -m venv "$venv/env" >/dev/null 2>&1; then
+  # Debian's python3 needs python3-venv for this.
+  export DEBIAN_FRONTEND=noninteractive
+  timeout 600 apt-get install -y -qq python3-venv >/dev/null
+  py=/usr/bin/python3
+  "$py" -m venv "$venv/env"
+fi
+env=$venv/env/bin
+timeout 600 "$env/pip" install -q maturin numpy pytest
+(cd python && timeout 900 "$env/maturin" build --release -q -o "$venv/wheels")
+"$env/pip" install -q "$venv"/wheels/*.whl
+cd "$venv"
+SOFTSHEAR_CLI=$root/target/release/softshear timeout 600 "$env/python" -m pytest -q "$root/python/tests"
