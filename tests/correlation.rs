@@ -9,17 +9,12 @@ use glam::DVec3;
 use softshear::config::Config;
 use softshear::correlation::{BIN, TUBE};
 use softshear::io::xyz;
-use softshear::run::{self, Control, Outcome, Summary};
+use softshear::run::{self, Outcome, Summary};
 use softshear::state::State;
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
-fn go(cfg: &Config, dir: &Path, halt: Option<u64>) -> Outcome {
-    let stop = AtomicBool::new(false);
-    let mut progress = |_p: run::Progress| {};
-    let mut ctl = Control { stop: &stop, progress: &mut progress, halt_after_steps: halt };
-    run::run_shear(cfg, dir, &mut ctl).unwrap()
-}
+use common::shear as go;
 
 fn config() -> Config {
     let mut c = small_config(256, 0.64, 1e-2, 0.2);

@@ -4,17 +4,11 @@
 mod common;
 
 use common::small_config;
-use softshear::config::Config;
 use softshear::run::{self, Control, Outcome, Summary};
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
-fn go(cfg: &Config, dir: &Path, halt: Option<u64>) -> Outcome {
-    let stop = AtomicBool::new(false);
-    let mut progress = |_p: run::Progress| {};
-    let mut ctl = Control { stop: &stop, progress: &mut progress, halt_after_steps: halt };
-    run::run_shear(cfg, dir, &mut ctl).unwrap()
-}
+use common::shear as go;
 
 fn summary(dir: &Path) -> Summary {
     run::read_json(&dir.join(run::SUMMARY)).unwrap()

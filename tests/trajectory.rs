@@ -8,16 +8,10 @@ use common::small_config;
 use hoomd_gsd::file_layer::{GsdFile, Mode};
 use softshear::config::{Config, TrajectoryFormat};
 use softshear::io::{gsd::GsdTrajectory, xyz};
-use softshear::run::{self, Control, Outcome};
+use softshear::run::{self, Outcome};
 use std::path::Path;
-use std::sync::atomic::AtomicBool;
 
-fn go(cfg: &Config, dir: &Path, halt: Option<u64>) -> Outcome {
-    let stop = AtomicBool::new(false);
-    let mut progress = |_p: run::Progress| {};
-    let mut ctl = Control { stop: &stop, progress: &mut progress, halt_after_steps: halt };
-    run::run_shear(cfg, dir, &mut ctl).unwrap()
-}
+use common::shear as go;
 
 fn config() -> Config {
     let mut c = small_config(128, 0.62, 1e-2, 0.2);

@@ -2,7 +2,10 @@
 #![allow(dead_code)]
 
 use softshear::config::Config;
+use softshear::run::{self, Control, Outcome};
 use softshear::state::State;
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
 
 /// A config for a short, cheap run.
 pub fn small_config(n: usize, phi: f64, rate: f64, strain: f64) -> Config {
@@ -31,4 +34,13 @@ pub fn brute_contacts(s: &State) -> Vec<(usize, usize, glam::DVec3)> {
         }
     }
     out
+}
+
+/// Run (or resume) the shear protocol of `cfg` in `dir`, quietly; `halt` stops it as a signal
+/// would once that many steps are done.
+pub fn shear(cfg: &Config, dir: &Path, halt: Option<u64>) -> Outcome {
+    let stop = AtomicBool::new(false);
+    let mut progress = |_p: run::Progress| {};
+    let mut ctl = Control { stop: &stop, progress: &mut progress, halt_after_steps: halt };
+    run::run_shear(cfg, dir, &mut ctl).unwrap()
 }
