@@ -410,8 +410,9 @@ fn bad_init_files_and_sizes_fail_with_one_line_before_anything_runs() {
     };
     let cases = [
         ("odd", odd, "even number"),
-        ("radius", edit(5, &|l| field(l, 4, "-0.5")), "radius -0.5 must be finite and > 0"),
-        ("nan", edit(5, &|l| field(l, 1, "NaN")), "not finite"),
+        // Columns: species type x y z radius ux uy uz.
+        ("radius", edit(5, &|l| field(l, 5, "-0.5")), "radius -0.5 must be finite and > 0"),
+        ("nan", edit(5, &|l| field(l, 2, "NaN")), "not finite"),
     ];
     for (name, body, needle) in cases {
         let f = tmp.path().join(format!("{name}.xyz"));
