@@ -26,8 +26,9 @@ fn frames(text: &str) -> Vec<Frame> {
         let (mut sigma_i, mut z_i) = (Vec::with_capacity(n), Vec::with_capacity(n));
         for _ in 0..n {
             let f: Vec<&str> = lines.next().unwrap().split_whitespace().collect();
-            sigma_i.push(f[8].parse().unwrap());
-            z_i.push(f[9].parse().unwrap());
+            // sigma_i and z_i are the last two columns.
+            sigma_i.push(f[f.len() - 2].parse().unwrap());
+            z_i.push(f[f.len() - 1].parse().unwrap());
         }
         out.push(Frame { strain, sigma_i, z_i });
     }
