@@ -6,7 +6,7 @@
 //! caller, and (5) the second half kick. In SLLOD mode (docs/model.md §3.2) the term -gammadot u_y e_x is
 //! added, split symmetrically over the two half kicks.
 
-use crate::neighbor::{max_length_squared, NeighborList};
+use crate::neighbor::{max_length_squared, max_separation_squared, NeighborList};
 use crate::parallel::{block_bounds, parallel_blocks, split_at};
 use crate::state::State;
 use glam::DVec3;
@@ -79,9 +79,7 @@ impl ShearIntegrator {
         let sllod = self.dynamics == Dynamics::Sllod;
         // The largest displacement since the inner list's refresh too, from its reference
         // displacements (empty when there is no inner list), while d is in cache.
-        let since = |d: &[DVec3], r: &[DVec3]| -> u64 {
-            d.iter().zip(r).map(|(d, r)| (*d - *r).length_squared().to_bits()).max().unwrap_or(0)
-        };
+        let since = |d: &[DVec3], r: &[DVec3]| max_separation_squared(d, r).to_bits();
         let one = |(((p, u), (f, d)), r): BlockRefs| -> (f64, u64) {
             if sllod {
                 for ((p, u), (f, d)) in

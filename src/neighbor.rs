@@ -43,6 +43,14 @@ pub fn max_length_squared(disp: &[DVec3]) -> f64 {
     f64::from_bits(disp.iter().map(|d| d.length_squared().to_bits()).max().unwrap_or(0))
 }
 
+/// The largest |a_i - b_i|^2 over the pairs of `a` and `b` (to the shorter's length), NaN
+/// when any is NaN, by the bit order of [`max_length_squared`].
+pub fn max_separation_squared(a: &[DVec3], b: &[DVec3]) -> f64 {
+    f64::from_bits(
+        a.iter().zip(b).map(|(a, b)| (*a - *b).length_squared().to_bits()).max().unwrap_or(0),
+    )
+}
+
 /// Default skin, 0.3 d as in the LAMMPS reference input (docs/model.md §3.4: 0.2–0.3 d).
 pub const DEFAULT_SKIN: f64 = 0.3;
 
@@ -184,6 +192,15 @@ impl PartialEq for CrossCache {
 impl NeighborList {
     /// Check that the box can hold the list, then build it (which wraps and re-sorts `state`).
     pub fn new(state: &mut State, skin: f64) -> Result<Self, Error> {
+        Self::with_margin(state, skin, DEFAULT_MARGIN)
+    }
+
+    /// [`Self::new`] with the configured skin and inner-list margin.
+    pub fn with(state: &mut State, c: &crate::config::NeighborConfig) -> Result<Self, Error> {
+        Self::with_margin(state, c.skin, c.margin)
+    }
+
+    fn with_margin(state: &mut State, skin: f64, margin: f64) -> Result<Self, Error> {
         let r_max = state.radius.iter().cloned().fold(0.0, f64::max);
         let contact_max = 2.0 * r_max;
         check_box(state.space.l, contact_max + skin)?;
@@ -204,18 +221,10 @@ impl NeighborList {
             max_disp: 0.0,
             dilation: 0.0,
             builds: 0,
-            margin: DEFAULT_MARGIN,
+            margin,
             near: Near::default(),
         };
         nl.build(state);
-        Ok(nl)
-    }
-
-    /// [`Self::new`] with the configured skin and inner-list margin.
-    pub fn with(state: &mut State, c: &crate::config::NeighborConfig) -> Result<Self, Error> {
-        let mut nl = Self::new(state, c.skin)?;
-        nl.set_margin(c.margin);
-        nl.refresh_near(state);
         Ok(nl)
     }
 
@@ -383,14 +392,7 @@ impl NeighborList {
         if !stale(2.0 * self.max_disp) {
             return false;
         }
-        let moved: f64 = self
-            .disp
-            .iter()
-            .zip(&nr.disp_ref)
-            .map(|(d, r)| (*d - *r).length_squared().to_bits())
-            .max()
-            .map_or(0.0, f64::from_bits);
-        stale(moved.sqrt())
+        stale(max_separation_squared(&self.disp, &nr.disp_ref).sqrt())
     }
 
     /// The displacements since the build, to be advanced by a mover, and those at the inner

@@ -21,13 +21,18 @@ fn config() -> Config {
     c
 }
 
-/// (step, positions) of every frame.
-fn frames(path: &Path) -> Vec<(u64, Vec<[f32; 3]>)> {
+/// (step, positions, names of the chunks present) of every frame.
+type FrameSummary = (u64, Vec<[f32; 3]>, Vec<String>);
+
+fn frames(path: &Path) -> Vec<FrameSummary> {
     let f = GsdFile::open(path, Mode::Read).unwrap();
+    let mut names: Vec<String> = f.name_id().keys().cloned().collect();
+    names.sort();
     (0..f.n_frames())
         .map(|k| {
             let step = f.iter_scalars::<u64>(k, "configuration/step").unwrap().next().unwrap();
-            (step, f.iter_arrays::<f32, 3>(k, "particles/position").unwrap().collect())
+            let present = names.iter().filter(|n| f.find_chunk(k, n).is_some()).cloned().collect();
+            (step, f.iter_arrays::<f32, 3>(k, "particles/position").unwrap().collect(), present)
         })
         .collect()
 }
@@ -81,7 +86,10 @@ fn frames_past_the_checkpoint_are_dropped_on_resume() {
     drop(t);
     assert_eq!(frames(&path).len() as u64, counted + 1);
     assert!(matches!(go(&c, &part, None), Outcome::Completed(_)));
-    assert_eq!(frames(&path), frames(&whole.join(run::TRAJECTORY_GSD)));
+    // The same frames with the same chunks: the copy on resume keeps every chunk written.
+    let (resumed, uninterrupted) = (frames(&path), frames(&whole.join(run::TRAJECTORY_GSD)));
+    assert_eq!(resumed, uninterrupted);
+    assert_eq!(resumed[0].2.len(), 12, "{:?}", resumed[0].2);
     // Fewer frames than counted is refused.
     assert!(GsdTrajectory::open(&path, false, 12).is_err());
 }
