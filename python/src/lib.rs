@@ -57,17 +57,17 @@ mod _softshear {
             std::thread::spawn(move || -> Result<bool, Error> {
                 let mut quiet = |_: Progress| {};
                 let mut ctl = Control { stop: &stop, progress: &mut quiet, halt_after_steps: None };
-                let finished = |o: bool| Ok(o);
-                match protocol.as_str() {
-                    "shear" => match run::run_shear(&cfg, &out, &mut ctl)? {
-                        Outcome::Interrupted { .. } => finished(false),
-                        _ => finished(true),
-                    },
-                    _ => match run::aqs::run_aqs(&cfg, &out, &mut ctl)? {
-                        Outcome::Interrupted { .. } => finished(false),
-                        _ => finished(true),
-                    },
-                }
+                // Finished (or already done), as against stopped at a checkpoint.
+                Ok(match protocol.as_str() {
+                    "shear" => !matches!(
+                        run::run_shear(&cfg, &out, &mut ctl)?,
+                        Outcome::Interrupted { .. }
+                    ),
+                    _ => !matches!(
+                        run::aqs::run_aqs(&cfg, &out, &mut ctl)?,
+                        Outcome::Interrupted { .. }
+                    ),
+                })
             })
         };
         let mut interrupted = None;
