@@ -73,8 +73,7 @@ impl GsdTrajectory {
 
     /// Append one frame (particles in id order, as in the extended XYZ).
     pub fn frame(&mut self, state: &State, sigma_i: &[f64], z_i: &[u32]) -> Result<(), Error> {
-        let p = self.path.clone();
-        self.write(state, sigma_i, z_i).map_err(|e| gsd_err(&p, e))
+        self.write(state, sigma_i, z_i).map_err(|e| gsd_err(&self.path, e))
     }
 
     fn write(&mut self, state: &State, sigma_i: &[f64], z_i: &[u32]) -> Result<(), String> {
@@ -119,8 +118,7 @@ impl GsdTrajectory {
 
     /// Write the buffered frames and sync them to disk (before a checkpoint counts them).
     pub fn sync(&mut self) -> Result<(), Error> {
-        let p = self.path.clone();
-        self.file.sync_all().map_err(|e| gsd_err(&p, e))
+        self.file.sync_all().map_err(|e| gsd_err(&self.path, e))
     }
 }
 
