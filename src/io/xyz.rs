@@ -72,7 +72,29 @@ pub fn read(path: &Path) -> Result<State, Error> {
 }
 
 pub fn parse(text: &str) -> Result<State, String> {
-    let mut lines = text.lines();
+    parse_frame(&mut text.lines()).map(|f| f.state)
+}
+
+/// One frame as read back: the state and the per-particle extras when the file has them.
+#[derive(Clone, Debug)]
+pub struct Frame {
+    pub state: State,
+    pub sigma_i: Option<Vec<f64>>,
+    pub z_i: Option<Vec<u32>>,
+}
+
+/// Every frame of a trajectory file written by [`frame`] (for the Python package's loader).
+pub fn parse_frames(text: &str) -> Result<Vec<Frame>, String> {
+    let mut lines = text.lines().peekable();
+    let mut frames = Vec::new();
+    while lines.peek().is_some_and(|l| !l.trim().is_empty()) {
+        let f = parse_frame(&mut lines).map_err(|e| format!("frame {}: {e}", frames.len()))?;
+        frames.push(f);
+    }
+    Ok(frames)
+}
+
+fn parse_frame<'a>(lines: &mut impl Iterator<Item = &'a str>) -> Result<Frame, String> {
     let n: usize = lines
         .next()
         .and_then(|l| l.trim().parse().ok())
@@ -110,6 +132,10 @@ pub fn parse(text: &str) -> Result<State, String> {
     let rad_c = col("radius");
     let vel_c = col("velo");
     let spec_c = col("species");
+    let sigma_c = col("sigma_i");
+    let z_c = col("z_i");
+    let mut sigma_i = Vec::new();
+    let mut z_i = Vec::new();
     let mut space = LeesEdwardsBox::new(l);
     space.strain = strain;
     let mut pos = Vec::with_capacity(n);
@@ -124,6 +150,12 @@ pub fn parse(text: &str) -> Result<State, String> {
                 .ok_or_else(|| format!("particle line {}: bad or missing column {}", k + 1, c + 1))
         };
         pos.push(DVec3::new(num(pos_c)?, num(pos_c + 1)?, num(pos_c + 2)?));
+        if let Some(c) = sigma_c {
+            sigma_i.push(num(c)?);
+        }
+        if let Some(c) = z_c {
+            z_i.push(num(c)? as u32);
+        }
         vel.push(match vel_c {
             Some(c) => DVec3::new(num(c)?, num(c + 1)?, num(c + 2)?),
             None => DVec3::ZERO,
@@ -162,7 +194,7 @@ pub fn parse(text: &str) -> Result<State, String> {
     state.vel = vel;
     state.radius = radius;
     state.step = value(comment, "step").and_then(|v| v.parse().ok()).unwrap_or(0);
-    Ok(state)
+    Ok(Frame { state, sigma_i: sigma_c.map(|_| sigma_i), z_i: z_c.map(|_| z_i) })
 }
 
 /// (name, first column) of each property.
@@ -226,6 +258,29 @@ mod tests {
         assert_eq!(back.radius, vec![0.5 * SMALL_DIAMETER, 0.5 * LARGE_DIAMETER]);
         let new = old.replace("\nS ", "\nH ").replace("\nL ", "\nHe ");
         assert_eq!(parse(&new).unwrap().radius, back.radius);
+    }
+
+    #[test]
+    fn trajectory_frames_read_back_with_their_extras_in_id_order() {
+        let mut s = random_packing(6, 0.4, 3);
+        s.permute(&[5, 3, 1, 0, 2, 4]);
+        let sigma: Vec<f64> = s.id.iter().map(|&i| 0.1 * i as f64 - 0.2).collect();
+        let z: Vec<u32> = s.id.iter().map(|&i| i + 1).collect();
+        let mut text = frame(&s, Some(Extras { sigma_i: &sigma, z_i: &z }));
+        s.space.strain = 0.5;
+        s.step = 7;
+        text += &frame(&s, None);
+        let frames = parse_frames(&text).unwrap();
+        assert_eq!(frames.len(), 2);
+        let by_id: Vec<f64> = (0..6).map(|i| 0.1 * i as f64 - 0.2).collect();
+        assert_eq!(frames[0].sigma_i, Some(by_id));
+        assert_eq!(frames[0].z_i.as_deref(), Some(&[1, 2, 3, 4, 5, 6][..]));
+        assert!(frames[1].sigma_i.is_none() && frames[1].z_i.is_none());
+        assert_eq!((frames[1].state.step, frames[1].state.space.strain), (7, 0.5));
+        let slot_of_id_2 = s.id.iter().position(|&i| i == 2).unwrap();
+        assert_eq!(frames[1].state.pos[2], s.space.wrap(s.pos[slot_of_id_2]));
+        let cut = &text[..text.len() - 10];
+        assert!(parse_frames(cut).unwrap_err().starts_with("frame 1: "));
     }
 
     #[test]

@@ -171,6 +171,12 @@ impl Job for Checkpoint {
     }
 }
 
+/// The state a shear run's checkpoint holds (for readers such as the Python package).
+pub fn checkpointed_state(path: &Path) -> Result<State, Error> {
+    let ck: Checkpoint = super::read_checkpoint(path)?;
+    Ok(ck.run.state)
+}
+
 fn summarize(cfg: &Config, ck: &Checkpoint) -> Summary {
     let r = &ck.run;
     let s = &r.settings;
