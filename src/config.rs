@@ -238,7 +238,17 @@ impl Config {
         )?;
         cfg.resolve_restitution(damping_given)?;
         cfg.validate()?;
+        cfg.resolve_friction();
         Ok(cfg)
+    }
+
+    /// With friction, record the tangential law's defaults (k_t = 2/7 k, eta_t = eta / 2) in
+    /// the config, so that every output names the law it ran.
+    fn resolve_friction(&mut self) {
+        if let Some(t) = self.contact.tangential() {
+            self.contact.tangential_stiffness = Some(t.stiffness);
+            self.contact.tangential_damping = Some(t.damping);
+        }
     }
 
     /// `contact.restitution` given: set the dashpot that gives it. Given with a
@@ -300,6 +310,22 @@ impl Config {
         }
         if !(c.damping >= 0.0 && c.damping.is_finite()) {
             return bad("contact.damping", c.damping.to_string(), ">= 0");
+        }
+        if !(c.friction >= 0.0 && c.friction.is_finite()) {
+            return bad("contact.friction", c.friction.to_string(), ">= 0 (0: frictionless)");
+        }
+        for (key, v, allowed) in [
+            ("contact.tangential_stiffness", c.tangential_stiffness, "> 0"),
+            ("contact.tangential_damping", c.tangential_damping, ">= 0"),
+        ] {
+            let Some(v) = v else { continue };
+            let ok = v.is_finite() && if allowed == "> 0" { v > 0.0 } else { v >= 0.0 };
+            if !ok {
+                return bad(key, v.to_string(), allowed);
+            }
+            if c.friction == 0.0 {
+                return bad(key, v.to_string(), "given only with contact.friction > 0");
+            }
         }
         let zeta = self.drag.coefficient;
         if !(zeta >= 0.0 && zeta.is_finite()) {

@@ -31,6 +31,21 @@ pub struct SpringDashpot {
     /// uses. Kept for the record only.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub restitution: Option<f64>,
+    /// Coulomb friction coefficient mu of the tangential contact law (docs/model.md §2.2); 0,
+    /// the default, is the paper's frictionless spheres (and leaves configs and checkpoints
+    /// as they were).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub friction: f64,
+    /// k_t; with friction, 2/7 k unless given ([`crate::friction::DEFAULT_KT_OVER_K`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tangential_stiffness: Option<f64>,
+    /// eta_t; with friction, eta / 2 unless given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tangential_damping: Option<f64>,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 /// The dashpot that gives restitution `e` to a head-on collision of two particles of mass m
@@ -50,6 +65,9 @@ impl Default for SpringDashpot {
             dashpot_affine: true,
             clip_attractive: false,
             restitution: None,
+            friction: 0.0,
+            tangential_stiffness: None,
+            tangential_damping: None,
         }
     }
 }

@@ -45,6 +45,8 @@ pub struct PairSums {
     /// sum_i z_i^2.
     pub z2: u64,
     pub max_overlap: f64,
+    /// Contacts at the Coulomb limit (frictional contacts only, docs/model.md §2.2).
+    pub sliding: u64,
 }
 
 impl PairSums {
@@ -58,6 +60,7 @@ impl PairSums {
         self.s2 += o.s2;
         self.z2 += o.z2;
         self.max_overlap = self.max_overlap.max(o.max_overlap);
+        self.sliding += o.sliding;
         self
     }
 }
@@ -85,12 +88,22 @@ pub struct ForceField {
     /// (docs/model.md §3.7); 0 in the paper, and in checkpoints written before it existed.
     #[serde(default)]
     pub drag: f64,
+    /// The time step, by which a frictional contact's history advances (docs/model.md §2.2);
+    /// 0 without friction (and absent from frictionless checkpoints).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub dt: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 impl ForceField {
     /// The contact law alone, undamped (what minimisation follows).
     pub fn undamped(law: SpringDashpot) -> Self {
-        Self { law, shear_rate: 0.0, damped: false, drag: 0.0 }
+        // Minimisation relaxes frictionless packings: friction enters with the dynamics.
+        let law = SpringDashpot { friction: 0.0, ..law };
+        Self { law, shear_rate: 0.0, damped: false, drag: 0.0, dt: 0.0 }
     }
 }
 
@@ -173,6 +186,9 @@ fn evaluate<const LEVEL: u8>(
     scratch: &mut Scratch,
     blocks: usize,
 ) -> PairSums {
+    if let Some(t) = field.law.tangential() {
+        return crate::friction::evaluate(state, nl, field, t, scratch, LEVEL == ALL);
+    }
     let n = state.len();
     let bounds = scratch.balance.bounds(n, blocks);
     // Written only by observing evaluations; sized always so that every block has its share.

@@ -156,6 +156,7 @@ impl ShearIntegrator {
             let since2 = per.iter().map(|m| m.1).max().map_or(0.0, f64::from_bits);
             nl.note_near_displacement(since2.sqrt());
         }
+        kick_rotations(state, self.dt, self.mass, if FINISH { 2 } else { 1 });
         state.step += 1;
         state.space.strain = strain0 + state.step as f64 * dg;
     }
@@ -182,6 +183,22 @@ impl ShearIntegrator {
             parts.collect::<Vec<_>>().into_par_iter().for_each(one);
         } else {
             parts.for_each(one);
+        }
+        kick_rotations(state, self.dt, self.mass, 1);
+    }
+}
+
+/// `kicks` half kicks of the angular velocities, omega += dt tau / (2 I_i) each, with the
+/// torques of the last evaluation (frictional states only; docs/model.md §2.2). Spheres need
+/// no orientation, so velocity Verlet for omega is these kicks alone.
+fn kick_rotations(state: &mut State, dt: f64, mass: f64, kicks: u32) {
+    if state.omega.is_empty() {
+        return;
+    }
+    for ((w, t), &r) in state.omega.iter_mut().zip(&state.torque).zip(&state.radius) {
+        let h = 0.5 * dt / crate::friction::inertia(mass, r);
+        for _ in 0..kicks {
+            *w += *t * h;
         }
     }
 }

@@ -33,6 +33,7 @@ pub mod correlation;
 pub mod error;
 pub mod fit;
 pub mod forces;
+pub mod friction;
 pub mod integrate;
 pub mod io;
 pub mod ising;

@@ -31,6 +31,14 @@ pub struct Observables {
     pub z_local_sq: f64,
     /// Largest overlap xi.
     pub max_overlap: f64,
+    /// Fraction of the contacts at the Coulomb limit (frictional contacts, docs/model.md
+    /// §2.2); 0 without friction (and then absent from checkpoints).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub sliding: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 impl Observables {
@@ -56,6 +64,11 @@ impl Observables {
             sigma_local_sq: local * local * sums.s2 / n,
             z_local_sq: sums.z2 as f64 / n,
             max_overlap: sums.max_overlap,
+            sliding: if sums.sliding > 0 {
+                2.0 * sums.sliding as f64 / sums.contacts as f64
+            } else {
+                0.0
+            },
         }
     }
 

@@ -5,6 +5,7 @@
 //! Particles are kept in cell order (re-sorted at each neighbour-list build); `id` maps each
 //! slot back to the particle's original index, and the species follows from it.
 
+use crate::friction::ContactHistory;
 use crate::space::LeesEdwardsBox;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -47,6 +48,16 @@ pub struct State {
     pub id: Vec<u32>,
     /// Time steps taken in the current protocol.
     pub step: u64,
+    /// Angular velocities, with friction only (docs/model.md §2.2); empty otherwise.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub omega: Vec<DVec3>,
+    /// Torques from the last force evaluation, with friction only.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub torque: Vec<DVec3>,
+    /// The frictional contacts' tangential displacements (keyed by particle ids, so the
+    /// slot order does not matter); empty without friction.
+    #[serde(default, skip_serializing_if = "ContactHistory::is_empty")]
+    pub history: ContactHistory,
 }
 
 impl State {
@@ -62,6 +73,9 @@ impl State {
             pos,
             id,
             step: 0,
+            omega: Vec::new(),
+            torque: Vec::new(),
+            history: ContactHistory::default(),
         }
     }
 
@@ -90,6 +104,10 @@ impl State {
         apply(&mut self.force, perm);
         apply(&mut self.radius, perm);
         apply(&mut self.id, perm);
+        if !self.omega.is_empty() {
+            apply(&mut self.omega, perm);
+            apply(&mut self.torque, perm);
+        }
     }
 
     /// Positions wrapped into the box, in original-id order (for output).

@@ -49,7 +49,8 @@ fn a_head_on_collision_rebounds_with_the_requested_restitution() {
         );
         s.vel[0].x = 0.5 * v0;
         s.vel[1].x = -0.5 * v0;
-        let field = ForceField { law: cfg.contact, shear_rate: 0.0, damped: true, drag: 0.0 };
+        let field =
+            ForceField { law: cfg.contact, shear_rate: 0.0, damped: true, drag: 0.0, dt: 0.0 };
         // 8 t0: the contact lasts pi / omega <= 2.6 t0 for these e.
         integrate(&mut s, &field, 1e-3, 8000);
         let d = s.space.min_image(s.pos[0] - s.pos[1]).length();
@@ -92,8 +93,13 @@ fn drag_damps_a_free_peculiar_velocity_as_exp_minus_zeta_t_over_m() {
     let u0 = DVec3::new(1e-3, -2e-3, 5e-4);
     s.vel[0] = u0;
     s.vel[1] = -u0;
-    let field =
-        ForceField { law: SpringDashpot::default(), shear_rate: 1e-2, damped: true, drag: zeta };
+    let field = ForceField {
+        law: SpringDashpot::default(),
+        shear_rate: 1e-2,
+        damped: true,
+        drag: zeta,
+        dt: 0.0,
+    };
     integrate(&mut s, &field, dt, steps);
     let h = dt / (2.0 * m);
     let discrete = (1.0 - h * zeta).powi(2) * (1.0 - zeta * dt / m).powi(steps as i32 - 1);

@@ -165,6 +165,9 @@ mod _softshear {
         let arr2 = |r: Vec<Vec<f64>>| PyArray2::from_vec2(py, &r).map_err(runtime);
         d.set_item("positions", arr2(rows(&s.pos, true))?)?;
         d.set_item("velocities", arr2(rows(&s.vel, false))?)?;
+        if !s.omega.is_empty() {
+            d.set_item("omega", arr2(rows(&s.omega, false))?)?;
+        }
         let radii: Vec<f64> = order.iter().map(|&k| s.radius[k]).collect();
         d.set_item("radii", PyArray1::from_vec(py, radii))?;
         d.set_item("box_length", s.space.l)?;
@@ -272,6 +275,8 @@ mod _softshear {
             for u in state.vel.iter_mut() {
                 *u = glam::DVec3::ZERO;
             }
+            // Relaxed without friction (docs/model.md §2.2): shearing starts from rest.
+            softshear::friction::clear(state);
             let d = PyDict::new(py);
             d.set_item("iterations", report.iterations)?;
             d.set_item("force_evaluations", report.force_evaluations)?;

@@ -112,6 +112,11 @@ impl GsdTrajectory {
         f.write_arrays("particles/velocity", velocity).map_err(e)?;
         f.write_scalars("log/particles/sigma_i", order.iter().map(|&k| sigma_i[k])).map_err(e)?;
         f.write_scalars("log/particles/z_i", order.iter().map(|&k| z_i[k])).map_err(e)?;
+        if !state.omega.is_empty() {
+            // Spheres carry no orientation, so not HOOMD's quaternion angmom: omega as logged.
+            let omega = order.iter().map(|&k| state.omega[k].to_array());
+            f.write_arrays("log/particles/omega", omega).map_err(e)?;
+        }
         f.write_scalars("log/softshear/strain", [sp.strain]).map_err(e)?;
         f.end_frame().map_err(|e| e.to_string())
     }

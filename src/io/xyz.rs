@@ -8,9 +8,9 @@
 //! element placeholders, H for the small spheres (d = 1) and He for the large (d = 1.4), because
 //! ASE, the common Python reader, takes species as element symbols; the `type` column keeps
 //! the names S and L for OVITO and for people. Files of earlier builds (species S or L, no
-//! type column) read as before. Per-particle extras (sigma_i, z_i) may follow and are ignored
-//! on reading. Numbers are written in shortest round-trip form, so a configuration read back is
-//! bit-identical.
+//! type column) read as before. Frictional states add `omega:R:3` (angular velocities) after
+//! `velo`. Per-particle extras (sigma_i, z_i) may follow. Numbers are written in shortest
+//! round-trip form, so a configuration read back is bit-identical.
 
 use crate::error::Error;
 use crate::space::LeesEdwardsBox;
@@ -30,11 +30,12 @@ pub fn frame(state: &State, extras: Option<Extras>) -> String {
     let sp = &state.space;
     let l = sp.l;
     let mut s = String::with_capacity(state.len() * 120 + 300);
-    let props = if extras.is_some() {
-        "species:S:1:type:S:1:pos:R:3:radius:R:1:velo:R:3:sigma_i:R:1:z_i:I:1"
-    } else {
-        "species:S:1:type:S:1:pos:R:3:radius:R:1:velo:R:3"
-    };
+    let rotating = !state.omega.is_empty();
+    let props = format!(
+        "species:S:1:type:S:1:pos:R:3:radius:R:1:velo:R:3{}{}",
+        if rotating { ":omega:R:3" } else { "" },
+        if extras.is_some() { ":sigma_i:R:1:z_i:I:1" } else { "" }
+    );
     let _ = writeln!(s, "{}", state.len());
     let _ = writeln!(
         s,
@@ -56,6 +57,10 @@ pub fn frame(state: &State, extras: Option<Extras>) -> String {
             ("He", "L")
         };
         let _ = write!(s, "{species} {kind} {} {} {} {r} {} {} {}", p.x, p.y, p.z, u.x, u.y, u.z);
+        if rotating {
+            let w = state.omega[k];
+            let _ = write!(s, " {} {} {}", w.x, w.y, w.z);
+        }
         if let Some(e) = &extras {
             let _ = write!(s, " {} {}", e.sigma_i[k], e.z_i[k]);
         }
@@ -132,6 +137,8 @@ fn parse_frame<'a>(lines: &mut impl Iterator<Item = &'a str>) -> Result<Frame, S
     let rad_c = col("radius");
     let vel_c = col("velo");
     let spec_c = col("species");
+    let omega_c = col("omega");
+    let mut omega = Vec::new();
     let sigma_c = col("sigma_i");
     let z_c = col("z_i");
     let mut sigma_i = Vec::new();
@@ -150,6 +157,9 @@ fn parse_frame<'a>(lines: &mut impl Iterator<Item = &'a str>) -> Result<Frame, S
                 .ok_or_else(|| format!("particle line {}: bad or missing column {}", k + 1, c + 1))
         };
         pos.push(DVec3::new(num(pos_c)?, num(pos_c + 1)?, num(pos_c + 2)?));
+        if let Some(c) = omega_c {
+            omega.push(DVec3::new(num(c)?, num(c + 1)?, num(c + 2)?));
+        }
         if let Some(c) = sigma_c {
             sigma_i.push(num(c)?);
         }
@@ -186,7 +196,7 @@ fn parse_frame<'a>(lines: &mut impl Iterator<Item = &'a str>) -> Result<Frame, S
         ));
     }
     let bad = |v: &[DVec3]| v.iter().position(|p| !p.is_finite());
-    if let Some(k) = bad(&pos).or(bad(&vel)) {
+    if let Some(k) = bad(&pos).or(bad(&vel)).or(bad(&omega)) {
         return Err(format!("particle line {}: a position or velocity is not finite", k + 1));
     }
     crate::config::check_size(n).map_err(|e| e.to_string())?;
@@ -194,6 +204,10 @@ fn parse_frame<'a>(lines: &mut impl Iterator<Item = &'a str>) -> Result<Frame, S
     state.vel = vel;
     state.radius = radius;
     state.step = value(comment, "step").and_then(|v| v.parse().ok()).unwrap_or(0);
+    if !omega.is_empty() {
+        state.torque = vec![DVec3::ZERO; n];
+        state.omega = omega;
+    }
     Ok(Frame { state, sigma_i: sigma_c.map(|_| sigma_i), z_i: z_c.map(|_| z_i) })
 }
 

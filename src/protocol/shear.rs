@@ -74,6 +74,8 @@ impl ShearSettings {
                 shear_rate: sh.rate,
                 damped: true,
                 drag: cfg.drag.coefficient,
+                // Frictional contacts advance their history by dt (docs/model.md §2.2).
+                dt: if cfg.contact.friction > 0.0 { dt } else { 0.0 },
             },
             sample_every: cfg.output.sample_every,
             series_interval: steps_for(cfg.output.series_every),
@@ -130,6 +132,9 @@ pub struct ShearRun {
     /// Velocity correlations over the window (empty unless sampled).
     #[serde(default)]
     pub correlation: crate::correlation::VelocityCorrelation,
+    /// The sliding fraction over the window (frictional runs only).
+    #[serde(default, skip_serializing_if = "crate::friction::WindowMean::is_empty")]
+    pub sliding: crate::friction::WindowMean,
     #[serde(skip)]
     per: Scratch,
 }
@@ -143,6 +148,12 @@ impl ShearRun {
         window: [f64; 2],
     ) -> Self {
         state.step = 0;
+        if settings.field.law.tangential().is_some() {
+            // Rotations start from rest; the step-0 evaluation reads the history without
+            // advancing it (its increments start with step 1).
+            crate::friction::enable_rotations(&mut state);
+            state.history.step = 0;
+        }
         let mut per = Scratch::default();
         let sums = forces::compute::<true>(&mut state, &nl, &settings.field, &mut per);
         let mut last = Observables::from_sums(&state, &sums, settings.integrator.mass);
@@ -156,6 +167,7 @@ impl ShearRun {
             timers: StageTimers::default(),
             last,
             correlation: Default::default(),
+            sliding: Default::default(),
             per,
         }
     }
@@ -249,6 +261,9 @@ impl ShearRun {
                 }
                 if sample {
                     self.stats.add(&o);
+                    if s.field.law.friction > 0.0 {
+                        self.sliding.add(o.sliding);
+                    }
                 }
                 if correlate {
                     self.correlation.add(&self.state);

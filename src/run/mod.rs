@@ -591,6 +591,8 @@ pub fn relaxed_start(
     for u in state.vel.iter_mut() {
         *u = glam::DVec3::ZERO;
     }
+    // The start is at rest: with friction, no rotation and no contact history either.
+    crate::friction::clear(&mut state);
     let preparation = Preparation {
         source,
         n: state.len(),

@@ -72,6 +72,10 @@ pub struct Summary {
     /// (`velocity_correlation.csv` holds the functions).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub velocity_correlation: Option<crate::correlation::CorrelationSummary>,
+    /// The window mean of the fraction of contacts at the Coulomb limit, with friction
+    /// (docs/model.md §2.2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sliding_fraction: Option<f64>,
     /// Raw window moments (sample count, sums, sums of squares, local mean squares), so that
     /// ensembles can pool samples (empty in summaries of builds that did not record them).
     #[serde(default)]
@@ -197,6 +201,7 @@ fn summarize(cfg: &Config, ck: &Checkpoint) -> Summary {
         },
         steady_state: r.stats.summary(),
         velocity_correlation: (r.correlation.samples > 0).then(|| r.correlation.summary()),
+        sliding_fraction: (r.sliding.samples > 0).then(|| r.sliding.mean()),
         window_totals: r.stats.totals(),
         performance: Performance {
             shear_wall_s: ck.shear_wall_s,
@@ -213,6 +218,8 @@ fn summarize(cfg: &Config, ck: &Checkpoint) -> Summary {
 struct RunFiles {
     series: Table,
     traj: Option<Trajectory>,
+    /// The series has the frictional column `sliding` after the others.
+    friction: bool,
 }
 
 enum Trajectory {
@@ -228,7 +235,12 @@ impl RunFiles {
         traj_len: u64,
         cfg: &Config,
     ) -> Result<Self, Error> {
-        let series = Table::open(dir.join(SERIES), &SERIES_COLUMNS, fresh, series_len)?;
+        let friction = cfg.contact.friction > 0.0;
+        let mut columns = SERIES_COLUMNS.to_vec();
+        if friction {
+            columns.push("sliding");
+        }
+        let series = Table::open(dir.join(SERIES), &columns, fresh, series_len)?;
         // The trajectory's length: its bytes (extended XYZ) or its frames (GSD).
         let traj = match (cfg.output.trajectory_every > 0.0, cfg.output.trajectory_format) {
             (false, _) => None,
@@ -241,7 +253,7 @@ impl RunFiles {
                 Some(Trajectory::Gsd(Box::new(io::gsd::GsdTrajectory::open(&p, fresh, traj_len)?)))
             }
         };
-        Ok(Self { series, traj })
+        Ok(Self { series, traj, friction })
     }
 
     /// Flush both files and return their lengths.
@@ -276,8 +288,9 @@ impl ShearObserver for RunFiles {
             o.energy,
             o.z,
             o.max_overlap,
+            o.sliding,
         ];
-        self.series.row(&row)
+        self.series.row(&row[..if self.friction { row.len() } else { row.len() - 1 }])
     }
 
     fn frame(&mut self, state: &State, sigma_i: &[f64], z_i: &[u32]) -> Result<(), Error> {

@@ -1,0 +1,289 @@
+//! Tangential friction: the Cundall–Strack linear spring-dashpot with a Coulomb slider and
+//! per-contact history, and the frictional pair loop (docs/model.md §2.2). Off (mu = 0, the
+//! paper's frictionless spheres) the engine never enters this file and allocates none of it.
+//!
+//! Per contact of normal n (from j to i), per time step:
+//! - relative velocity of the contact points v = (u_i - u_j + gammadot d_y e_x)
+//!   - (R_i omega_i + R_j omega_j) x n, tangential part v_t = v - (v . n) n;
+//! - the stored displacement xi_t is turned into the new tangent plane keeping its length
+//!   (objectivity; LAMMPS `tangential linear_history`), then xi_t += v_t dt;
+//! - F_t = -k_t xi_t - eta_t v_t; if |F_t| > mu |F_n| (the Coulomb slider) F_t is cut to
+//!   mu |F_n| along itself and xi_t = -(F_t + eta_t v_t) / k_t, the spring that holds it;
+//! - F_t acts on i at its contact point, -F_t on j: torques -R_i n x F_t and -R_j n x F_t.
+//!
+//! References: Cundall & Strack, Geotechnique 29, 47 (1979); Silbert et al., PRE 64, 051302
+//! (2001) (k_t = 2/7 k); Luding, Granular Matter 10, 235 (2008).
+//!
+//! The history is keyed by the pair's particle ids, so it survives neighbour-list builds, the
+//! inner list's refreshes, the re-sorting of particles and Lees-Edwards crossings (the pair's
+//! separation is continuous across the boundary). It advances once per time step: an
+//! evaluation at the step it was last advanced at (an observation, the step-0 evaluation)
+//! reads it without changing it, so observing never changes the dynamics.
+//!
+//! The loop is serial over the rows of the half list in order (its bits do not depend on the
+//! thread count); the frictionless loop of `forces.rs` keeps its speed.
+
+use crate::contact::SpringDashpot;
+use crate::error::Error;
+use crate::forces::{ForceField, PairSums, Scratch};
+use crate::neighbor::{unpack, NeighborList};
+use crate::space::ImageShifts;
+use crate::state::State;
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+/// k_t / k = 2/7: the tangential and normal oscillations of two solid spheres then have the
+/// same period (Silbert et al. 2001; LAMMPS's default for `Kt NULL`).
+pub const DEFAULT_KT_OVER_K: f64 = 2.0 / 7.0;
+/// eta_t / eta = 1/2 (LAMMPS's default for `gamma_t NULL`).
+pub const DEFAULT_ETAT_OVER_ETA: f64 = 0.5;
+/// Moment of inertia of a solid sphere, I = (2/5) m R^2.
+pub const INERTIA_FACTOR: f64 = 0.4;
+
+/// The tangential law of a frictional contact.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tangential {
+    /// k_t.
+    pub stiffness: f64,
+    /// eta_t.
+    pub damping: f64,
+    /// mu.
+    pub friction: f64,
+}
+
+impl SpringDashpot {
+    /// The tangential law, when the contacts have friction (mu > 0).
+    pub fn tangential(&self) -> Option<Tangential> {
+        (self.friction > 0.0).then(|| Tangential {
+            stiffness: self.tangential_stiffness.unwrap_or(DEFAULT_KT_OVER_K * self.stiffness),
+            damping: self.tangential_damping.unwrap_or(DEFAULT_ETAT_OVER_ETA * self.damping),
+            friction: self.friction,
+        })
+    }
+}
+
+/// Moment of inertia of a sphere of mass m and radius R.
+pub fn inertia(mass: f64, radius: f64) -> f64 {
+    INERTIA_FACTOR * mass * radius * radius
+}
+
+/// The tangential displacement xi_t of every contact, sorted by (lower id, higher id).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ContactHistory {
+    /// The time step it was last advanced at.
+    pub step: u64,
+    pub keys: Vec<(u32, u32)>,
+    pub xi: Vec<DVec3>,
+}
+
+impl ContactHistory {
+    pub fn is_empty(&self) -> bool {
+        self.keys.is_empty() && self.step == 0
+    }
+
+    pub fn len(&self) -> usize {
+        self.keys.len()
+    }
+
+    /// xi_t of the pair of ids (a, b), zero for a new contact.
+    pub fn get(&self, a: u32, b: u32) -> DVec3 {
+        let key = if a < b { (a, b) } else { (b, a) };
+        self.keys.binary_search(&key).map_or(DVec3::ZERO, |k| self.xi[k])
+    }
+
+    /// The sum over contacts of (k_t / 2) |xi_t|^2 (the tangential springs' energy).
+    pub fn energy(&self, stiffness: f64) -> f64 {
+        self.xi.iter().map(|x| 0.5 * stiffness * x.length_squared()).sum()
+    }
+}
+
+/// The mean of a frictional observable over the steady-state window's samples.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct WindowMean {
+    pub samples: u64,
+    pub sum: f64,
+}
+
+impl WindowMean {
+    pub fn is_empty(&self) -> bool {
+        self.samples == 0
+    }
+
+    pub fn add(&mut self, x: f64) {
+        self.samples += 1;
+        self.sum += x;
+    }
+
+    pub fn mean(&self) -> f64 {
+        self.sum / self.samples as f64
+    }
+}
+
+/// The protocols that minimise (AQS, the jamming point) relax positions only so far: refuse a
+/// frictional config there with the reason, before anything runs.
+pub fn frictionless_only(cfg: &crate::config::Config, protocol: &str) -> Result<(), Error> {
+    let mu = cfg.contact.friction;
+    if mu > 0.0 {
+        return Err(Error::Config(format!(
+            "contact.friction = {mu}: the {protocol} protocol is frictionless so far (its FIRE \
+             relaxes positions only); friction runs under finite-rate shear (`run`, sweeps, \
+             `flow-curve` with flow_curve.aqs = false)"
+        )));
+    }
+    Ok(())
+}
+
+/// Forget the rotations and the contact history (after a frictionless relaxation).
+pub fn clear(state: &mut State) {
+    state.omega.clear();
+    state.torque.clear();
+    state.history = ContactHistory::default();
+}
+
+/// Start rotations: zero angular velocities and torques, for a state without them.
+pub fn enable_rotations(state: &mut State) {
+    let n = state.len();
+    if state.omega.len() != n {
+        state.omega = vec![DVec3::ZERO; n];
+    }
+    if state.torque.len() != n {
+        state.torque = vec![DVec3::ZERO; n];
+    }
+}
+
+/// The frictional contact forces and torques into `state.force` and `state.torque`, the
+/// history advanced by `dt` if this step has not advanced it yet; the pair sums and, with
+/// `obs`, s_i and z_i as the frictionless loop gives them, with the stress's symmetric part:
+/// f_x r_y is (f_x r_y + f_y r_x) / 2, which for central forces is the same number
+/// (docs/model.md §6.1).
+pub fn evaluate(
+    state: &mut State,
+    nl: &NeighborList,
+    field: &ForceField,
+    t: Tangential,
+    scratch: &mut Scratch,
+    obs: bool,
+) -> PairSums {
+    let n = state.len();
+    enable_rotations(state);
+    scratch.s.clear();
+    scratch.s.resize(n, 0.0);
+    scratch.z.clear();
+    scratch.z.resize(n, 0);
+    let shifts = ImageShifts::new(&state.space, nl.offset_build, nl.strain_build);
+    let law = field.law;
+    let damp = field.damped;
+    let gd_normal = if law.dashpot_affine { field.shear_rate } else { 0.0 };
+    let advance = state.step != state.history.step;
+    let dt = if advance { field.dt } else { 0.0 };
+    let mut force = vec![DVec3::ZERO; n];
+    let mut torque = vec![DVec3::ZERO; n];
+    let mut keys = Vec::with_capacity(state.history.len() + 16);
+    let mut xis = Vec::with_capacity(state.history.len() + 16);
+    let mut sums = PairSums::default();
+    let table = nl.active();
+    for i in 0..n {
+        let (ri, ui, wi, rad_i) = (state.pos[i], state.vel[i], state.omega[i], state.radius[i]);
+        for &e in table.neighbors(i) {
+            let (j, code) = unpack(e);
+            let d = ri - state.pos[j] - shifts.shift[code];
+            let r2 = d.length_squared();
+            let c = rad_i + state.radius[j];
+            if !(r2 < c * c && r2 > 0.0) {
+                continue;
+            }
+            let r = r2.sqrt();
+            let nrm = d / r;
+            let overlap = c - r;
+            let mut w = ui - state.vel[j];
+            let (f_el, f_dis) = if damp {
+                let mut wn = w;
+                wn.x += gd_normal * d.y;
+                law.normal_force(overlap, wn.dot(nrm))
+            } else {
+                (law.stiffness * overlap, 0.0)
+            };
+            // The true relative velocity of the contact points (the affine flow included).
+            w.x += field.shear_rate * d.y;
+            let rad_j = state.radius[j];
+            let vc = w - (wi * rad_i + state.omega[j] * rad_j).cross(nrm);
+            let vt = vc - nrm * vc.dot(nrm);
+            // Stored as the displacement of the lower id's contact point against the other's.
+            let (id_i, id_j) = (state.id[i], state.id[j]);
+            let sign = if id_i < id_j { 1.0 } else { -1.0 };
+            let mut xi = state.history.get(id_i, id_j) * sign;
+            if advance {
+                let before = xi.length();
+                xi -= nrm * xi.dot(nrm);
+                let after = xi.length();
+                if after > 0.0 {
+                    xi *= before / after;
+                }
+                xi += vt * dt;
+            }
+            let eta_t = if damp { t.damping } else { 0.0 };
+            let mut ft = -xi * t.stiffness - vt * eta_t;
+            let limit = t.friction * (f_el + f_dis).abs();
+            let ft_len = ft.length();
+            let sliding = ft_len > limit;
+            if sliding {
+                ft = if ft_len > 0.0 { ft * (limit / ft_len) } else { DVec3::ZERO };
+                if advance {
+                    xi = -(ft + vt * eta_t) / t.stiffness;
+                }
+            }
+            keys.push(if id_i < id_j { (id_i, id_j) } else { (id_j, id_i) });
+            xis.push(xi * sign);
+            let f = nrm * (f_el + f_dis) + ft;
+            force[i] += f;
+            force[j] -= f;
+            let arm = nrm.cross(ft);
+            torque[i] -= arm * rad_i;
+            torque[j] -= arm * rad_j;
+            if obs {
+                // Elastic: the normal spring and the tangential spring; dissipative: the
+                // dashpots (all of F_t beyond the spring when sliding).
+                let ft_el = if sliding { ft + vt * eta_t } else { -xi * t.stiffness };
+                let fel = nrm * f_el + ft_el;
+                let fdis = nrm * f_dis + (ft - ft_el);
+                let sym = |f: DVec3| 0.5 * (f.x * d.y + f.y * d.x);
+                let s = sym(fel);
+                sums.fxry_el += s;
+                sums.fxry_dis += sym(fdis);
+                sums.virial_el += fel.dot(d);
+                sums.virial_dis += fdis.dot(d);
+                sums.energy += law.energy(overlap) + 0.5 * t.stiffness * xi.length_squared();
+                sums.max_overlap = sums.max_overlap.max(overlap);
+                scratch.s[i] += s;
+                scratch.s[j] += s;
+                scratch.z[i] += 1;
+                scratch.z[j] += 1;
+            }
+            sums.sliding += sliding as u64;
+        }
+    }
+    if obs {
+        for (&s, &z) in scratch.s.iter().zip(&scratch.z) {
+            sums.s2 += s * s;
+            sums.contacts += z as u64;
+            sums.z2 += (z as u64) * (z as u64);
+        }
+    }
+    if field.damped && field.drag != 0.0 {
+        for (f, u) in force.iter_mut().zip(&state.vel) {
+            *f -= *u * field.drag;
+        }
+    }
+    state.force = force;
+    state.torque = torque;
+    if advance {
+        let mut order: Vec<usize> = (0..keys.len()).collect();
+        order.sort_unstable_by_key(|&k| keys[k]);
+        state.history = ContactHistory {
+            step: state.step,
+            keys: order.iter().map(|&k| keys[k]).collect(),
+            xi: order.iter().map(|&k| xis[k]).collect(),
+        };
+    }
+    sums
+}
