@@ -6,7 +6,12 @@ window as given) and compares the ensemble means of sigma_el + sigma_dis (LAMMPS
 virial) and z, with standard errors over samples. Needs `lmp` on PATH and a release build.
 
 usage: scripts/lammps_crosscheck.py [--phi 0.60,0.66] [--seeds 4] [--n 1000] [--rate 1e-3]
-                                    [--strain 3] [--lo 1] [--out target/crosscheck]
+                                    [--strain 3] [--lo 1] [--friction MU]
+                                    [--out target/crosscheck]
+
+With --friction MU > 0 both codes shear frictional spheres (softshear `contact.friction`, its
+default k_t = 2/7 k and eta_t = eta/2; LAMMPS `tangential linear_history` with the same
+values and `fix nve/sphere`), from frictionless FIRE-relaxed starts.
 """
 import argparse, json, math, os, subprocess, sys
 
@@ -18,6 +23,7 @@ ap.add_argument("--rate", type=float, default=1e-3)
 ap.add_argument("--strain", type=float, default=3.0)
 ap.add_argument("--lo", type=float, default=1.0)
 ap.add_argument("--dt", type=float, default=0.1)
+ap.add_argument("--friction", type=float, default=0.0)
 ap.add_argument("--out", default="target/crosscheck")
 a = ap.parse_args()
 root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -40,7 +46,8 @@ def lammps(phi, seed):
     subprocess.run(["lmp", "-in", lmp_in, "-screen", "none", "-log", tag + ".log",
                     "-var", "N", str(a.n), "-var", "phi", str(phi), "-var", "rate", str(a.rate),
                     "-var", "nsteps", str(nsteps), "-var", "dtfac", str(a.dt),
-                    "-var", "seed", str(1000 + seed), "-var", "tag", tag], check=True)
+                    "-var", "seed", str(1000 + seed), "-var", "tag", tag,
+                    "-var", "mu", str(a.friction)], check=True)
     sig, z = [], []
     for line in open(tag + ".stress.dat"):
         if line.startswith("#"):
@@ -66,6 +73,7 @@ def softshear(phi, seed):
                     "--set", f"system.seed={seed}", "--set", f"shear.rate={a.rate}",
                     "--set", f"shear.strain={a.strain}", "--set", f"shear.window=[{a.lo},{a.strain}]",
                     "--set", f"shear.max_strain_step={a.rate * a.dt}", "--set", f"shear.max_dt={a.dt}",
+                    "--set", f"contact.friction={a.friction}",
                     "--threads", "1"], check=True, stdout=subprocess.DEVNULL)
     s = json.load(open(os.path.join(d, "summary.json")))["steady_state"]
     return s["sigma_el"]["mean"] + s["sigma_dis"]["mean"], s["z"]["mean"]

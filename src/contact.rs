@@ -85,6 +85,11 @@ impl SpringDashpot {
         (f_el, f_dis)
     }
 
+    /// The same law without friction (what prepares a start: docs/model.md §2.2).
+    pub fn frictionless(&self) -> Self {
+        Self { friction: 0.0, ..*self }
+    }
+
     /// Pair potential energy (k/2) xi^2 (docs/model.md §2); the dashpot stores none.
     #[inline(always)]
     pub fn energy(&self, xi: f64) -> f64 {

@@ -101,9 +101,13 @@ fn is_zero(v: &f64) -> bool {
 impl ForceField {
     /// The contact law alone, undamped (what minimisation follows).
     pub fn undamped(law: SpringDashpot) -> Self {
-        // Minimisation relaxes frictionless packings: friction enters with the dynamics.
-        let law = SpringDashpot { friction: 0.0, ..law };
         Self { law, shear_rate: 0.0, damped: false, drag: 0.0, dt: 0.0 }
+    }
+
+    /// The same field for an evaluation that must not advance the frictional history (an
+    /// observation between steps, the start's evaluation).
+    pub fn reading(self) -> Self {
+        Self { dt: 0.0, ..self }
     }
 }
 

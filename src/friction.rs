@@ -16,15 +16,16 @@
 //!
 //! The history is keyed by the pair's particle ids, so it survives neighbour-list builds, the
 //! inner list's refreshes, the re-sorting of particles and Lees-Edwards crossings (the pair's
-//! separation is continuous across the boundary). It advances once per time step: an
-//! evaluation at the step it was last advanced at (an observation, the step-0 evaluation)
-//! reads it without changing it, so observing never changes the dynamics.
+//! separation is continuous across the boundary). An evaluation advances it by the field's
+//! `dt` (the step just drifted: the MD step, or FIRE's); one with `dt = 0` (an observation,
+//! the start's evaluation) reads it without changing it, so observing never changes the
+//! dynamics. An affine strain step outside the dynamics (AQS) adds its own tangential
+//! displacement ([`shear_history`]).
 //!
 //! The loop is serial over the rows of the half list in order (its bits do not depend on the
 //! thread count); the frictionless loop of `forces.rs` keeps its speed.
 
 use crate::contact::SpringDashpot;
-use crate::error::Error;
 use crate::forces::{ForceField, PairSums, Scratch};
 use crate::neighbor::{unpack, NeighborList};
 use crate::space::ImageShifts;
@@ -70,15 +71,13 @@ pub fn inertia(mass: f64, radius: f64) -> f64 {
 /// The tangential displacement xi_t of every contact, sorted by (lower id, higher id).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ContactHistory {
-    /// The time step it was last advanced at.
-    pub step: u64,
     pub keys: Vec<(u32, u32)>,
     pub xi: Vec<DVec3>,
 }
 
 impl ContactHistory {
     pub fn is_empty(&self) -> bool {
-        self.keys.is_empty() && self.step == 0
+        self.keys.is_empty()
     }
 
     pub fn len(&self) -> usize {
@@ -119,25 +118,30 @@ impl WindowMean {
     }
 }
 
-/// The protocols that minimise (AQS, the jamming point) relax positions only so far: refuse a
-/// frictional config there with the reason, before anything runs.
-pub fn frictionless_only(cfg: &crate::config::Config, protocol: &str) -> Result<(), Error> {
-    let mu = cfg.contact.friction;
-    if mu > 0.0 {
-        return Err(Error::Config(format!(
-            "contact.friction = {mu}: the {protocol} protocol is frictionless so far (its FIRE \
-             relaxes positions only); friction runs under finite-rate shear (`run`, sweeps, \
-             `flow-curve` with flow_curve.aqs = false)"
-        )));
-    }
-    Ok(())
-}
-
 /// Forget the rotations and the contact history (after a frictionless relaxation).
 pub fn clear(state: &mut State) {
     state.omega.clear();
     state.torque.clear();
     state.history = ContactHistory::default();
+}
+
+/// The tangential displacement an affine strain step dgamma (x += dgamma y, AQS) gives each
+/// stored contact: the tangential part of dgamma r_y e_x, r the pair's separation now.
+pub fn shear_history(state: &mut State, dgamma: f64) {
+    if state.history.is_empty() {
+        return;
+    }
+    let mut slot = vec![0usize; state.len()];
+    for (k, &id) in state.id.iter().enumerate() {
+        slot[id as usize] = k;
+    }
+    let (pos, space) = (&state.pos, &state.space);
+    for (&(a, b), xi) in state.history.keys.iter().zip(state.history.xi.iter_mut()) {
+        let d = space.min_image(pos[slot[a as usize]] - pos[slot[b as usize]]);
+        let n = d.normalize();
+        let step = DVec3::new(dgamma * d.y, 0.0, 0.0);
+        *xi += step - n * step.dot(n);
+    }
 }
 
 /// Start rotations: zero angular velocities and torques, for a state without them.
@@ -174,8 +178,8 @@ pub fn evaluate(
     let law = field.law;
     let damp = field.damped;
     let gd_normal = if law.dashpot_affine { field.shear_rate } else { 0.0 };
-    let advance = state.step != state.history.step;
-    let dt = if advance { field.dt } else { 0.0 };
+    let dt = field.dt;
+    let advance = dt > 0.0;
     let mut force = vec![DVec3::ZERO; n];
     let mut torque = vec![DVec3::ZERO; n];
     let mut keys = Vec::with_capacity(state.history.len() + 16);
@@ -234,6 +238,9 @@ pub fn evaluate(
             }
             keys.push(if id_i < id_j { (id_i, id_j) } else { (id_j, id_i) });
             xis.push(xi * sign);
+            // The pressure's virial: the normal forces alone (F_t is normal to r), wanted at
+            // every iteration of pressure-controlled FIRE.
+            sums.virial_el += f_el * r;
             let f = nrm * (f_el + f_dis) + ft;
             force[i] += f;
             force[j] -= f;
@@ -250,8 +257,7 @@ pub fn evaluate(
                 let s = sym(fel);
                 sums.fxry_el += s;
                 sums.fxry_dis += sym(fdis);
-                sums.virial_el += fel.dot(d);
-                sums.virial_dis += fdis.dot(d);
+                sums.virial_dis += f_dis * r;
                 sums.energy += law.energy(overlap) + 0.5 * t.stiffness * xi.length_squared();
                 sums.max_overlap = sums.max_overlap.max(overlap);
                 scratch.s[i] += s;
@@ -280,7 +286,6 @@ pub fn evaluate(
         let mut order: Vec<usize> = (0..keys.len()).collect();
         order.sort_unstable_by_key(|&k| keys[k]);
         state.history = ContactHistory {
-            step: state.step,
             keys: order.iter().map(|&k| keys[k]).collect(),
             xi: order.iter().map(|&k| xis[k]).collect(),
         };

@@ -4,6 +4,11 @@
 //! The minimiser follows the elastic force -dU/dr only (no dashpot) with unit fictitious mass.
 //! Its velocities live in `state.vel`, so that the neighbour list's re-sorting carries them
 //! along; they are zeroed on exit.
+//!
+//! With friction (docs/model.md §2.2, §5.3) the rotations are degrees of freedom too, in arc
+//! length R theta so that they share the translational units: velocity R omega, force
+//! tau / R, unit mass (so d omega/dt = tau / R^2); the tangential springs' history advances by
+//! each iteration's drift, and the Coulomb slider acts as in the dynamics.
 
 use crate::contact::SpringDashpot;
 use crate::error::Error;
@@ -294,6 +299,8 @@ fn step_fire(m: &mut Minimiser, state: &mut State, s: &mut FireState) -> Result<
     let h = 0.5 * s.dt;
     kick_and_drift(state, m.nl, &mut m.bx, s.turn, h, s.dt);
     m.nl.update(state)?;
+    // (Frictional contacts advance their history by this drift; dt is unused otherwise.)
+    m.field.dt = s.dt;
     m.evaluate(state);
     s.evals += 1;
     s.norms = kick_and_norms(state, &mut m.bx, h);
@@ -371,6 +378,16 @@ fn minimise_here(
     let bx = target.map(|target| BoxDof { target, v: 0.0, f: 0.0, pressure: 0.0 });
     let what = if bx.is_some() { "pressure-controlled FIRE" } else { "FIRE" };
     let c = params.variant.constants();
+    if law.tangential().is_some() {
+        if params.variant == FireVariant::Fire2 {
+            return Err(Error::Config(
+                "fire.variant = fire2 with contact.friction > 0: not supported (its half step \
+                 back would leave the tangential history behind); use fire"
+                    .into(),
+            ));
+        }
+        crate::friction::enable_rotations(state);
+    }
     let field = ForceField::undamped(*law);
     let mut m = Minimiser { nl, field, per: Scratch::default(), bx, c, params, what };
     zero(state, &mut m.bx);
@@ -406,7 +423,7 @@ fn minimise_here(
         s.iter += 1;
     }
     zero(state, &mut m.bx);
-    let sums = forces::compute::<true>(state, m.nl, &m.field, &mut m.per);
+    let sums = forces::compute::<true>(state, m.nl, &m.field.reading(), &mut m.per);
     let obs = Observables::from_sums(state, &sums, 1.0);
     Ok(FireReport {
         iterations: s.iter,
@@ -431,6 +448,7 @@ impl Norms {
         for (f, v) in state.force.iter().zip(&state.vel) {
             acc.add(*f, *v);
         }
+        acc.add_rotations(state);
         acc.finish(bx)
     }
 }
@@ -456,6 +474,14 @@ impl NormSums {
         self.f2 += a;
         self.v2 += v.length_squared();
         self.power += f.dot(v);
+    }
+
+    /// The rotational degrees of freedom (frictional states), in arc length: force tau / R,
+    /// velocity R omega.
+    fn add_rotations(&mut self, state: &State) {
+        for ((t, w), &r) in state.torque.iter().zip(&state.omega).zip(&state.radius) {
+            self.add(*t / r, *w * r);
+        }
     }
 
     /// Add the box degree of freedom, if any, and take the norms.
@@ -542,6 +568,19 @@ fn kick_and_drift(
         state.space.l *= l;
         nl.note_rescale(l);
     }
+    kick_rotations(state, Some(turn), h);
+}
+
+/// The rotations' share of a FIRE step (frictional states): the velocity update `turn`, if
+/// any, then the half kick omega += h tau / R^2 (unit mass in arc length).
+fn kick_rotations(state: &mut State, turn: Option<Turn>, h: f64) {
+    for ((w, t), &r) in state.omega.iter_mut().zip(&state.torque).zip(&state.radius) {
+        let g = *t / (r * r);
+        if let Some(turn) = turn {
+            *w = turn.apply(*w, g);
+        }
+        *w += g * h;
+    }
 }
 
 /// The half kick v += h F and the [`Norms`] after it, in one pass.
@@ -551,6 +590,8 @@ fn kick_and_norms(state: &mut State, bx: &mut Option<BoxDof>, h: f64) -> Norms {
         *v += *f * h;
         acc.add(*f, *v);
     }
+    kick_rotations(state, None, h);
+    acc.add_rotations(state);
     if let Some(b) = bx {
         b.v += b.f * h;
     }
@@ -604,7 +645,7 @@ fn mix(state: &mut State, bx: &mut Option<BoxDof>, alpha: f64, n: &Norms) {
 }
 
 fn zero(state: &mut State, bx: &mut Option<BoxDof>) {
-    for v in state.vel.iter_mut() {
+    for v in state.vel.iter_mut().chain(state.omega.iter_mut()) {
         *v = DVec3::ZERO;
     }
     if let Some(b) = bx {

@@ -274,13 +274,80 @@ fn friction_keys_resolve_record_and_refuse_what_they_cannot_run() {
     assert!(err(&["contact.friction=0.1", "contact.tangential_damping=-2"])
         .contains("contact.tangential_damping = -2: must be >= 0"));
     let tmp = tempfile::tempdir().unwrap();
+    let mut fire2 = cfg.clone();
+    fire2.fire.variant = softshear::minimize::FireVariant::Fire2;
+    let e = aqs_sigma(&fire2, &tmp.path().join("aqs")).unwrap_err();
+    assert!(e.contains("fire.variant = fire2 with contact.friction > 0: not supported"), "{e}");
+}
+
+/// sigma_el after each step of an AQS run of `cfg` in `dir`.
+fn aqs_sigma(cfg: &Config, dir: &std::path::Path) -> Result<Vec<f64>, String> {
     let stop = std::sync::atomic::AtomicBool::new(false);
     let mut quiet = |_: softshear::run::Progress| {};
     let mut ctl =
         softshear::run::Control { stop: &stop, progress: &mut quiet, halt_after_steps: None };
-    let Err(e) = softshear::run::aqs::run_aqs(&cfg, &tmp.path().join("aqs"), &mut ctl) else {
-        panic!("AQS ran with friction")
+    softshear::run::aqs::run_aqs(cfg, dir, &mut ctl).map_err(|e| e.to_string())?;
+    #[derive(serde::Deserialize)]
+    struct Row {
+        sigma_el: f64,
+    }
+    let rows: Vec<Row> = softshear::io::read_rows(&dir.join("aqs.csv")).unwrap();
+    Ok(rows.iter().map(|r| r.sigma_el).collect())
+}
+
+#[test]
+fn frictional_aqs_is_stiffer_and_vanishing_friction_is_frictionless() {
+    // AQS from the same frictionless-relaxed start (N = 256, phi = 0.66), elastic steps: the
+    // sticking tangential springs resist the non-affine relaxation, so the stress grows
+    // faster with friction; mu -> 0 gives back the frictionless response.
+    let mut cfg = common::small_config(256, 0.66, 1e-2, 0.2);
+    cfg.aqs.strain_step = 1e-4;
+    cfg.aqs.strain = 5e-4;
+    cfg.aqs.window = [0.0, 5e-4];
+    let tmp = tempfile::tempdir().unwrap();
+    let run = |mu: f64, name: &str| {
+        let mut c = cfg.clone();
+        c.contact.friction = mu;
+        let c = Config::from_toml(&c.to_toml(), &[]).unwrap();
+        aqs_sigma(&c, &tmp.path().join(name)).unwrap()
     };
-    assert!(e.to_string().contains("the AQS protocol is frictionless so far"), "{e}");
-    assert!(!tmp.path().join("aqs").exists(), "nothing written");
+    let (none, tiny, rough) = (run(0.0, "0"), run(1e-12, "tiny"), run(1.0, "rough"));
+    assert_eq!(none.len(), 6);
+    let rise = |s: &[f64]| s[5] - s[0];
+    assert_eq!(none[0], rough[0], "the same start");
+    assert!(rise(&rough) > 1.2 * rise(&none), "{} vs {}", rise(&rough), rise(&none));
+    for (a, b) in none.iter().zip(&tiny) {
+        assert!((a - b).abs() < 1e-6 * a.abs(), "{a:e} vs {b:e}");
+    }
+}
+
+#[test]
+fn friction_lowers_the_isotropic_packing_fraction_at_a_given_pressure() {
+    // The jamming protocol's isotropic compression (pressure-controlled FIRE with friction
+    // from the same random start): frictional packings hold the pressure at a lower phi
+    // (phi_J(mu) decreases with mu).
+    let mut cfg = common::small_config(128, 0.6, 1e-2, 0.2);
+    cfg.fire.force_tol = 1e-6;
+    cfg.jamming.pressure = 1e-2;
+    cfg.jamming.pressure_tol = 1e-2;
+    cfg.jamming.strain_step = 1e-3;
+    cfg.jamming.strain = 0.002;
+    cfg.jamming.average_from = 0.0;
+    cfg.jamming.samples = 1;
+    let tmp = tempfile::tempdir().unwrap();
+    let phi = |mu: f64| {
+        let mut c = cfg.clone();
+        c.contact.friction = mu;
+        let c = Config::from_toml(&c.to_toml(), &[]).unwrap();
+        let stop = std::sync::atomic::AtomicBool::new(false);
+        let mut quiet = |_: softshear::run::Progress| {};
+        let mut ctl =
+            softshear::run::Control { stop: &stop, progress: &mut quiet, halt_after_steps: None };
+        let dir = tmp.path().join(format!("mu{mu}"));
+        let out = softshear::run::jamming::run_jamming_point(&c, &dir, &mut ctl).unwrap();
+        let softshear::run::Outcome::Completed(s) = out else { panic!("not completed") };
+        s.samples[0].phi_isotropic
+    };
+    let (smooth, rough) = (phi(0.0), phi(1.0));
+    assert!(rough < smooth - 0.01, "phi {rough} with mu = 1 against {smooth} without");
 }

@@ -269,8 +269,10 @@ mod _softshear {
             }
             let cfg = &self.cfg;
             let (state, nl) = self.still.as_mut().expect("a still state");
+            // Frictionless, as `run` prepares its start (docs/model.md §2.2).
+            let law = cfg.contact.frictionless();
             let report = py
-                .detach(|| run::in_pool(cfg, || minimize::fire(state, nl, &cfg.contact, &cfg.fire)))
+                .detach(|| run::in_pool(cfg, || minimize::fire(state, nl, &law, &cfg.fire)))
                 .map_err(runtime)?;
             for u in state.vel.iter_mut() {
                 *u = glam::DVec3::ZERO;

@@ -149,13 +149,10 @@ impl ShearRun {
     ) -> Self {
         state.step = 0;
         if settings.field.law.tangential().is_some() {
-            // Rotations start from rest; the step-0 evaluation reads the history without
-            // advancing it (its increments start with step 1).
             crate::friction::enable_rotations(&mut state);
-            state.history.step = 0;
         }
         let mut per = Scratch::default();
-        let sums = forces::compute::<true>(&mut state, &nl, &settings.field, &mut per);
+        let sums = forces::compute::<true>(&mut state, &nl, &settings.field.reading(), &mut per);
         let mut last = Observables::from_sums(&state, &sums, settings.integrator.mass);
         last.strain -= settings.strain0;
         let n = state.len();
@@ -189,7 +186,8 @@ impl ShearRun {
     pub fn observe_start(&mut self, obs: &mut impl ShearObserver) -> Result<(), Error> {
         obs.series(&self.last)?;
         if self.settings.trajectory_interval > 0 {
-            forces::compute::<true>(&mut self.state, &self.nl, &self.settings.field, &mut self.per);
+            let field = self.settings.field.reading();
+            forces::compute::<true>(&mut self.state, &self.nl, &field, &mut self.per);
             obs.frame(&self.state, &Observables::sigma_i(&self.state, &self.per), &self.per.z)?;
         }
         Ok(())

@@ -56,7 +56,6 @@ struct Checkpoint {
 }
 
 pub fn run_aqs(cfg: &Config, dir: &Path, ctl: &mut Control) -> Result<Outcome<AqsSummary>, Error> {
-    crate::friction::frictionless_only(cfg, "AQS")?;
     in_pool(cfg, || {
         execute_in_dir(
             Protocol::Aqs,

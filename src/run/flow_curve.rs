@@ -64,9 +64,6 @@ pub fn run_flow_curve(
     dir: &Path,
     ctl: &mut Control,
 ) -> Result<Outcome<FlowCurveSummary>, Error> {
-    if cfg.flow_curve.aqs {
-        crate::friction::frictionless_only(cfg, "AQS stage of the flow-curve")?;
-    }
     if dir.join(SUMMARY).exists() {
         let s: FlowCurveSummary = read_json(&dir.join(SUMMARY))?;
         if s.config == *cfg {

@@ -89,7 +89,6 @@ pub fn run_jamming_samples(
     ctl: &mut Control,
     which: Range<usize>,
 ) -> Result<Outcome<JammingSummary>, Error> {
-    crate::friction::frictionless_only(cfg, "jamming-point")?;
     let total = cfg.jamming.samples;
     if which.is_empty() || which.end > total {
         return Err(Error::Config(format!(

@@ -584,7 +584,9 @@ pub fn relaxed_start(
     let fire = if cfg.system.relax {
         let mut report = |k: u64, fmax: f64| (ctl.progress)(relax(k, fmax));
         let watch = minimize::Watch { stop: ctl.stop, report: &mut report };
-        Some(minimize::fire_watched(&mut state, &mut nl, &cfg.contact, &cfg.fire, watch)?)
+        // Frictionless, as the paper prepares it; friction enters with the dynamics.
+        let law = cfg.contact.frictionless();
+        Some(minimize::fire_watched(&mut state, &mut nl, &law, &cfg.fire, watch)?)
     } else {
         None
     };
