@@ -63,16 +63,68 @@ impl SpringDashpot {
     }
 }
 
+/// Lookups of one evaluation in the history of the last. On the same list build the rows
+/// are valid and visited in order: the stored contacts of row i follow those of earlier rows,
+/// so a lookup skips to row i and scans its few entries. After a build (particles re-sorted),
+/// a binary search in an index sorted once.
+struct Lookup<'a> {
+    history: &'a ContactHistory,
+    walk: bool,
+    cursor: usize,
+    sorted: Option<Vec<u32>>,
+}
+
+impl<'a> Lookup<'a> {
+    fn new(history: &'a ContactHistory, list_builds: u64) -> Self {
+        let walk = history.list_builds == list_builds && history.rows.len() == history.keys.len();
+        Self { history, walk, cursor: 0, sorted: None }
+    }
+
+    fn get(&mut self, row: u32, key: (u32, u32)) -> DVec3 {
+        let h = self.history;
+        if self.walk {
+            while h.rows.get(self.cursor).is_some_and(|&r| r < row) {
+                self.cursor += 1;
+            }
+            let mut k = self.cursor;
+            while h.rows.get(k) == Some(&row) {
+                if h.keys[k] == key {
+                    return h.xi[k];
+                }
+                k += 1;
+            }
+            return DVec3::ZERO;
+        }
+        let sorted = self.sorted.get_or_insert_with(|| {
+            let mut idx: Vec<u32> = (0..h.keys.len() as u32).collect();
+            idx.sort_unstable_by_key(|&k| h.keys[k as usize]);
+            idx
+        });
+        match sorted.binary_search_by_key(&key, |&k| h.keys[k as usize]) {
+            Ok(p) => h.xi[sorted[p] as usize],
+            Err(_) => DVec3::ZERO,
+        }
+    }
+}
+
 /// Moment of inertia of a sphere of mass m and radius R.
 pub fn inertia(mass: f64, radius: f64) -> f64 {
     INERTIA_FACTOR * mass * radius * radius
 }
 
-/// The tangential displacement xi_t of every contact, sorted by (lower id, higher id).
+/// The tangential displacement xi_t of every contact, keyed by (lower id, higher id), in the
+/// order the pair loop met them, with the row (slot) it met each in and the list build it
+/// ran on: until the next build the rows stay valid, so a lookup is a walk along the rows
+/// ([`Lookup`]); after one, a binary search.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ContactHistory {
     pub keys: Vec<(u32, u32)>,
     pub xi: Vec<DVec3>,
+    #[serde(default)]
+    pub rows: Vec<u32>,
+    /// `NeighborList::builds` when it was written.
+    #[serde(default)]
+    pub list_builds: u64,
 }
 
 impl ContactHistory {
@@ -87,7 +139,7 @@ impl ContactHistory {
     /// xi_t of the pair of ids (a, b), zero for a new contact.
     pub fn get(&self, a: u32, b: u32) -> DVec3 {
         let key = if a < b { (a, b) } else { (b, a) };
-        self.keys.binary_search(&key).map_or(DVec3::ZERO, |k| self.xi[k])
+        self.keys.iter().position(|&k| k == key).map_or(DVec3::ZERO, |k| self.xi[k])
     }
 
     /// The sum over contacts of (k_t / 2) |xi_t|^2 (the tangential springs' energy).
@@ -180,10 +232,17 @@ pub fn evaluate(
     let gd_normal = if law.dashpot_affine { field.shear_rate } else { 0.0 };
     let dt = field.dt;
     let advance = dt > 0.0;
-    let mut force = vec![DVec3::ZERO; n];
-    let mut torque = vec![DVec3::ZERO; n];
-    let mut keys = Vec::with_capacity(state.history.len() + 16);
-    let mut xis = Vec::with_capacity(state.history.len() + 16);
+    let mut force = std::mem::take(&mut state.force);
+    force.clear();
+    force.resize(n, DVec3::ZERO);
+    let mut torque = std::mem::take(&mut state.torque);
+    torque.clear();
+    torque.resize(n, DVec3::ZERO);
+    let history = std::mem::take(&mut state.history);
+    let mut lookup = Lookup::new(&history, nl.builds);
+    let mut keys = Vec::with_capacity(history.len() + 16);
+    let mut xis = Vec::with_capacity(history.len() + 16);
+    let mut rows = Vec::with_capacity(history.len() + 16);
     let mut sums = PairSums::default();
     let table = nl.active();
     for i in 0..n {
@@ -215,7 +274,8 @@ pub fn evaluate(
             // Stored as the displacement of the lower id's contact point against the other's.
             let (id_i, id_j) = (state.id[i], state.id[j]);
             let sign = if id_i < id_j { 1.0 } else { -1.0 };
-            let mut xi = state.history.get(id_i, id_j) * sign;
+            let key = if id_i < id_j { (id_i, id_j) } else { (id_j, id_i) };
+            let mut xi = lookup.get(i as u32, key) * sign;
             if advance {
                 let before = xi.length();
                 xi -= nrm * xi.dot(nrm);
@@ -236,7 +296,8 @@ pub fn evaluate(
                     xi = -(ft + vt * eta_t) / t.stiffness;
                 }
             }
-            keys.push(if id_i < id_j { (id_i, id_j) } else { (id_j, id_i) });
+            keys.push(key);
+            rows.push(i as u32);
             xis.push(xi * sign);
             // The pressure's virial: the normal forces alone (F_t is normal to r), wanted at
             // every iteration of pressure-controlled FIRE.
@@ -282,13 +343,10 @@ pub fn evaluate(
     }
     state.force = force;
     state.torque = torque;
-    if advance {
-        let mut order: Vec<usize> = (0..keys.len()).collect();
-        order.sort_unstable_by_key(|&k| keys[k]);
-        state.history = ContactHistory {
-            keys: order.iter().map(|&k| keys[k]).collect(),
-            xi: order.iter().map(|&k| xis[k]).collect(),
-        };
-    }
+    state.history = if advance {
+        ContactHistory { keys, xi: xis, rows, list_builds: nl.builds }
+    } else {
+        history
+    };
     sums
 }
