@@ -244,12 +244,7 @@ fn aqs_jamming_and_resume_give_the_same_bits_on_1_2_and_3_threads() {
     cfg.aqs.strain_step = 1e-3;
     cfg.aqs.strain = 0.004;
     cfg.aqs.window = [0.0, 0.004];
-    cfg.jamming.pressure = 1e-2;
-    cfg.jamming.pressure_tol = 1e-2;
-    cfg.jamming.strain_step = 1e-3;
-    cfg.jamming.strain = 0.002;
-    cfg.jamming.average_from = 0.0;
-    cfg.jamming.samples = 1;
+    common::quick_jamming(&mut cfg);
     let mut runs: Vec<[Vec<(String, String)>; 3]> = Vec::new();
     for threads in [1, 2, 3] {
         cfg.run.threads = threads;

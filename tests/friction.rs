@@ -9,7 +9,10 @@
 //! - sticking throughout, undamped, with k_t = 2/7 k: the tangential mode has the normal
 //!   mode's period, and v_t' = -v_t exactly (possible while v_t / v_n <= 3.5 mu).
 
+mod common;
+
 use glam::DVec3;
+use softshear::config::Config;
 use softshear::contact::{damping_for_restitution, SpringDashpot};
 use softshear::forces::{self, ForceField, Scratch};
 use softshear::friction::inertia;
@@ -213,9 +216,6 @@ fn history_survives_rebuilds_and_the_lees_edwards_boundary() {
     assert!((f_mid - f_across).length() < 1e-8 * f_mid.length(), "{f_mid} vs {f_across}");
 }
 
-mod common;
-use softshear::config::Config;
-
 fn frictional(n: usize, phi: f64) -> Config {
     let mut c = common::small_config(n, phi, 1e-2, 0.2);
     c.contact.friction = 0.3;
@@ -328,12 +328,7 @@ fn friction_lowers_the_isotropic_packing_fraction_at_a_given_pressure() {
     // (phi_J(mu) decreases with mu).
     let mut cfg = common::small_config(128, 0.6, 1e-2, 0.2);
     cfg.fire.force_tol = 1e-6;
-    cfg.jamming.pressure = 1e-2;
-    cfg.jamming.pressure_tol = 1e-2;
-    cfg.jamming.strain_step = 1e-3;
-    cfg.jamming.strain = 0.002;
-    cfg.jamming.average_from = 0.0;
-    cfg.jamming.samples = 1;
+    common::quick_jamming(&mut cfg);
     let tmp = tempfile::tempdir().unwrap();
     let phi = |mu: f64| {
         let mut c = cfg.clone();

@@ -21,6 +21,17 @@ pub fn small_config(n: usize, phi: f64, rate: f64, strain: f64) -> Config {
     c
 }
 
+/// A jamming-point protocol of one sample that finishes in moments: far above jamming
+/// (P_t = 1e-2, where FIRE converges in hundreds of iterations), two AQS steps.
+pub fn quick_jamming(c: &mut Config) {
+    c.jamming.pressure = 1e-2;
+    c.jamming.pressure_tol = 1e-2;
+    c.jamming.strain_step = 1e-3;
+    c.jamming.strain = 0.002;
+    c.jamming.average_from = 0.0;
+    c.jamming.samples = 1;
+}
+
 /// Brute-force O(N^2) contacts: (i, j, minimum-image separation) for i < j, xi > 0.
 pub fn brute_contacts(s: &State) -> Vec<(usize, usize, glam::DVec3)> {
     let mut out = Vec::new();
