@@ -5,7 +5,7 @@
 //! Its velocities live in `state.vel`, so that the neighbour list's re-sorting carries them
 //! along; they are zeroed on exit.
 //!
-//! With friction (docs/model.md §2.2, §5.3) the rotations are degrees of freedom too, in arc
+//! With friction (docs/model.md §2.2) the rotations are degrees of freedom too, in arc
 //! length R theta so that they share the translational units: velocity R omega, force
 //! tau / R, unit mass (so d omega/dt = tau / R^2); the tangential springs' history advances by
 //! each iteration's drift, and the Coulomb slider acts as in the dynamics.
