@@ -73,6 +73,9 @@ pub struct JammingConfig {
     pub average_from: f64,
     /// Independent samples (seeds system.seed, system.seed + 1, ...).
     pub samples: usize,
+    /// Scale of pressure-controlled FIRE's box coordinate, a multiple of sqrt(V)
+    /// ([`crate::minimize::DEFAULT_BOX_SCALE`]); 1 is the protocol the committed results used.
+    pub box_scale: f64,
 }
 
 impl Default for JammingConfig {
@@ -84,6 +87,7 @@ impl Default for JammingConfig {
             strain: 1.0,
             average_from: 0.5,
             samples: 60,
+            box_scale: crate::minimize::DEFAULT_BOX_SCALE,
         }
     }
 }
@@ -416,6 +420,9 @@ impl Config {
         let j = &self.jamming;
         if !(j.pressure > 0.0 && j.pressure.is_finite()) {
             return bad("jamming.pressure", j.pressure.to_string(), "> 0 (k/d)");
+        }
+        if !(j.box_scale > 0.0 && j.box_scale.is_finite()) {
+            return bad("jamming.box_scale", j.box_scale.to_string(), "> 0 (1: c = sqrt(V))");
         }
         if !(j.pressure_tol > 0.0 && j.pressure_tol < 1.0) {
             return bad("jamming.pressure_tol", j.pressure_tol.to_string(), "in (0, 1)");

@@ -127,7 +127,22 @@ pub struct PressureTarget {
     pub pressure: f64,
     /// Converged when |P - P_t| < tolerance * P_t (docs/model.md §4.3: 1e-3).
     pub tolerance: f64,
+    /// The box coordinate's scale as a multiple of sqrt(V) ([`box_scale`]; 1 in checkpoints
+    /// written before it existed).
+    #[serde(default = "one")]
+    pub box_scale: f64,
 }
+
+fn one() -> f64 {
+    1.0
+}
+
+/// The box coordinate's scale factor: 1, c = sqrt(V) (see [`box_scale`]). A first look
+/// (issue 17; one N = 256 sample, its first 20 AQS steps at P_t = 1e-5) counted 2.74e4 FIRE
+/// iterations per step at 1, 2.42e4 at 2, 1.79e4 at 3, 1.80e4 at 4 and 3.00e4 at 10, while 0.1
+/// and 0.3 failed to converge; whether the ensemble stays the same is not yet measured, so the
+/// default keeps today's protocol.
+pub const DEFAULT_BOX_SCALE: f64 = 1.0;
 
 /// Minimise the elastic energy of `state` at fixed box and strain to max|F_i| < force_tol.
 pub fn fire(
@@ -195,11 +210,11 @@ pub fn fire_at_pressure_or_stop(
     minimise(state, nl, law, params, Some(*target), Some(Watch { stop, report: &mut quiet }))
 }
 
-/// c in x_b = c ln L. The enthalpy's curvature along x_b is about 9 V phi K / c^2 (K = dP/dphi,
-/// of order 0.5 k/d near jamming), so c = sqrt(V) makes the box mode as stiff as a particle
-/// mode and FIRE's common time step suits both.
-fn box_scale(state: &State) -> f64 {
-    state.space.volume().sqrt()
+/// c in x_b = c ln L, times `factor` (`jamming.box_scale`). The enthalpy's curvature along x_b
+/// is about 9 V phi K / c^2 (K = dP/dphi, of order 0.5 k/d near jamming), so c = sqrt(V)
+/// makes the box mode as stiff as a particle mode and FIRE's common time step suits both.
+fn box_scale(state: &State, factor: f64) -> f64 {
+    factor * state.space.volume().sqrt()
 }
 
 /// The box degree of freedom of the pressure-controlled minimiser.
@@ -232,7 +247,7 @@ fn evaluate(
             let virial = forces::compute_virial(state, nl, field, per);
             let v = state.space.volume();
             b.pressure = virial / (3.0 * v);
-            b.f = 3.0 * v * (b.pressure - b.target.pressure) / box_scale(state);
+            b.f = 3.0 * v * (b.pressure - b.target.pressure) / box_scale(state, b.target.box_scale);
         }
     }
 }
@@ -545,7 +560,7 @@ fn kick_and_drift(
 ) {
     let lambda = bx.as_mut().map(|b| {
         b.v = turn.apply(b.v, b.f) + b.f * h;
-        (b.v * dt / box_scale(state)).exp()
+        (b.v * dt / box_scale(state, b.target.box_scale)).exp()
     });
     // Component by component over the flat arrays, which vectorise (3-vectors do not fill
     // SIMD lanes); each component sees the same operations in the same order as before.
@@ -615,7 +630,7 @@ fn drift(state: &mut State, nl: &mut NeighborList, bx: &mut Option<BoxDof>, dt: 
     }
     nl.note_displacement(max_length_squared(&nl.disp).sqrt());
     if let Some(b) = bx {
-        let d_ln_l = b.v * dt / box_scale(state);
+        let d_ln_l = b.v * dt / box_scale(state, b.target.box_scale);
         rescale(state, nl, d_ln_l.exp());
     }
 }

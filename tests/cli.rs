@@ -551,6 +551,7 @@ fn every_config_rule_refuses_with_one_line_naming_its_field() {
         ("jamming.strain_step=0.5", "jamming.strain_step = 0.5: must be in (0, 0.1]"),
         ("jamming.average_from=2", "jamming.average_from = 2: must be in [0, jamming.strain = 1]"),
         ("jamming.samples=0", "jamming.samples = 0: must be >= 1"),
+        ("jamming.box_scale=0", "jamming.box_scale = 0: must be > 0 (1: c = sqrt(V))"),
         ("flow_curve.rates=[1e-3,-1]", "flow_curve.rates = -1: must be a list of rates > 0"),
         ("jamming.strain=inf", "jamming.strain = inf: must be finite"),
     ];

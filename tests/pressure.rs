@@ -7,7 +7,7 @@ use softshear::neighbor::NeighborList;
 use softshear::prepare::random_packing;
 
 fn relax(s: &mut softshear::state::State, nl: &mut NeighborList, p_t: f64) -> f64 {
-    let target = PressureTarget { pressure: p_t, tolerance: 1e-3 };
+    let target = PressureTarget { pressure: p_t, tolerance: 1e-3, box_scale: 1.0 };
     let params = FireParams { max_iter: 3_000_000, ..Default::default() };
     let r = minimize::fire_at_pressure(s, nl, &SpringDashpot::default(), &params, &target)
         .unwrap_or_else(|e| panic!("P_t = {p_t}: {e}"));

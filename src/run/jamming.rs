@@ -210,7 +210,8 @@ struct SampleCheckpoint {
 /// `stop` ends the (long) first minimisation early with [`Error::Interrupted`].
 pub fn start_sample(cfg: &Config, seed: u64, stop: &AtomicBool) -> Result<(AqsRun, u64), Error> {
     let j = &cfg.jamming;
-    let target = PressureTarget { pressure: j.pressure, tolerance: j.pressure_tol };
+    let target =
+        PressureTarget { pressure: j.pressure, tolerance: j.pressure_tol, box_scale: j.box_scale };
     let (mut state, _) = initial_state(cfg, seed)?;
     let mut nl = NeighborList::with(&mut state, &cfg.neighbor)?;
     let (law, fire) = (&cfg.contact, &cfg.fire);

@@ -475,6 +475,7 @@ const ADDED_KEYS: &[&str] = &[
     "drag.coefficient",
     "output.correlation_every",
     "output.trajectory_format",
+    "jamming.box_scale",
 ];
 
 /// The TOML text of a config without the lines of [`ADDED_KEYS`] that hold their default.
