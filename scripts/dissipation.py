@@ -24,7 +24,7 @@ os.makedirs(out, exist_ok=True)
 
 MODELS = [
     ("paper", "paper", {"shear.dynamics": "paper"}),
-    ("paper, SLLOD", "paper", {"shear.dynamics": "sllod"}),
+    ("paper's contacts, SLLOD dynamics", "paper", {"shear.dynamics": "sllod"}),
     ("dashpot + drag (zeta = 1)", "drag", {}),
     ("drag only (bubble model)", "bubble", {}),
 ]
@@ -70,7 +70,8 @@ def verdict(n, e):
     if bagnold and not newton:
         return "Bagnold"
     if not newton and not bagnold:
-        return f"neither (n = {n:.2f})"
+        nearer = "Bagnold" if abs(n - 2) < abs(n - 1) else "Newtonian"
+        return f"neither at 2 se; nearer {nearer}"
     return "inconclusive (both within 2 se)"
 
 
