@@ -191,7 +191,9 @@ fn evaluate<const LEVEL: u8>(
     blocks: usize,
 ) -> PairSums {
     if let Some(t) = field.law.tangential() {
-        return crate::friction::evaluate(state, nl, field, t, scratch, LEVEL == ALL);
+        let sums = crate::friction::evaluate(state, nl, field, t, scratch, LEVEL == ALL);
+        apply_drag(state, field);
+        return sums;
     }
     let n = state.len();
     let bounds = scratch.balance.bounds(n, blocks);
@@ -214,14 +216,19 @@ fn evaluate<const LEVEL: u8>(
     } else {
         ctx.run::<LEVEL, false>(&bounds, &mut force, scratch)
     };
+    state.force = force;
+    apply_drag(state, field);
+    sums
+}
+
+/// The background drag F_i -= zeta u_i (docs/model.md §3.7), with the half-step velocities,
+/// as the dashpot uses them (§3.5).
+fn apply_drag(state: &mut State, field: &ForceField) {
     if field.damped && field.drag != 0.0 {
-        // The half-step velocities, as the dashpot uses them (docs/model.md §3.5).
-        for (f, u) in force.iter_mut().zip(&state.vel) {
+        for (f, u) in state.force.iter_mut().zip(&state.vel) {
             *f -= *u * field.drag;
         }
     }
-    state.force = force;
-    sums
 }
 
 /// The pair evaluator.

@@ -136,12 +136,6 @@ impl ContactHistory {
         self.keys.len()
     }
 
-    /// xi_t of the pair of ids (a, b), zero for a new contact.
-    pub fn get(&self, a: u32, b: u32) -> DVec3 {
-        let key = if a < b { (a, b) } else { (b, a) };
-        self.keys.iter().position(|&k| k == key).map_or(DVec3::ZERO, |k| self.xi[k])
-    }
-
     /// The sum over contacts of (k_t / 2) |xi_t|^2 (the tangential springs' energy).
     pub fn energy(&self, stiffness: f64) -> f64 {
         self.xi.iter().map(|x| 0.5 * stiffness * x.length_squared()).sum()
@@ -207,8 +201,9 @@ pub fn enable_rotations(state: &mut State) {
     }
 }
 
-/// The frictional contact forces and torques into `state.force` and `state.torque`, the
-/// history advanced by `dt` if this step has not advanced it yet; the pair sums and, with
+/// The frictional contact forces and torques into `state.force` and `state.torque` (the
+/// caller adds the background drag), the history advanced by the field's `dt` (read only at
+/// dt = 0); the pair sums and, with
 /// `obs`, s_i and z_i as the frictionless loop gives them, with the stress's symmetric part:
 /// f_x r_y is (f_x r_y + f_y r_x) / 2, which for central forces is the same number
 /// (docs/model.md §6.1).
@@ -222,16 +217,19 @@ pub fn evaluate(
 ) -> PairSums {
     let n = state.len();
     enable_rotations(state);
-    scratch.s.clear();
-    scratch.s.resize(n, 0.0);
-    scratch.z.clear();
-    scratch.z.resize(n, 0);
+    if obs {
+        scratch.s.clear();
+        scratch.s.resize(n, 0.0);
+        scratch.z.clear();
+        scratch.z.resize(n, 0);
+    }
     let shifts = ImageShifts::new(&state.space, nl.offset_build, nl.strain_build);
     let law = field.law;
     let damp = field.damped;
     let gd_normal = if law.dashpot_affine { field.shear_rate } else { 0.0 };
     let dt = field.dt;
     let advance = dt > 0.0;
+    let eta_t = if damp { t.damping } else { 0.0 };
     let mut force = std::mem::take(&mut state.force);
     force.clear();
     force.resize(n, DVec3::ZERO);
@@ -285,7 +283,6 @@ pub fn evaluate(
                 }
                 xi += vt * dt;
             }
-            let eta_t = if damp { t.damping } else { 0.0 };
             let mut ft = -xi * t.stiffness - vt * eta_t;
             let limit = t.friction * (f_el + f_dis).abs();
             let ft_len = ft.length();
@@ -334,11 +331,6 @@ pub fn evaluate(
             sums.s2 += s * s;
             sums.contacts += z as u64;
             sums.z2 += (z as u64) * (z as u64);
-        }
-    }
-    if field.damped && field.drag != 0.0 {
-        for (f, u) in force.iter_mut().zip(&state.vel) {
-            *f -= *u * field.drag;
         }
     }
     state.force = force;
