@@ -35,6 +35,11 @@ pub const PAPER_HB_N_TOL: f64 = 0.08;
 /// the peak intervals are what more samples narrow (issue 14), so it spends the rest on them.
 pub const QUICK_SEEDS: usize = 5;
 
+/// Strain between velocity-correlation samples in the quick preset: 100 samples over its
+/// window 1-3, so that the report draws xi(phi) beside the chi_sigma peaks (issue 18), at
+/// about a per cent of the shear loop (docs/model.md §6.6).
+pub const QUICK_CORRELATION_EVERY: f64 = 0.02;
+
 /// The low-rate preset's phi grid: the paper's range, dense between the quick preset's 1e-4
 /// peak (about 0.635) and phi_J, where docs/model.md §9 expects the slow-rate peaks.
 pub const LOWRATE_PHIS: [f64; 7] = [0.62, 0.63, 0.635, 0.64, 0.643, 0.646, 0.65];
@@ -89,6 +94,17 @@ fn sweep_text(
         list(phis),
         list(rates)
     )
+}
+
+/// A sweep text that also samples the velocity correlations every `every` of strain.
+trait WithCorrelations {
+    fn with_correlations(self, every: f64) -> String;
+}
+
+impl WithCorrelations for String {
+    fn with_correlations(self, every: f64) -> String {
+        self.replace("\n\n[grid]", &format!("\n\"output.correlation_every\" = {every:e}\n\n[grid]"))
+    }
 }
 
 pub fn plan(preset: Preset) -> Plan {
@@ -165,7 +181,8 @@ pub fn plan(preset: Preset) -> Plan {
                     3.0,
                     1.0,
                     1e-4,
-                ),
+                )
+                .with_correlations(QUICK_CORRELATION_EVERY),
                 aqs,
                 jamming: jam,
                 reductions: vec![
@@ -192,7 +209,7 @@ pub fn plan(preset: Preset) -> Plan {
                 preset,
                 // With the velocity correlations, so that the test walks their figure too.
                 sweep_toml: sweep_text(64, &[0.62, 0.64, 0.66], &[1e-3, 1e-2], 2, 0.3, 0.1, 1e-3)
-                    .replace("\n\n[grid]", "\n\"output.correlation_every\" = 1e-2\n\n[grid]"),
+                    .with_correlations(1e-2),
                 aqs,
                 jamming: jam,
                 reductions: vec!["tiny test preset: N = 64, seconds".into()],
