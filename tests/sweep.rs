@@ -63,6 +63,17 @@ fn local_sweep_killed_and_resumed_collects_identical_tables() {
         a.ensemble.iter().find(|r| r.phi == phi && r.rate == rate).unwrap().sigma_el.mean
     };
     assert!(at(0.66, 1e-2) > at(0.60, 1e-2));
+    // The figures against phi: one per observable, none for xi (no task sampled it).
+    let figs = tmp.path().join("figures");
+    let drawn = sweep::figures::draw(&a, &figs).unwrap();
+    let stems: Vec<_> = drawn.iter().map(|p| p.file_name().unwrap().to_owned()).collect();
+    assert_eq!(stems, ["sigma", "chi_sigma", "z", "chi_z"]);
+    for s in &stems {
+        let svg = std::fs::read_to_string(figs.join(s).with_extension("svg")).unwrap();
+        // One legend entry per curve (the two rates).
+        assert!(svg.contains("shear.rate=0.003") && svg.contains("shear.rate=0.01"), "{s:?}");
+        assert!(std::fs::metadata(figs.join(s).with_extension("png")).unwrap().len() > 1000);
+    }
     // Re-planning an extended sweep keeps the finished tasks.
     let t = sweep::create(&fixture("sweeps/tiny.toml"), &whole).unwrap();
     assert!(t.tasks.iter().all(|x| sweep::state_of(&whole, x) == sweep::TaskState::Done));

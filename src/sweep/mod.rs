@@ -21,6 +21,7 @@
 //! extending a grid never orphans finished results.
 
 pub mod collect;
+pub mod figures;
 pub mod slurm;
 
 use crate::config::Config;

@@ -210,12 +210,16 @@ fn cmd_sweep(c: SweepCmd) -> Result<i32> {
         }
         SweepCmd::Collect { dir } => {
             let c = sweep::collect::collect(&dir)?;
+            let out = dir.join(sweep::collect::OUT);
+            let drawn = sweep::figures::draw(&c, &out.join(sweep::figures::DIR))?;
             println!(
-                "collected {}/{} tasks into {} points; tables in {}",
+                "collected {}/{} tasks into {} points; tables in {}, {} figures in {}",
                 c.tasks_done,
                 c.tasks_total,
                 c.ensemble.len(),
-                dir.join(sweep::collect::OUT).display()
+                out.display(),
+                drawn.len(),
+                out.join(sweep::figures::DIR).display()
             );
             for w in &c.widom {
                 println!("{w}");
