@@ -24,6 +24,43 @@ fn task_table_is_stable_under_reordering_and_names_are_unique() {
     assert_eq!(a.tasks[7].config.shear.rate, 1e-2);
 }
 
+#[test]
+fn extra_grids_add_points_in_the_main_grids_order() {
+    let tmp = tempfile::tempdir().unwrap();
+    let base = std::fs::read_to_string(fixture("sweeps/tiny.toml")).unwrap();
+    let with = |extra: &str| {
+        let p = tmp.path().join("s.toml");
+        std::fs::write(&p, format!("{base}\n{extra}")).unwrap();
+        sweep::plan(&p)
+    };
+    let main = with("").unwrap();
+    // One more phi at the slow rate only; the seeds come from [grid]. A repeated point
+    // (0.60 at 3e-3) is one task.
+    let t = with("[[extra]]\n\"shear.rate\" = [3e-3]\n\"system.phi\" = [0.63, 0.60]\n").unwrap();
+    assert_eq!(t.tasks.len(), main.tasks.len() + 2);
+    let names: Vec<&str> = t.tasks.iter().map(|x| x.name.as_str()).collect();
+    assert_eq!(
+        &names[..6],
+        [
+            "rate=0.003_phi=0.6_seed=1",
+            "rate=0.003_phi=0.6_seed=2",
+            "rate=0.003_phi=0.63_seed=1",
+            "rate=0.003_phi=0.63_seed=2",
+            "rate=0.003_phi=0.66_seed=1",
+            "rate=0.003_phi=0.66_seed=2",
+        ]
+    );
+    assert_eq!(t.tasks[2].config.system.phi, 0.63);
+    assert_eq!(t.tasks[2].config.shear.rate, 3e-3);
+    // The main grid's tasks are the same tasks, in the same order, with or without extras.
+    let kept: Vec<_> = t.tasks.iter().filter(|x| x.config.system.phi != 0.63).collect();
+    assert!(kept.iter().zip(&main.tasks).all(|(a, b)| a.name == b.name && a.config == b.config));
+    assert!(t.tasks.iter().enumerate().all(|(k, x)| x.id == k));
+    // An extra grid may only add points over the main grid's keys.
+    let e = with("[[extra]]\n\"contact.friction\" = [0.1]\n").unwrap_err().to_string();
+    assert!(e.contains("extra[0].\"contact.friction\"") && e.contains("[grid]"), "{e}");
+}
+
 fn read(dir: &Path, f: &str) -> Vec<u8> {
     std::fs::read(dir.join("collect").join(f)).unwrap()
 }

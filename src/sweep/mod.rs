@@ -14,7 +14,13 @@
 //! "system.phi" = [0.62, 0.63]
 //! "shear.rate" = [1e-2, 1e-3]
 //! "system.seed" = { from = 1, count = 4 }
+//! [[extra]]                          # more points over the same keys (optional, repeatable)
+//! "shear.rate" = [1e-2]              # a key left out (the seed here) takes [grid]'s values
+//! "system.phi" = [0.625]
 //! ```
+//!
+//! The tasks are the union of the grids, in the main grid's order, so extra points (a finer phi
+//! grid near a peak at one rate, say) leave every other task as it was.
 //!
 //! Task order and names do not depend on the order of keys or values in the file: keys are
 //! sorted by name, values numerically. A task's directory is named by its parameters, so
@@ -44,6 +50,10 @@ struct SweepFile {
     set: toml::Table,
     #[serde(default)]
     grid: toml::Table,
+    /// More points: each a grid over [`SweepFile::grid`]'s keys (a key left out takes the
+    /// main grid's values), the tasks being the union.
+    #[serde(default)]
+    extra: Vec<toml::Table>,
 }
 
 /// One task: its parameters (key, value as TOML text) and its directory name.
@@ -103,6 +113,51 @@ fn sort_key(v: &toml::Value) -> (u8, f64, String) {
     }
 }
 
+fn value_order(a: &toml::Value, b: &toml::Value) -> std::cmp::Ordering {
+    let (x, y) = (sort_key(a), sort_key(b));
+    x.0.cmp(&y.0).then(x.1.total_cmp(&y.1)).then(x.2.cmp(&y.2))
+}
+
+/// The axes of a grid table, sorted by key, each with its values sorted and deduplicated; a
+/// key of `inherit` that `grid` leaves out keeps its values there.
+fn axes_of(
+    grid: &toml::Table,
+    inherit: &[(String, Vec<toml::Value>)],
+) -> Result<Vec<(String, Vec<toml::Value>)>, Error> {
+    let mut axes: Vec<(String, Vec<toml::Value>)> = Vec::new();
+    for (k, v) in grid {
+        let mut vals = expand(k, v)?;
+        vals.sort_by(value_order);
+        vals.dedup();
+        axes.push((k.clone(), vals));
+    }
+    for (k, vals) in inherit {
+        if !grid.contains_key(k) {
+            axes.push((k.clone(), vals.clone()));
+        }
+    }
+    axes.sort_by(|a, b| a.0.cmp(&b.0));
+    Ok(axes)
+}
+
+/// Every combination of the axes' values, in their order (the first axis slowest).
+fn combinations(axes: &[(String, Vec<toml::Value>)]) -> Vec<Vec<(String, toml::Value)>> {
+    let mut combos: Vec<Vec<(String, toml::Value)>> = vec![Vec::new()];
+    for (k, vals) in axes {
+        combos = combos
+            .into_iter()
+            .flat_map(|c| {
+                vals.iter().map(move |v| {
+                    let mut c = c.clone();
+                    c.push((k.clone(), v.clone()));
+                    c
+                })
+            })
+            .collect();
+    }
+    combos
+}
+
 /// Short text of a value for directory names: plain decimals for moderate numbers, exponent
 /// form for small or large ones.
 fn value_text(v: &toml::Value) -> String {
@@ -155,30 +210,26 @@ pub fn plan(sweep_path: &Path) -> Result<TaskTable, Error> {
     for (k, v) in &sf.set {
         fixed.push(format!("{k}={v}"));
     }
-    let mut axes: Vec<(String, Vec<toml::Value>)> = Vec::new();
-    for (k, v) in &sf.grid {
-        let mut vals = expand(k, v)?;
-        vals.sort_by(|a, b| {
-            let (x, y) = (sort_key(a), sort_key(b));
-            x.0.cmp(&y.0).then(x.1.total_cmp(&y.1)).then(x.2.cmp(&y.2))
-        });
-        vals.dedup();
-        axes.push((k.clone(), vals));
+    let axes = axes_of(&sf.grid, &[])?;
+    let mut combos = combinations(&axes);
+    for (k, extra) in sf.extra.iter().enumerate() {
+        if let Some(key) = extra.keys().find(|key| !sf.grid.contains_key(*key)) {
+            return Err(Error::Config(format!(
+                "extra[{k}].\"{key}\": not a key of [grid] (an extra grid adds points over the same keys)"
+            )));
+        }
+        combos.extend(combinations(&axes_of(extra, &axes)?));
     }
-    axes.sort_by(|a, b| a.0.cmp(&b.0));
-    let mut combos: Vec<Vec<(String, toml::Value)>> = vec![Vec::new()];
-    for (k, vals) in &axes {
-        combos = combos
-            .into_iter()
-            .flat_map(|c| {
-                vals.iter().map(move |v| {
-                    let mut c = c.clone();
-                    c.push((k.clone(), v.clone()));
-                    c
-                })
-            })
-            .collect();
-    }
+    // The union in the main grid's order (keys by name, values numerically), which leaves a
+    // sweep without extras exactly as it was.
+    combos.sort_by(|a, b| {
+        a.iter()
+            .zip(b)
+            .map(|((_, x), (_, y))| value_order(x, y))
+            .find(|o| o.is_ne())
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    combos.dedup();
     let mut tasks = Vec::with_capacity(combos.len());
     for (id, combo) in combos.into_iter().enumerate() {
         let mut sets = fixed.clone();
