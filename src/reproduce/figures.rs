@@ -541,6 +541,7 @@ pub fn figures_and_report(out: &Path) -> Result<Headline, Error> {
         peaks: d.col.widom.clone(),
         low_phi_scaling,
         scorecard: scorecard::score(&d),
+        refinements: super::refine::suggest(&d),
     };
     crate::io::write_json(&out.join("headline.json"), &h)?;
     report::write(out, &d, &h, &figs)?;

@@ -5,6 +5,7 @@
 //! checkpoint.
 
 mod figures;
+pub mod refine;
 mod report;
 pub mod scorecard;
 mod stage;
@@ -231,6 +232,9 @@ pub struct Headline {
     pub low_phi_scaling: Vec<(f64, f64, f64)>,
     /// One verdict per claim of the paper.
     pub scorecard: Vec<scorecard::Claim>,
+    /// Whether the phi grid resolves each slow-rate peak, and the points that would.
+    #[serde(default)]
+    pub refinements: Vec<refine::Refinement>,
 }
 
 impl Headline {

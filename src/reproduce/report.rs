@@ -72,6 +72,35 @@ fn peaks_table(md: &mut String, h: &Headline) {
     }
 }
 
+/// Whether the grid resolves each slow-rate peak, and the sweep lines that would refine it.
+fn refinement_table(md: &mut String, h: &Headline) {
+    if h.refinements.is_empty() {
+        return;
+    }
+    let _ = writeln!(md, "\n## Peak resolution (rates <= 1e-4)\n");
+    let _ = writeln!(md, "A peak is resolved when it is interior (bootstrap P >= 0.9) and its position's 90 % interval is no wider than the grid spacing around the grid maximum; otherwise the points to add are listed.\n");
+    let _ = writeln!(md, "| rate | observable | 90 % interval | spacing | resolved | add phi |\n|---|---|---|---|---|---|");
+    for r in &h.refinements {
+        let add = r.add.iter().map(|p| p.to_string()).collect::<Vec<_>>().join(", ");
+        let _ = writeln!(
+            md,
+            "| {:e} | {} | {:.4}–{:.4} | {:.4} | {}: {} | {} |",
+            r.rate,
+            r.observable,
+            r.interval[0],
+            r.interval[1],
+            r.spacing,
+            if r.resolved { "yes" } else { "no" },
+            r.why,
+            add
+        );
+    }
+    let extra = super::refine::extra_toml(&h.refinements);
+    if !extra.is_empty() {
+        let _ = writeln!(md, "\nAppended to the sweep file (`sweep_input.toml`), these blocks add the points; finished tasks are kept:\n\n```toml\n{}```", extra);
+    }
+}
+
 /// The Markdown of the report; `image(name)` gives the source of figure `name`'s picture.
 fn markdown(d: &Data, h: &Headline, figs: &[Figure], image: &dyn Fn(&str) -> String) -> String {
     let mut md = String::new();
@@ -119,6 +148,7 @@ fn markdown(d: &Data, h: &Headline, figs: &[Figure], image: &dyn Fn(&str) -> Str
         );
     }
     peaks_table(&mut md, h);
+    refinement_table(&mut md, h);
     let _ = writeln!(md, "\nLowest phi, Newtonian (sigma/rate constant) vs Bagnold (sigma/rate² constant):\n\n| rate | sigma/rate | sigma/rate² |\n|---|---|---|");
     for (g, a, b) in &h.low_phi_scaling {
         let _ = writeln!(md, "| {g:e} | {} | {} |", fnum(*a), fnum(*b));
