@@ -21,16 +21,33 @@ const JAMMING_ITERATIONS_PER_STEP: f64 = 6.5e4;
 const ITERATIONS_N_EXPONENT: f64 = 0.87;
 
 /// The cost of every stage at the speed measured on this machine. FIRE iterations are costed
-/// as shear steps (one force evaluation each; they measure somewhat cheaper), so the AQS and
-/// jamming estimates err high.
+/// as shear steps at the fast benchmark rate (one force evaluation each; they measure somewhat
+/// cheaper), so the AQS and jamming estimates err high.
 #[derive(Clone, Copy, Debug)]
 pub struct CostEstimate {
     pub tasks: usize,
     pub particle_steps: f64,
+    /// Core-seconds of the sweep, each task at the speed of its rate ([`speed_at`]).
+    pub sweep_core_s: f64,
     /// Particle-iterations of the AQS stage and of the jamming protocol.
     pub aqs_particle_steps: f64,
     pub jamming_particle_steps: f64,
+    /// Measured particle-steps/s at [`BENCH_RATES`]: (fast, slow).
     pub particle_steps_per_s: f64,
+    pub particle_steps_per_s_slow: f64,
+}
+
+/// The benchmark's rates: the shear loop runs faster at slow rates (fewer list rebuilds; the
+/// README's throughput table: 1.2x between 1e-4 and 1e-6), and most of a long preset's steps
+/// are at 1e-6.
+pub const BENCH_RATES: [f64; 2] = [1e-4, 1e-6];
+
+/// A task's speed at `rate`: the benchmark's, geometric between the two rates, and held at the
+/// nearer one outside them.
+fn speed_at(rate: f64, fast: f64, slow: f64) -> f64 {
+    let (a, b) = (BENCH_RATES[0].log10(), BENCH_RATES[1].log10());
+    let t = ((rate.log10() - a) / (b - a)).clamp(0.0, 1.0);
+    fast * (slow / fast).powf(t)
 }
 
 impl CostEstimate {
@@ -40,12 +57,12 @@ impl CostEstimate {
 
     /// The sweep alone.
     pub fn core_hours(&self) -> f64 {
-        self.hours(self.particle_steps)
+        self.sweep_core_s / 3600.0
     }
 
     /// Every stage.
     pub fn total_core_hours(&self) -> f64 {
-        self.hours(self.particle_steps + self.aqs_particle_steps + self.jamming_particle_steps)
+        self.core_hours() + self.hours(self.aqs_particle_steps + self.jamming_particle_steps)
     }
 }
 
@@ -53,10 +70,13 @@ impl std::fmt::Display for CostEstimate {
     fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
         write!(
             f,
-            "estimated cost at {:.3e} particle-steps/s per core (measured now): sweep {} tasks, \
-             {:.3e} particle-steps = {:.1} core-hours; AQS {:.1}; jamming point {:.1}; \
-             total {:.1} core-hours",
+            "estimated cost at {:.3e} (rate {:e}) and {:.3e} (rate {:e}) particle-steps/s per core \
+             (measured now): sweep {} tasks, {:.3e} particle-steps = {:.1} core-hours; AQS {:.1}; \
+             jamming point {:.1}; total {:.1} core-hours",
             self.particle_steps_per_s,
+            BENCH_RATES[0],
+            self.particle_steps_per_s_slow,
+            BENCH_RATES[1],
             self.tasks,
             self.particle_steps,
             self.core_hours(),
@@ -75,29 +95,31 @@ fn minimising_cost(n: usize, steps: f64, per_step_at_1000: f64) -> f64 {
 }
 
 /// Write the plan's sweep file into `out` and estimate the cost of every stage from a short
-/// benchmark of the shear loop (N = 1000, phi 0.64, rate 1e-4, one core).
+/// benchmark of the shear loop (N = 1000, phi 0.64, at both [`BENCH_RATES`], one core).
 pub fn estimate_cost(plan: &Plan, out: &Path) -> Result<CostEstimate, Error> {
-    let case = bench::Case {
-        n: 1000,
-        phi: 0.64,
-        rate: 1e-4,
-        dt: 0.1,
-        steps: 2000,
-        repeats: 3,
-        sample_every: 5,
+    let speed = |rate: f64| -> Result<f64, Error> {
+        let case = bench::Case {
+            n: 1000,
+            phi: 0.64,
+            rate,
+            dt: 0.1,
+            steps: 2000,
+            repeats: 3,
+            sample_every: 5,
+        };
+        Ok(bench::shear_throughput(&case, &Config::default())?.median)
     };
-    let t = bench::shear_throughput(&case, &Config::default())?;
+    let (fast, slow) = (speed(BENCH_RATES[0])?, speed(BENCH_RATES[1])?);
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     let sweep_file = out.join(super::SWEEP_INPUT);
     crate::io::write_atomic(&sweep_file, plan.sweep_toml.as_bytes())?;
     let table = sweep::plan(&sweep_file)?;
-    let particle_steps = table
-        .tasks
-        .iter()
-        .map(|x| {
-            ShearSettings::from_config(&x.config, 0.0).total_steps as f64 * x.config.system.n as f64
-        })
-        .sum();
+    let cost = |x: &sweep::Task| {
+        ShearSettings::from_config(&x.config, 0.0).total_steps as f64 * x.config.system.n as f64
+    };
+    let particle_steps: f64 = table.tasks.iter().map(cost).sum();
+    let sweep_core_s: f64 =
+        table.tasks.iter().map(|x| cost(x) / speed_at(x.config.shear.rate, fast, slow)).sum();
     let a = &plan.aqs;
     let aqs_steps = (a.aqs.strain / a.aqs.strain_step).round();
     let j = &plan.jamming;
@@ -105,9 +127,11 @@ pub fn estimate_cost(plan: &Plan, out: &Path) -> Result<CostEstimate, Error> {
     Ok(CostEstimate {
         tasks: table.tasks.len(),
         particle_steps,
+        sweep_core_s,
         aqs_particle_steps: minimising_cost(a.system.n, aqs_steps, AQS_ITERATIONS_PER_STEP),
         jamming_particle_steps: minimising_cost(j.system.n, jam_steps, JAMMING_ITERATIONS_PER_STEP),
-        particle_steps_per_s: t.median,
+        particle_steps_per_s: fast,
+        particle_steps_per_s_slow: slow,
     })
 }
 
@@ -136,4 +160,19 @@ pub fn stage_slurm(plan: &Plan, out: &Path) -> Result<Vec<String>, Error> {
         ),
         format!("  softshear reproduce --collect --out {o}"),
     ])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn speed_is_the_benchmarks_at_its_rates_geometric_between_and_held_outside() {
+        let (fast, slow) = (2.0e7, 2.4e7);
+        assert_eq!(speed_at(1e-4, fast, slow), fast);
+        assert!((speed_at(1e-6, fast, slow) - slow).abs() < 1e-6 * slow);
+        assert!((speed_at(1e-5, fast, slow) - (fast * slow).sqrt()).abs() < 1e-6 * slow);
+        assert_eq!(speed_at(1e-2, fast, slow), fast);
+        assert!((speed_at(1e-7, fast, slow) - slow).abs() < 1e-6 * slow);
+    }
 }
