@@ -94,3 +94,33 @@ fn tiny_reproduction_draws_every_figure_and_reports() {
     let again = reproduce::figures_and_report(out).unwrap();
     assert_eq!(serde_json::to_string(&again).unwrap(), serde_json::to_string(&*h).unwrap());
 }
+
+#[test]
+fn a_refine_file_adds_its_points_to_the_reproductions_sweep_and_keeps_the_rest() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path();
+    let stop = AtomicBool::new(false);
+    let st = Stages { jobs: 2, stop: &stop, progress: &|_m: &str| {} };
+    let plan = reproduce::plan(Preset::Tiny);
+    assert!(matches!(reproduce::reproduce(&plan, out, &st).unwrap(), Done::Finished(_)));
+    let summary = out.join("sweep/tasks/rate=0.001_phi=0.62_seed=1/summary.json");
+    let before = std::fs::metadata(&summary).unwrap().modified().unwrap();
+    // One more phi at the slow rate (both seeds from the preset's grid).
+    std::fs::write(
+        out.join(reproduce::REFINE),
+        "[[extra]]\n\"shear.rate\" = [1e-3]\n\"system.phi\" = [0.63]\n",
+    )
+    .unwrap();
+    let h = match reproduce::reproduce(&plan, out, &st).unwrap() {
+        Done::Finished(h) => h,
+        Done::Interrupted => panic!("interrupted"),
+    };
+    let table = softshear::sweep::load(&out.join("sweep")).unwrap();
+    assert_eq!(table.tasks.len(), 12 + 2);
+    assert!(out.join("sweep/tasks/rate=0.001_phi=0.63_seed=2/summary.json").exists());
+    // The finished tasks were not run again, and the new point is in the ensemble.
+    assert_eq!(std::fs::metadata(&summary).unwrap().modified().unwrap(), before);
+    let ens = std::fs::read_to_string(out.join("sweep/collect/ensemble.csv")).unwrap();
+    assert_eq!(ens.lines().count(), 1 + 7);
+    assert!(h.peaks.iter().any(|w| w.rate == 1e-3));
+}

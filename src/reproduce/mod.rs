@@ -15,6 +15,23 @@ pub use stage::{estimate_cost, stage_slurm, CostEstimate};
 
 /// The sweep file a reproduction writes for its sweep stage.
 pub const SWEEP_INPUT: &str = "sweep_input.toml";
+/// Extra points for a reproduction's sweep (`[[extra]]` blocks, what the report's peak
+/// resolution suggests), kept beside it and appended to the preset's sweep on every run.
+pub const REFINE: &str = "refine.toml";
+
+/// Write the sweep file of `plan` in `out`: the preset's grid, then `out/refine.toml` when
+/// there is one. Returns its path.
+pub fn write_sweep_input(plan: &Plan, out: &Path) -> Result<std::path::PathBuf, Error> {
+    let mut text = plan.sweep_toml.clone();
+    let refine = out.join(REFINE);
+    if refine.exists() {
+        let extra = std::fs::read_to_string(&refine).map_err(|e| Error::io(&refine, e))?;
+        text.push_str(&format!("\n# from {REFINE}\n{extra}"));
+    }
+    let sweep_file = out.join(SWEEP_INPUT);
+    crate::io::write_atomic(&sweep_file, text.as_bytes())?;
+    Ok(sweep_file)
+}
 
 use crate::config::Config;
 use crate::error::Error;
@@ -276,8 +293,7 @@ pub enum Done {
 pub fn reproduce(p: &Plan, out: &Path, st: &Stages) -> Result<Done, Error> {
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     crate::io::write_json(&out.join("plan.json"), p)?;
-    let sweep_file = out.join(SWEEP_INPUT);
-    crate::io::write_atomic(&sweep_file, p.sweep_toml.as_bytes())?;
+    let sweep_file = write_sweep_input(p, out)?;
     let sdir = out.join("sweep");
     let table = sweep::create(&sweep_file, &sdir)?;
     (st.progress)(&format!("sweep: {} tasks", table.tasks.len()));

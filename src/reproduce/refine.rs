@@ -101,7 +101,7 @@ pub fn extra_toml(r: &[Refinement]) -> String {
         phis.sort_by(|a, b| a.total_cmp(b));
         phis.dedup();
         let list = phis.iter().map(|p| format!("{p}")).collect::<Vec<_>>().join(", ");
-        let _ = writeln!(s, "[[extra]]\n\"shear.rate\" = {g:e}\n\"system.phi\" = [{list}]\n");
+        let _ = writeln!(s, "[[extra]]\n\"shear.rate\" = [{g:e}]\n\"system.phi\" = [{list}]\n");
     }
     s
 }
@@ -139,9 +139,9 @@ mod tests {
         assert_eq!(edge.add, vec![0.61]);
         let toml = extra_toml(&[wide, edge]);
         assert!(
-            toml.contains("\"shear.rate\" = 1e-6\n\"system.phi\" = [0.6415, 0.6445]"),
+            toml.contains("\"shear.rate\" = [1e-6]\n\"system.phi\" = [0.6415, 0.6445]"),
             "{toml}"
         );
-        assert!(toml.contains("\"shear.rate\" = 1e-2\n\"system.phi\" = [0.61]"), "{toml}");
+        assert!(toml.contains("\"shear.rate\" = [1e-2]\n\"system.phi\" = [0.61]"), "{toml}");
     }
 }
