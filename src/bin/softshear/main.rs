@@ -20,6 +20,13 @@ use std::sync::Arc;
 const EXIT_INTERRUPTED: i32 = 75;
 
 fn main() {
+    // Rust ignores SIGPIPE, so printing into a closed pipe (`softshear sweep collect D | head`)
+    // would panic; the default action ends the process quietly, as for any Unix filter.
+    #[cfg(unix)]
+    // SAFETY: at the start of main, before any thread exists; SIG_DFL is a valid handler.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env()
