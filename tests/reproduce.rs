@@ -17,17 +17,21 @@ const FIGURES: [&str; 10] = [
     "xi",
 ];
 
+/// The tiny preset reproduced into `out` to the end (reusing what `out` holds).
+fn reproduce_tiny(out: &std::path::Path) -> Box<reproduce::Headline> {
+    let stop = AtomicBool::new(false);
+    let st = Stages { jobs: 2, stop: &stop, progress: &|_m: &str| {} };
+    match reproduce::reproduce(&reproduce::plan(Preset::Tiny), out, &st).unwrap() {
+        Done::Finished(h) => h,
+        Done::Interrupted => panic!("interrupted"),
+    }
+}
+
 #[test]
 fn tiny_reproduction_draws_every_figure_and_reports() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path();
-    let stop = AtomicBool::new(false);
-    let st = Stages { jobs: 2, stop: &stop, progress: &|_m: &str| {} };
-    let plan = reproduce::plan(Preset::Tiny);
-    let h = match reproduce::reproduce(&plan, out, &st).unwrap() {
-        Done::Finished(h) => h,
-        Done::Interrupted => panic!("interrupted"),
-    };
+    let h = reproduce_tiny(out);
     let figs = out.join("figures");
     let mut names: Vec<String> = FIGURES.iter().map(|s| s.to_string()).collect();
     for rate in ["1e-3", "1e-2"] {
@@ -99,10 +103,7 @@ fn tiny_reproduction_draws_every_figure_and_reports() {
 fn a_refine_file_adds_its_points_to_the_reproductions_sweep_and_keeps_the_rest() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path();
-    let stop = AtomicBool::new(false);
-    let st = Stages { jobs: 2, stop: &stop, progress: &|_m: &str| {} };
-    let plan = reproduce::plan(Preset::Tiny);
-    assert!(matches!(reproduce::reproduce(&plan, out, &st).unwrap(), Done::Finished(_)));
+    reproduce_tiny(out);
     let summary = out.join("sweep/tasks/rate=0.001_phi=0.62_seed=1/summary.json");
     let before = std::fs::metadata(&summary).unwrap().modified().unwrap();
     // One more phi at the slow rate (both seeds from the preset's grid).
@@ -111,10 +112,7 @@ fn a_refine_file_adds_its_points_to_the_reproductions_sweep_and_keeps_the_rest()
         "[[extra]]\n\"shear.rate\" = [1e-3]\n\"system.phi\" = [0.63]\n",
     )
     .unwrap();
-    let h = match reproduce::reproduce(&plan, out, &st).unwrap() {
-        Done::Finished(h) => h,
-        Done::Interrupted => panic!("interrupted"),
-    };
+    let h = reproduce_tiny(out);
     let table = softshear::sweep::load(&out.join("sweep")).unwrap();
     assert_eq!(table.tasks.len(), 12 + 2);
     assert!(out.join("sweep/tasks/rate=0.001_phi=0.63_seed=2/summary.json").exists());

@@ -115,15 +115,10 @@ fn sweep_text(
     )
 }
 
-/// A sweep text that also samples the velocity correlations every `every` of strain.
-trait WithCorrelations {
-    fn with_correlations(self, every: f64) -> String;
-}
-
-impl WithCorrelations for String {
-    fn with_correlations(self, every: f64) -> String {
-        self.replace("\n\n[grid]", &format!("\n\"output.correlation_every\" = {every:e}\n\n[grid]"))
-    }
+/// `sweep` (a [`sweep_text`]) that also samples the velocity correlations every `every` of
+/// strain.
+fn with_correlations(sweep: String, every: f64) -> String {
+    sweep.replace("\n\n[grid]", &format!("\n\"output.correlation_every\" = {every:e}\n\n[grid]"))
 }
 
 pub fn plan(preset: Preset) -> Plan {
@@ -192,16 +187,18 @@ pub fn plan(preset: Preset) -> Plan {
             jam.jamming.average_from = 0.1;
             Plan {
                 preset,
-                sweep_toml: sweep_text(
-                    1000,
-                    &[0.62, 0.63, 0.635, 0.64, 0.645, 0.65, 0.655],
-                    &[1e-4, 1e-3, 1e-2],
-                    QUICK_SEEDS,
-                    3.0,
-                    1.0,
-                    1e-4,
-                )
-                .with_correlations(QUICK_CORRELATION_EVERY),
+                sweep_toml: with_correlations(
+                    sweep_text(
+                        1000,
+                        &[0.62, 0.63, 0.635, 0.64, 0.645, 0.65, 0.655],
+                        &[1e-4, 1e-3, 1e-2],
+                        QUICK_SEEDS,
+                        3.0,
+                        1.0,
+                        1e-4,
+                    ),
+                    QUICK_CORRELATION_EVERY,
+                ),
                 aqs,
                 jamming: jam,
                 reductions: vec![
@@ -227,8 +224,10 @@ pub fn plan(preset: Preset) -> Plan {
             Plan {
                 preset,
                 // With the velocity correlations, so that the test walks their figure too.
-                sweep_toml: sweep_text(64, &[0.62, 0.64, 0.66], &[1e-3, 1e-2], 2, 0.3, 0.1, 1e-3)
-                    .with_correlations(1e-2),
+                sweep_toml: with_correlations(
+                    sweep_text(64, &[0.62, 0.64, 0.66], &[1e-3, 1e-2], 2, 0.3, 0.1, 1e-3),
+                    1e-2,
+                ),
                 aqs,
                 jamming: jam,
                 reductions: vec!["tiny test preset: N = 64, seconds".into()],

@@ -97,7 +97,7 @@ fn refinement_table(md: &mut String, h: &Headline) {
     }
     let extra = super::refine::extra_toml(&h.refinements);
     if !extra.is_empty() {
-        let _ = writeln!(md, "\nSaved as `{}` in this directory, these blocks add the points to the sweep at the next `reproduce` run with the same preset (finished tasks are kept):\n\n```toml\n{}```", super::REFINE, extra);
+        let _ = writeln!(md, "\nSaved as `{}` in this directory, these blocks would add the points to the sweep at the next `reproduce` run with the same preset (finished tasks are kept):\n\n```toml\n{}```", super::REFINE, extra);
     }
 }
 
