@@ -346,3 +346,44 @@ fn friction_lowers_the_isotropic_packing_fraction_at_a_given_pressure() {
     let (smooth, rough) = (phi(0.0), phi(1.0));
     assert!(rough < smooth - 0.01, "phi {rough} with mu = 1 against {smooth} without");
 }
+
+#[test]
+fn a_stop_inside_a_frictional_jamming_step_rolls_back_and_resumes_the_same_bits() {
+    // A frictional AQS step under pressure control is minutes of FIRE at N = 1000, so a signal
+    // is honoured inside it: the step is abandoned and the run put back where it began.
+    let mut cfg = common::small_config(128, 0.6, 1e-2, 0.2);
+    cfg.fire.force_tol = 1e-6;
+    common::quick_jamming(&mut cfg);
+    cfg.contact.friction = 0.5;
+    let cfg = Config::from_toml(&cfg.to_toml(), &[]).unwrap();
+    let go = std::sync::atomic::AtomicBool::new(false);
+    let (mut run, _) = softshear::run::jamming::start_sample(&cfg, 1, &go).unwrap();
+    let mut whole = run.clone();
+    let mut rows = Vec::new();
+    whole
+        .advance(2, &mut |r| {
+            rows.push(*r);
+            Ok(())
+        })
+        .unwrap();
+
+    let stop = std::sync::atomic::AtomicBool::new(true);
+    let before = serde_json::to_string(&run).unwrap();
+    let out = run.advance_or_stop(2, Some(&stop), &mut |_| panic!("no step finishes"));
+    assert!(matches!(out, Err(softshear::error::Error::Interrupted { step: 0 })), "{out:?}");
+    // (Compared as text, not with assert_eq!, which would print both states.)
+    assert!(serde_json::to_string(&run).unwrap() == before, "not rolled back");
+
+    let mut resumed = Vec::new();
+    run.advance_or_stop(2, Some(&go), &mut |r| {
+        resumed.push(*r);
+        Ok(())
+    })
+    .unwrap();
+    let bits = |rs: &[softshear::protocol::aqs::AqsRow]| -> Vec<u64> {
+        rs.iter().flat_map(|r| r.values().map(f64::to_bits)).collect()
+    };
+    assert_eq!(rows.len(), 2);
+    assert_eq!(bits(&rows), bits(&resumed));
+    assert!(serde_json::to_string(&run).unwrap() == serde_json::to_string(&whole).unwrap());
+}

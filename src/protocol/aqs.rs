@@ -8,12 +8,13 @@
 use crate::contact::SpringDashpot;
 use crate::error::Error;
 use crate::forces::{self, ForceField, Scratch};
-use crate::minimize::{self, FireParams, FireReport, PressureTarget};
+use crate::minimize::{self, FireParams, FireReport, PressureTarget, Watch};
 use crate::neighbor::NeighborList;
 use crate::observe::Observables;
 use crate::state::State;
 use crate::stats::WindowStats;
 use serde::{Deserialize, Serialize};
+use std::sync::atomic::AtomicBool;
 
 #[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 pub struct AqsSettings {
@@ -160,9 +161,23 @@ impl AqsRun {
         until: u64,
         sink: &mut impl FnMut(&AqsRow) -> Result<(), Error>,
     ) -> Result<(), Error> {
+        self.advance_or_stop(until, None, sink)
+    }
+
+    /// [`AqsRun::advance`] that gives up with [`Error::Interrupted`] once `stop` is set, also
+    /// inside a step's minimisation (a frictional step under pressure control takes minutes at
+    /// N = 1000). The run is then put back at the last finished step, so that a checkpoint
+    /// taken there resumes with the same bits.
+    pub fn advance_or_stop(
+        &mut self,
+        until: u64,
+        stop: Option<&AtomicBool>,
+        sink: &mut impl FnMut(&AqsRow) -> Result<(), Error>,
+    ) -> Result<(), Error> {
         let s = self.settings;
         let strain0 = self.state.space.strain - self.state.step as f64 * s.strain_step;
         while self.state.step < until.min(s.total_steps) {
+            let before = stop.map(|_| (self.state.clone(), self.nl.clone()));
             // Affine step of all particles and the offset (docs/model.md §4.2), about y = L/2.
             let y0 = 0.5 * self.state.space.l;
             for p in self.state.pos.iter_mut() {
@@ -173,13 +188,23 @@ impl AqsRun {
             self.state.space.strain = strain0 + self.state.step as f64 * s.strain_step;
             self.nl.update(&mut self.state)?;
             let step = self.state.step;
-            let rep = match &s.pressure {
-                None => minimize::fire(&mut self.state, &mut self.nl, &s.law, &s.fire),
-                Some(t) => {
-                    minimize::fire_at_pressure(&mut self.state, &mut self.nl, &s.law, &s.fire, t)
+            let (state, nl) = (&mut self.state, &mut self.nl);
+            let rep = match (&s.pressure, stop) {
+                (None, None) => minimize::fire(state, nl, &s.law, &s.fire),
+                (Some(t), None) => minimize::fire_at_pressure(state, nl, &s.law, &s.fire, t),
+                (None, Some(stop)) => {
+                    let report = &mut |_: u64, _: f64| {};
+                    minimize::fire_watched(state, nl, &s.law, &s.fire, Watch { stop, report })
                 }
+                (Some(t), Some(stop)) => {
+                    minimize::fire_at_pressure_or_stop(state, nl, &s.law, &s.fire, t, stop)
+                }
+            };
+            if let (Err(Error::Interrupted { .. }), Some((state, nl))) = (&rep, before) {
+                (self.state, self.nl) = (state, nl);
+                return Err(Error::Interrupted { step: self.state.step });
             }
-            .map_err(|e| Error::Blowup {
+            let rep = rep.map_err(|e| Error::Blowup {
                 step,
                 strain: self.state.space.strain - strain0,
                 what: format!("AQS minimisation failed: {e}"),

@@ -14,6 +14,7 @@ use crate::protocol::At;
 use crate::stats::{Estimate, WindowSummary};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+use std::sync::atomic::AtomicBool;
 
 pub const TABLE: &str = "aqs.csv";
 pub const DROPS: &str = "drops.csv";
@@ -114,8 +115,8 @@ impl Job for Checkpoint {
         Ok(table)
     }
 
-    fn advance(&mut self, until: u64, table: &mut Table) -> Result<(), Error> {
-        self.run.advance(until, &mut |row| table.row(&row.values()))
+    fn advance(&mut self, until: u64, table: &mut Table, stop: &AtomicBool) -> Result<(), Error> {
+        self.run.advance_or_stop(until, Some(stop), &mut |row| table.row(&row.values()))
     }
 
     fn add_wall(&mut self, seconds: f64) {

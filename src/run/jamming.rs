@@ -243,9 +243,9 @@ impl Job for SampleCheckpoint {
     fn open(&mut self, _dir: &Path, _fresh: bool) -> Result<(), Error> {
         Ok(())
     }
-    fn advance(&mut self, until: u64, _: &mut ()) -> Result<(), Error> {
+    fn advance(&mut self, until: u64, _: &mut (), stop: &AtomicBool) -> Result<(), Error> {
         let rows = &mut self.rows;
-        self.run.advance(until, &mut |r| {
+        self.run.advance_or_stop(until, Some(stop), &mut |r| {
             rows.push(*r);
             Ok(())
         })

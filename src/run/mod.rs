@@ -130,8 +130,15 @@ pub trait Job: Serialize + DeserializeOwned {
     /// Open the output files in `dir`: fresh (and write the start's outputs), or cut back to
     /// the lengths recorded by [`Job::sync`] in this checkpoint.
     fn open(&mut self, dir: &Path, fresh: bool) -> Result<Self::Files, Error>;
-    /// Advance to step `until` (or the end).
-    fn advance(&mut self, until: u64, files: &mut Self::Files) -> Result<(), Error>;
+    /// Advance to step `until` (or the end). A job whose steps are long (a minimisation) may
+    /// watch `stop` inside a step and return [`Error::Interrupted`], left at the last finished
+    /// step, so that the caller checkpoints it there.
+    fn advance(
+        &mut self,
+        until: u64,
+        files: &mut Self::Files,
+        stop: &AtomicBool,
+    ) -> Result<(), Error>;
     /// Account `seconds` of wall time spent advancing.
     fn add_wall(&mut self, seconds: f64);
     /// Flush the output files and record their lengths, before the job is saved.
@@ -201,7 +208,13 @@ pub fn execute<J: Job>(
             return Ok(Outcome::Interrupted { step });
         }
         let t = Instant::now();
-        job.advance(ctl.chunk_end(step, J::CHUNK_STEPS), &mut files)?;
+        match job.advance(ctl.chunk_end(step, J::CHUNK_STEPS), &mut files, ctl.stop) {
+            Err(Error::Interrupted { .. }) => {
+                save(&mut job, &mut files, &place.checkpoint)?;
+                return Ok(Outcome::Interrupted { step: job.at().step });
+            }
+            other => other?,
+        }
         job.add_wall(t.elapsed().as_secs_f64());
         let at = job.at();
         (ctl.progress)(Progress {

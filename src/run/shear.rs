@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
 
 pub const SERIES: &str = "timeseries.csv";
 /// The velocity correlation functions, when sampled (docs/model.md §6.6).
@@ -146,7 +147,7 @@ impl Job for Checkpoint {
         Ok(files)
     }
 
-    fn advance(&mut self, until: u64, files: &mut RunFiles) -> Result<(), Error> {
+    fn advance(&mut self, until: u64, files: &mut RunFiles, _: &AtomicBool) -> Result<(), Error> {
         self.run.advance(until, files)
     }
 
