@@ -17,7 +17,8 @@ What `sync` commits per task directory of the sweep:
   timeseries.partial.csv.gz, the whole series so far, which `restore` puts back byte for byte
   so that the resumed run gives the same bits as an uninterrupted one.
 Stage directories other than the sweep (aqs/, collect/, figures/) and the top-level files are
-copied as they are, except checkpoints and locks. gzip output is deterministic (mtime 0).
+copied as they are, except locks, and checkpoints unless the flag is given (then gzipped, like
+a task's, and dropped once the stage has its summary.json). gzip output is deterministic (mtime 0).
 """
 import gzip
 import shutil
@@ -74,12 +75,20 @@ def sync(work: Path, results: Path, checkpoints: bool) -> None:
     counts = {"done": 0, "checkpointed": 0, "running": 0, "pending": 0}
     for p in sorted(work.rglob("*")):
         rel = p.relative_to(work)
-        if rel.parts[:2] == ("sweep", "tasks") or p.is_dir() or p.name in SKIP:
+        if rel.parts[:2] == ("sweep", "tasks") or p.is_dir():
+            continue
+        if p.name == "checkpoint.json" and checkpoints:
+            # A stage stopped mid-run (the AQS stage is an hour and a half on one core).
+            write_gz(results / rel.with_name("checkpoint.json.gz"), p.read_bytes())
+            continue
+        if p.name in SKIP:
             continue
         if rel.parts[0] == "jamming" or p.name.endswith(".tmp"):
             continue  # the jamming stage is a link to a committed run
         (results / rel).parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(p, results / rel)
+    for done in results.glob("*/summary.json"):
+        (done.parent / "checkpoint.json.gz").unlink(missing_ok=True)
     link = work / "jamming"
     if link.is_symlink() and not (results / "jamming").exists():
         (results / "jamming").symlink_to("../jamming_n1000")
