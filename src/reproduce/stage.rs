@@ -11,10 +11,10 @@ use crate::sweep;
 use std::path::Path;
 
 /// FIRE iterations per AQS step at N = 1000, phi = 0.65, Delta gamma = 5e-5 (the AQS stage):
-/// a mean of 2340 over the first 26713 steps (gamma to 1.34) of the lowrate campaign's AQS
-/// stage (`results/lowrate/aqs/aqs.csv`). The first 400 steps alone average 1.3e3: the
-/// plastic events of the steady state cost more.
-const AQS_ITERATIONS_PER_STEP: f64 = 2.3e3;
+/// 1.20e8 over the 6e4 steps to gamma = 3 of the lowrate campaign's AQS stage
+/// (`results/lowrate/aqs/summary.json`), 2.0e3 a step. The first 400 steps alone average
+/// 1.3e3: the plastic events of the steady state cost more.
+const AQS_ITERATIONS_PER_STEP: f64 = 2.0e3;
 /// Pressure-controlled FIRE iterations per AQS step of the jamming protocol at N = 1000
 /// (P_t = 1e-5, Delta gamma = 1e-3): 6.5e4, and 2e4 at N = 256 (examples/jamming.toml).
 const JAMMING_ITERATIONS_PER_STEP: f64 = 6.5e4;
