@@ -58,6 +58,10 @@ def jam_row(mu, d, protocol):
     row = {"mu": mu, "n": s["n"], "samples": len(samples), "protocol": protocol}
     for key, name in [("phi_j", "phi_j"), ("phi_isotropic", "phi_iso"), ("z", "z"), ("z_nr_final", "z_nr")]:
         row[name], row[name + "_se"] = s[key]["mean"], s[key]["se"] if s[key]["se"] is not None else float("nan")
+    # Frictional samples run before the frictional rattler rule (docs/model.md §6.3) removed
+    # every particle by the frictionless one: no z_nr to report.
+    if mu > 0 and all(x["rattlers_final"] == s["n"] for x in samples):
+        row["z_nr"] = row["z_nr_se"] = float("nan")
     return row
 
 
@@ -99,8 +103,9 @@ lines += ["", "Window check (mean phi over 0.1-0.15 and over 0.15-0.2 of strain;
 for mu, a, b in checks:
     lines.append(f"| {mu:g} | {a[0]:.4f} ± {a[1]:.4f} | {b[0]:.4f} ± {b[1]:.4f} |")
 lines += ["", "z without rattlers removes particles with fewer than 4 contacts, the frictionless",
-          "isostatic count; a frictional packing is stable with fewer (z -> 4 as mu -> infinity), so",
-          "read z there (docs/model.md §2.2)."]
+          "isostatic count, or with friction fewer than 2 (docs/model.md §6.3). The mu = 0.1 and 1",
+          "samples ran before the frictional rule and removed every particle by the frictionless one,",
+          "so their column reads nan; read z there."]
 
 chi = os.path.join(work, "chi")
 ens = os.path.join(chi, "collect", "ensemble.csv")

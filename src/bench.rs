@@ -347,8 +347,9 @@ const JAMMING_BENCH_STEPS: u64 = 10;
 pub struct Options {
     /// Sections to run: `single` (one-core table against LAMMPS), `ensemble` (independent runs
     /// on all cores), `threads` (one large run on all cores, bits checked), `fire` (FIRE
-    /// relaxation against LAMMPS `min_style fire`); not by default: `jamming` (FIRE iterations
-    /// and their cost in the jamming-point protocol, N = 1000, about a minute).
+    /// relaxation against LAMMPS `min_style fire`); not by default: `jamming` (force
+    /// evaluations and time per AQS step and per sample of the jamming-point protocol, N =
+    /// 1000, its steps by the configured minimiser and by L-BFGS: about two minutes).
     #[arg(long, value_delimiter = ',', default_values_t = ["single".to_string(), "ensemble".into(), "threads".into(), "fire".into()])]
     pub sections: Vec<String>,
     /// Particle numbers of the single-core table (with --phi and --rate: their grid instead of
@@ -619,19 +620,48 @@ impl Bench<'_> {
         Ok(serde_json::json!({ "softshear": ours, "lammps": theirs }))
     }
 
-    /// What one sample of the jamming-point protocol costs (docs/model.md §4.3 defaults).
+    /// What one sample of the jamming-point protocol costs (docs/model.md §4.3 defaults), with
+    /// its AQS steps relaxed by the configured minimiser and by L-BFGS (docs/model.md §5.3)
+    /// from the same isotropic start: force evaluations and wall time per step, and per
+    /// sample (the start plus `jamming.strain / jamming.strain_step` steps at the mean).
     fn jamming(&self, say: &mut dyn FnMut(String)) -> Result<serde_json::Value, Error> {
-        let c = jamming_cost(1000, JAMMING_BENCH_STEPS, &self.base)?;
-        let per_step = median(&c.step_iterations.iter().map(|&k| k as f64).collect::<Vec<_>>());
-        let mean_step =
-            c.step_iterations.iter().sum::<u64>() as f64 / c.step_iterations.len() as f64;
+        let mut lbfgs = self.base.clone();
+        lbfgs.jamming.step_minimizer = Some(minimize::FireVariant::Lbfgs);
+        let j = &self.base.jamming;
+        let steps_per_sample = (j.strain / j.strain_step).round();
+        let mut out = Vec::new();
+        for (name, cfg) in [("configured", &self.base), ("lbfgs", &lbfgs)] {
+            let c = jamming_cost(1000, JAMMING_BENCH_STEPS, cfg)?;
+            let per_step = median(&c.step_iterations.iter().map(|&k| k as f64).collect::<Vec<_>>());
+            let total = c.step_iterations.iter().sum::<u64>() as f64;
+            let mean_step = total / c.step_iterations.len() as f64;
+            let step_s = c.steps_s / c.step_iterations.len() as f64;
+            let sample = (
+                c.start_iterations as f64 + steps_per_sample * mean_step,
+                c.start_s + steps_per_sample * step_s,
+            );
+            say(format!(
+                "jamming ({name} steps): N = {}, P_t = {:e}: start {} FIRE iterations in {:.1} s; {} AQS \
+                 steps: median {per_step:.0} force evaluations per step (mean {mean_step:.0}), {step_s:.2} s \
+                 per step, {:.1} us per evaluation; per sample of {steps_per_sample} steps {:.2e} \
+                 evaluations, {:.0} s",
+                c.n, j.pressure, c.start_iterations, c.start_s, c.step_iterations.len(),
+                c.us_per_iteration, sample.0, sample.1
+            ));
+            out.push((name, mean_step, step_s, c));
+        }
         say(format!(
-            "jamming: N = {}, P_t = {:e}: start {} FIRE iterations in {:.1} s; {} AQS steps: \
-             median {per_step:.0} iterations per step (mean {mean_step:.0}), {:.1} us per iteration",
-            c.n, self.base.jamming.pressure, c.start_iterations, c.start_s, c.step_iterations.len(),
-            c.us_per_iteration
+            "jamming: L-BFGS steps take {:.2}x fewer force evaluations and {:.2}x less time per step",
+            out[0].1 / out[1].1,
+            out[0].2 / out[1].2
         ));
-        Ok(serde_json::to_value(&c).expect("serialisable"))
+        let rows: serde_json::Map<String, serde_json::Value> = out
+            .into_iter()
+            .map(|(name, _, _, c)| {
+                (name.to_string(), serde_json::to_value(&c).expect("serialisable"))
+            })
+            .collect();
+        Ok(serde_json::Value::Object(rows))
     }
 }
 

@@ -76,6 +76,12 @@ pub struct JammingConfig {
     /// Scale of pressure-controlled FIRE's box coordinate, a multiple of sqrt(V)
     /// ([`crate::minimize::DEFAULT_BOX_SCALE`]); 1 is the protocol the committed results used.
     pub box_scale: f64,
+    /// The minimiser of the AQS steps (docs/model.md §5.3), one of `fire.variant`'s values;
+    /// absent: `fire.variant`, as every run before the key existed. The isotropic start
+    /// always uses `fire.variant`: L-BFGS compresses a random packing to a looser isotropic
+    /// state than FIRE does (README, "Engine throughput").
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub step_minimizer: Option<crate::minimize::FireVariant>,
 }
 
 impl Default for JammingConfig {
@@ -88,6 +94,7 @@ impl Default for JammingConfig {
             average_from: 0.5,
             samples: 60,
             box_scale: crate::minimize::DEFAULT_BOX_SCALE,
+            step_minimizer: None,
         }
     }
 }
@@ -423,6 +430,18 @@ impl Config {
         }
         if !(j.box_scale > 0.0 && j.box_scale.is_finite()) {
             return bad("jamming.box_scale", j.box_scale.to_string(), "> 0 (1: c = sqrt(V))");
+        }
+        if self.contact.friction > 0.0 {
+            use crate::minimize::FireVariant::{Fire2, Lbfgs};
+            let frictionless_only = |v| matches!(v, Some(Fire2 | Lbfgs));
+            if frictionless_only(Some(self.fire.variant)) {
+                let v = format!("{:?}", self.fire.variant).to_lowercase();
+                return bad("fire.variant", v, "fire with contact.friction > 0");
+            }
+            if frictionless_only(j.step_minimizer) {
+                let v = format!("{:?}", j.step_minimizer.unwrap()).to_lowercase();
+                return bad("jamming.step_minimizer", v, "fire with contact.friction > 0");
+            }
         }
         if !(j.pressure_tol > 0.0 && j.pressure_tol < 1.0) {
             return bad("jamming.pressure_tol", j.pressure_tol.to_string(), "in (0, 1)");

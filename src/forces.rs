@@ -142,6 +142,8 @@ const FORCES: u8 = 0;
 const VIRIAL: u8 = 1;
 /// Every pair sum and the per-particle s_i, z_i.
 const ALL: u8 = 2;
+/// The elastic virial and the energy (what L-BFGS's line search needs at every evaluation).
+const ENERGY: u8 = 3;
 
 /// Compute forces into `state.force`. With `OBS`, also fill `scratch.s`, `scratch.z` and return
 /// the pair sums. Runs in as many blocks as the thread pool has threads (one below
@@ -165,6 +167,17 @@ pub fn compute_virial(
     scratch: &mut Scratch,
 ) -> f64 {
     evaluate::<VIRIAL>(state, nl, field, scratch, parallel_blocks(state.len())).virial_el
+}
+
+/// Compute forces and return the elastic virial and the energy (`virial_el` and `energy` of
+/// the sums, the other fields zero), with the bits of `compute::<true>` for both.
+pub fn compute_energy(
+    state: &mut State,
+    nl: &NeighborList,
+    field: &ForceField,
+    scratch: &mut Scratch,
+) -> PairSums {
+    evaluate::<ENERGY>(state, nl, field, scratch, parallel_blocks(state.len()))
 }
 
 /// [`compute`] with an explicit number of blocks (public so that tests can vary it).
@@ -286,8 +299,11 @@ impl Pairs<'_> {
             (self.law.stiffness * xi, 0.0)
         };
         let mut t = Terms::default();
-        if LEVEL == VIRIAL {
+        if LEVEL == VIRIAL || LEVEL == ENERGY {
             t.virial_el = f_el * r;
+        }
+        if LEVEL == ENERGY {
+            t.energy = self.law.energy(xi);
         }
         if LEVEL == ALL {
             let ry_over_r = d.y * inv;
@@ -388,8 +404,11 @@ impl Pairs<'_> {
                 for &e in self.nl.neighbors(i) {
                     if let Some((f, t)) = pairs.eval::<LEVEL, DAMP>(ri, ui, rad_i, e) {
                         fi += f;
-                        if LEVEL == VIRIAL {
+                        if LEVEL == VIRIAL || LEVEL == ENERGY {
                             sums.virial_el += t.virial_el;
+                        }
+                        if LEVEL == ENERGY {
+                            sums.energy += t.energy;
                         }
                         if obs {
                             sums.absorb(&t);

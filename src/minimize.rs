@@ -21,6 +21,9 @@ use serde::{Deserialize, Serialize};
 use std::ops::{Add, Mul};
 use std::sync::atomic::{AtomicBool, Ordering};
 
+mod lbfgs;
+pub use lbfgs::{LBFGS_MAX_STEP, LBFGS_MEMORY};
+
 /// Convergence tolerance on max_i |F_i| (the paper's AQS criterion, units k d; docs/model.md §4.1).
 pub const DEFAULT_FORCE_TOL: f64 = 1e-9;
 /// Iteration cap (docs/model.md §5.1).
@@ -45,6 +48,10 @@ pub enum FireVariant {
     /// Guénolé 2020: semi-implicit Euler, half step back, initial delay, N_delay = 20,
     /// alpha_start = 0.25 (LAMMPS `min_style fire` defaults).
     Fire2,
+    /// Not a FIRE: L-BFGS with m = 10 and a backtracking line search (docs/model.md §5.3),
+    /// to the same tolerance and iteration cap (counted in force evaluations). Frictionless
+    /// states only (friction has no energy to search along).
+    Lbfgs,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -85,7 +92,7 @@ struct Constants {
 impl FireVariant {
     fn constants(self) -> Constants {
         match self {
-            FireVariant::Fire => Constants {
+            FireVariant::Fire | FireVariant::Lbfgs => Constants {
                 n_delay: 5,
                 f_inc: 1.1,
                 f_dec: 0.5,
@@ -252,6 +259,16 @@ fn evaluate(
     }
 }
 
+/// Forces, U and (under pressure control) the pressure at the current configuration: what
+/// L-BFGS's line search needs. Returns U.
+fn evaluate_energy(m: &mut Minimiser, state: &mut State) -> f64 {
+    let sums = forces::compute_energy(state, m.nl, &m.field, &mut m.per);
+    if let Some(b) = m.bx.as_mut() {
+        b.pressure = sums.virial_el / (3.0 * state.space.volume());
+    }
+    sums.energy
+}
+
 /// [`minimise_here`], with the other workers kept awake when the loop runs in blocks
 /// ([`crate::parallel::with_workers_awake`]).
 fn minimise(
@@ -401,11 +418,21 @@ fn minimise_here(
                     .into(),
             ));
         }
+        if params.variant == FireVariant::Lbfgs {
+            return Err(Error::Config(
+                "fire.variant = lbfgs with contact.friction > 0: not supported (a frictional \
+                 packing has no energy for its line search); use fire"
+                    .into(),
+            ));
+        }
         crate::friction::enable_rotations(state);
     }
     let field = ForceField::undamped(*law);
     let mut m = Minimiser { nl, field, per: Scratch::default(), bx, c, params, what };
     zero(state, &mut m.bx);
+    if params.variant == FireVariant::Lbfgs {
+        return lbfgs::minimise(&mut m, state, params, &mut watch);
+    }
     m.evaluate(state);
     let norms = Norms::of(state, &m.bx);
     let mut s = FireState {
@@ -434,6 +461,7 @@ fn minimise_here(
         match params.variant {
             FireVariant::Fire => step_fire(&mut m, state, &mut s)?,
             FireVariant::Fire2 => step_fire2(&mut m, state, &mut s)?,
+            FireVariant::Lbfgs => unreachable!("L-BFGS returned above"),
         }
         s.iter += 1;
     }

@@ -79,10 +79,18 @@ impl Observables {
     }
 }
 
-/// Mean contact number without rattlers, z_nr (docs/model.md §6.3, diagnostic): particles with fewer
-/// than d + 1 = 4 contacts are removed repeatedly until none is left, then z is taken over the
+/// Fewest contacts of a particle that is not a rattler: d + 1 = 4 without friction, where
+/// normal forces alone must balance; 2 with friction, where tangential forces can hold a
+/// sphere between two contacts (docs/model.md §6.3).
+pub const RATTLER_BELOW: usize = 4;
+pub const RATTLER_BELOW_FRICTIONAL: usize = 2;
+
+/// Mean contact number without rattlers, z_nr (docs/model.md §6.3, diagnostic): particles with
+/// fewer than [`RATTLER_BELOW`] contacts ([`RATTLER_BELOW_FRICTIONAL`] in a frictional state,
+/// one with rotations) are removed repeatedly until none is left, then z is taken over the
 /// remaining particles and their remaining contacts. Returns (z_nr, number of rattlers).
 pub fn z_without_rattlers(state: &State, nl: &crate::neighbor::NeighborList) -> (f64, usize) {
+    let fewest = if state.omega.is_empty() { RATTLER_BELOW } else { RATTLER_BELOW_FRICTIONAL };
     let shifts = crate::space::ImageShifts::new(&state.space, nl.offset_build, nl.strain_build);
     let n = state.len();
     let mut contacts: Vec<Vec<usize>> = vec![Vec::new(); n];
@@ -99,7 +107,7 @@ pub fn z_without_rattlers(state: &State, nl: &crate::neighbor::NeighborList) -> 
     loop {
         let mut removed = false;
         for i in 0..n {
-            if alive[i] && degree[i] < 4 {
+            if alive[i] && degree[i] < fewest {
                 alive[i] = false;
                 removed = true;
                 for &j in &contacts[i] {

@@ -278,6 +278,15 @@ fn friction_keys_resolve_record_and_refuse_what_they_cannot_run() {
     fire2.fire.variant = softshear::minimize::FireVariant::Fire2;
     let e = aqs_sigma(&fire2, &tmp.path().join("aqs")).unwrap_err();
     assert!(e.contains("fire.variant = fire2 with contact.friction > 0: not supported"), "{e}");
+    // L-BFGS needs an energy to search along, which a frictional packing does not have.
+    let mut lbfgs = cfg.clone();
+    lbfgs.fire.variant = softshear::minimize::FireVariant::Lbfgs;
+    let e = aqs_sigma(&lbfgs, &tmp.path().join("aqs_lbfgs")).unwrap_err();
+    assert!(e.contains("fire.variant = lbfgs with contact.friction > 0: not supported"), "{e}");
+    assert!(err(&["contact.friction=0.1", "fire.variant=\"lbfgs\""])
+        .contains("fire.variant = lbfgs: must be fire with contact.friction > 0"));
+    assert!(err(&["contact.friction=0.1", "jamming.step_minimizer=\"lbfgs\""])
+        .contains("jamming.step_minimizer = lbfgs: must be fire with contact.friction > 0"));
 }
 
 /// sigma_el after each step of an AQS run of `cfg` in `dir`.
@@ -386,4 +395,24 @@ fn a_stop_inside_a_frictional_jamming_step_rolls_back_and_resumes_the_same_bits(
     assert_eq!(rows.len(), 2);
     assert_eq!(bits(&rows), bits(&resumed));
     assert!(serde_json::to_string(&run).unwrap() == serde_json::to_string(&whole).unwrap());
+}
+
+/// Rattlers (docs/model.md §6.3): three spheres touching in a triangle, two contacts each,
+/// are all rattlers without friction (fewer than d + 1 = 4 contacts) and none with friction,
+/// where two contacts can hold a sphere.
+#[test]
+fn a_triangle_of_touching_spheres_rattles_only_without_friction() {
+    use glam::DVec3;
+    use softshear::observe::z_without_rattlers;
+    use softshear::space::LeesEdwardsBox;
+    use softshear::state::State;
+    // Radii 0.5, 0.7, 0.5 (ids 0, 1, 2); every pair overlaps by 0.05.
+    let c = DVec3::splat(5.0);
+    let y = (1.15f64 * 1.15 - 0.475 * 0.475).sqrt();
+    let pos = vec![c, c + DVec3::new(0.475, y, 0.0), c + DVec3::new(0.95, 0.0, 0.0)];
+    let mut s = State::new(LeesEdwardsBox::new(10.0), pos);
+    let nl = softshear::neighbor::NeighborList::new(&mut s, 0.3).unwrap();
+    assert_eq!(z_without_rattlers(&s, &nl).1, 3);
+    softshear::friction::enable_rotations(&mut s);
+    assert_eq!(z_without_rattlers(&s, &nl), (2.0, 0));
 }

@@ -36,6 +36,89 @@ fn phi_falls_as_the_same_packing_is_decompressed() {
     assert!(phis[0] > phis[1] && phis[1] > phis[2], "phi(P) = {phis:?}");
 }
 
+/// The AQS step's affine shear by `gamma` (docs/model.md §4.2).
+fn shear(s: &mut softshear::state::State, nl: &mut NeighborList, gamma: f64) {
+    let y0 = 0.5 * s.space.l;
+    for p in s.pos.iter_mut() {
+        p.x += gamma * (p.y - y0);
+    }
+    s.space.strain += gamma;
+    nl.update(s).unwrap();
+}
+
+/// L-BFGS (docs/model.md §5.3) against FIRE on the same minimum: a FIRE minimum, then a small
+/// affine shear (1e-6, well inside the elastic branch at this pressure), relaxed by each.
+/// Both must meet the tolerances and land on the same configuration, at fixed volume and
+/// under pressure control.
+#[test]
+fn lbfgs_and_fire_relax_a_small_shear_step_to_the_same_minimum() {
+    use minimize::FireVariant;
+    let law = SpringDashpot::default();
+    let target = PressureTarget { pressure: 1e-3, tolerance: 1e-3, box_scale: 1.0 };
+    let mut s = random_packing(128, 0.66, 5);
+    let mut nl = NeighborList::new(&mut s, 0.3).unwrap();
+    minimize::fire_at_pressure(&mut s, &mut nl, &law, &FireParams::default(), &target).unwrap();
+    for pressure in [None, Some(target)] {
+        let mut ends = Vec::new();
+        for variant in [FireVariant::Fire, FireVariant::Lbfgs] {
+            let (mut s, mut nl) = (s.clone(), nl.clone());
+            shear(&mut s, &mut nl, 1e-6);
+            let params = FireParams { variant, ..Default::default() };
+            let r = match pressure {
+                None => minimize::fire(&mut s, &mut nl, &law, &params),
+                Some(t) => minimize::fire_at_pressure(&mut s, &mut nl, &law, &params, &t),
+            }
+            .unwrap_or_else(|e| panic!("{variant:?}: {e}"));
+            assert!(r.fmax < 1e-9, "{variant:?}: max|F| = {}", r.fmax);
+            if let Some(t) = pressure {
+                assert!(
+                    (r.pressure - t.pressure).abs() < 1e-3 * t.pressure,
+                    "{variant:?}: P = {}",
+                    r.pressure
+                );
+            }
+            let mut by_id: Vec<_> = s.id.iter().zip(&s.pos).map(|(i, p)| (*i, *p)).collect();
+            by_id.sort_by_key(|x| x.0);
+            ends.push((s.space.l, r.energy, r.iterations, by_id));
+        }
+        let (fire, lbfgs) = (&ends[0], &ends[1]);
+        // max|F| < 1e-9 against contact stiffnesses ~ 1 and the softest modes: a few 1e-7.
+        let worst = fire.3.iter().zip(&lbfgs.3).map(|(a, b)| {
+            let d = a.1 - b.1;
+            // Through the boundary, positions may differ by a box vector.
+            let l = fire.0;
+            (d - (d / l).round() * l).length()
+        });
+        let worst = worst.fold(0.0f64, f64::max);
+        assert!(worst < 1e-6, "{pressure:?}: positions differ by {worst}");
+        assert!(
+            (fire.0 - lbfgs.0).abs() < 1e-9 * fire.0,
+            "{pressure:?}: L {} vs {}",
+            fire.0,
+            lbfgs.0
+        );
+        assert!(
+            (fire.1 - lbfgs.1).abs() < 1e-6 * fire.1,
+            "{pressure:?}: U {} vs {}",
+            fire.1,
+            lbfgs.1
+        );
+    }
+}
+
+#[test]
+fn lbfgs_reaches_the_target_pressure_from_random_starts() {
+    let target = PressureTarget { pressure: 1e-5, tolerance: 1e-3, box_scale: 1.0 };
+    let params = FireParams { variant: minimize::FireVariant::Lbfgs, ..Default::default() };
+    let mut s = random_packing(256, 0.64, 3);
+    let mut nl = NeighborList::new(&mut s, 0.3).unwrap();
+    let r =
+        minimize::fire_at_pressure(&mut s, &mut nl, &SpringDashpot::default(), &params, &target)
+            .unwrap();
+    assert!(r.fmax < 1e-9 && (r.pressure - 1e-5).abs() < 1e-8, "{r:?}");
+    assert!((0.62..0.66).contains(&s.phi()), "phi = {}", s.phi());
+}
+
 mod jamming {
     use softshear::config::Config;
     use softshear::run::jamming::{run_jamming_point, run_jamming_samples, JammingSummary};
@@ -121,6 +204,38 @@ mod jamming {
         assert!(!broken.path().join("samples/000.ckpt.json").exists(), "checkpoint kept");
         let table = |d: &Path| std::fs::read(d.join("phi_gamma.csv")).unwrap();
         assert_eq!(table(straight.path()), table(broken.path()));
+    }
+
+    #[test]
+    fn lbfgs_steps_resume_with_the_same_bits_and_keep_the_isotropic_start() {
+        let mut cfg = cfg(128, 0.02, 0.01);
+        let fire = tempfile::tempdir().unwrap();
+        assert!(matches!(go(&cfg, fire.path(), Some(1)), Outcome::Interrupted { .. }));
+        cfg.jamming.step_minimizer = Some(softshear::minimize::FireVariant::Lbfgs);
+        let straight = tempfile::tempdir().unwrap();
+        let s = match go(&cfg, straight.path(), None) {
+            Outcome::Completed(s) => s,
+            _ => panic!("not completed"),
+        };
+        assert!((0.62..0.67).contains(&s.phi_j.mean), "phi_J = {:?}", s.phi_j);
+        let broken = tempfile::tempdir().unwrap();
+        assert!(matches!(go(&cfg, broken.path(), Some(7)), Outcome::Interrupted { .. }));
+        assert!(matches!(go(&cfg, broken.path(), None), Outcome::Completed(_)));
+        let table = |d: &Path| std::fs::read(d.join("phi_gamma.csv")).unwrap();
+        assert_eq!(table(straight.path()), table(broken.path()));
+        // The isotropic start is FIRE's (fire.variant) whatever the steps use: its state is
+        // the first row of each sample's table.
+        let first = |d: &Path| std::fs::read_to_string(d.join("samples/000.ckpt.json")).unwrap();
+        let start_phi = |text: String| -> f64 {
+            let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+            v["rows"][0]["phi"].as_f64().unwrap()
+        };
+        let lbfgs = tempfile::tempdir().unwrap();
+        assert!(matches!(go(&cfg, lbfgs.path(), Some(1)), Outcome::Interrupted { .. }));
+        assert_eq!(start_phi(first(fire.path())), start_phi(first(lbfgs.path())));
+        // The key is written only when given, so configs without it read and write as before.
+        assert!(!Config::default().to_toml().contains("step_minimizer"));
+        assert!(cfg.to_toml().contains("step_minimizer = \"lbfgs\""));
     }
 
     #[test]

@@ -17,7 +17,7 @@ use super::{Progress, CHECKPOINT_FORMAT, SUMMARY};
 use crate::config::Config;
 use crate::error::Error;
 use crate::io::{self, Table};
-use crate::minimize::{self, PressureTarget};
+use crate::minimize::{self, FireParams, PressureTarget};
 use crate::neighbor::NeighborList;
 use crate::observe::z_without_rattlers;
 use crate::protocol::aqs::{AqsRow, AqsRun, AqsSettings};
@@ -220,7 +220,7 @@ pub fn start_sample(cfg: &Config, seed: u64, stop: &AtomicBool) -> Result<(AqsRu
         strain_step: j.strain_step,
         total_steps: (j.strain / j.strain_step).round() as u64,
         law: cfg.contact,
-        fire: cfg.fire,
+        fire: FireParams { variant: j.step_minimizer.unwrap_or(cfg.fire.variant), ..cfg.fire },
         pressure: Some(target),
     };
     Ok((AqsRun::new(state, nl, settings, [0.0, j.strain], &rep), rep.iterations))
