@@ -55,54 +55,56 @@ fn lbfgs_and_fire_relax_a_small_shear_step_to_the_same_minimum() {
     use minimize::FireVariant;
     let law = SpringDashpot::default();
     let target = PressureTarget { pressure: 1e-3, tolerance: 1e-3, box_scale: 1.0 };
-    let mut s = random_packing(128, 0.66, 5);
-    let mut nl = NeighborList::new(&mut s, 0.3).unwrap();
-    minimize::fire_at_pressure(&mut s, &mut nl, &law, &FireParams::default(), &target).unwrap();
-    for pressure in [None, Some(target)] {
-        let mut ends = Vec::new();
-        for variant in [FireVariant::Fire, FireVariant::Lbfgs] {
-            let (mut s, mut nl) = (s.clone(), nl.clone());
-            shear(&mut s, &mut nl, 1e-6);
-            let params = FireParams { variant, ..Default::default() };
-            let r = match pressure {
-                None => minimize::fire(&mut s, &mut nl, &law, &params),
-                Some(t) => minimize::fire_at_pressure(&mut s, &mut nl, &law, &params, &t),
+    for seed in [5, 6, 7] {
+        let mut s = random_packing(128, 0.66, seed);
+        let mut nl = NeighborList::new(&mut s, 0.3).unwrap();
+        minimize::fire_at_pressure(&mut s, &mut nl, &law, &FireParams::default(), &target).unwrap();
+        for pressure in [None, Some(target)] {
+            let mut ends = Vec::new();
+            for variant in [FireVariant::Fire, FireVariant::Lbfgs] {
+                let (mut s, mut nl) = (s.clone(), nl.clone());
+                shear(&mut s, &mut nl, 1e-6);
+                let params = FireParams { variant, ..Default::default() };
+                let r = match pressure {
+                    None => minimize::fire(&mut s, &mut nl, &law, &params),
+                    Some(t) => minimize::fire_at_pressure(&mut s, &mut nl, &law, &params, &t),
+                }
+                .unwrap_or_else(|e| panic!("{variant:?}: {e}"));
+                assert!(r.fmax < 1e-9, "{variant:?}: max|F| = {}", r.fmax);
+                if let Some(t) = pressure {
+                    assert!(
+                        (r.pressure - t.pressure).abs() < 1e-3 * t.pressure,
+                        "{variant:?}: P = {}",
+                        r.pressure
+                    );
+                }
+                let mut by_id: Vec<_> = s.id.iter().zip(&s.pos).map(|(i, p)| (*i, *p)).collect();
+                by_id.sort_by_key(|x| x.0);
+                ends.push((s.space.l, r.energy, r.iterations, by_id));
             }
-            .unwrap_or_else(|e| panic!("{variant:?}: {e}"));
-            assert!(r.fmax < 1e-9, "{variant:?}: max|F| = {}", r.fmax);
-            if let Some(t) = pressure {
-                assert!(
-                    (r.pressure - t.pressure).abs() < 1e-3 * t.pressure,
-                    "{variant:?}: P = {}",
-                    r.pressure
-                );
-            }
-            let mut by_id: Vec<_> = s.id.iter().zip(&s.pos).map(|(i, p)| (*i, *p)).collect();
-            by_id.sort_by_key(|x| x.0);
-            ends.push((s.space.l, r.energy, r.iterations, by_id));
+            let (fire, lbfgs) = (&ends[0], &ends[1]);
+            // max|F| < 1e-9 against contact stiffnesses ~ 1 and the softest modes: a few 1e-7.
+            let worst = fire.3.iter().zip(&lbfgs.3).map(|(a, b)| {
+                let d = a.1 - b.1;
+                // Through the boundary, positions may differ by a box vector.
+                let l = fire.0;
+                (d - (d / l).round() * l).length()
+            });
+            let worst = worst.fold(0.0f64, f64::max);
+            assert!(worst < 1e-6, "{pressure:?}: positions differ by {worst}");
+            assert!(
+                (fire.0 - lbfgs.0).abs() < 1e-9 * fire.0,
+                "{pressure:?}: L {} vs {}",
+                fire.0,
+                lbfgs.0
+            );
+            assert!(
+                (fire.1 - lbfgs.1).abs() < 1e-6 * fire.1,
+                "{pressure:?}: U {} vs {}",
+                fire.1,
+                lbfgs.1
+            );
         }
-        let (fire, lbfgs) = (&ends[0], &ends[1]);
-        // max|F| < 1e-9 against contact stiffnesses ~ 1 and the softest modes: a few 1e-7.
-        let worst = fire.3.iter().zip(&lbfgs.3).map(|(a, b)| {
-            let d = a.1 - b.1;
-            // Through the boundary, positions may differ by a box vector.
-            let l = fire.0;
-            (d - (d / l).round() * l).length()
-        });
-        let worst = worst.fold(0.0f64, f64::max);
-        assert!(worst < 1e-6, "{pressure:?}: positions differ by {worst}");
-        assert!(
-            (fire.0 - lbfgs.0).abs() < 1e-9 * fire.0,
-            "{pressure:?}: L {} vs {}",
-            fire.0,
-            lbfgs.0
-        );
-        assert!(
-            (fire.1 - lbfgs.1).abs() < 1e-6 * fire.1,
-            "{pressure:?}: U {} vs {}",
-            fire.1,
-            lbfgs.1
-        );
     }
 }
 

@@ -34,6 +34,9 @@ pub const LBFGS_MEMORY: usize = 10;
 pub const LBFGS_MAX_STEP: f64 = 0.1;
 /// Armijo's sufficient-decrease constant c_1 (Nocedal & Wright, Numerical Optimization, §3.1).
 const ARMIJO: f64 = 1e-4;
+/// Relative rounding of Delta H: U sums the energies of about 3N contacts, each rounded to
+/// 1.1e-16, so 1e-13 covers N up to about 1e5 with a margin (the line search's acceptance).
+const ROUNDING: f64 = 1e-13;
 /// Backtracking factor of the line search.
 const BACKTRACK: f64 = 0.5;
 /// A line search that has halved this many times without sufficient decrease restarts from
@@ -236,7 +239,12 @@ pub(super) fn minimise(
             let u = evaluate_energy(m, state);
             evals += 1;
             let y = point(state, &m.bx, c, u, ln_l);
-            if enthalpy(&y) - h0 <= ARMIJO * t * slope {
+            // Near the tolerance the sufficient decrease is below the rounding of Delta H
+            // (U is a sum over every contact): a change inside that rounding counts as no
+            // increase, and the gradient, not H, then decides convergence.
+            let h1 = enthalpy(&y);
+            let rounding = ROUNDING * (h0.abs() + h1.abs() + x.energy.abs() + y.energy.abs());
+            if h1 - h0 <= ARMIJO * t * slope + rounding {
                 break Some(y);
             }
             backtracks += 1;
