@@ -432,15 +432,15 @@ impl Config {
             return bad("jamming.box_scale", j.box_scale.to_string(), "> 0 (1: c = sqrt(V))");
         }
         if self.contact.friction > 0.0 {
-            use crate::minimize::FireVariant::{Fire2, Lbfgs};
-            let frictionless_only = |v| matches!(v, Some(Fire2 | Lbfgs));
-            if frictionless_only(Some(self.fire.variant)) {
-                let v = format!("{:?}", self.fire.variant).to_lowercase();
-                return bad("fire.variant", v, "fire with contact.friction > 0");
-            }
-            if frictionless_only(j.step_minimizer) {
-                let v = format!("{:?}", j.step_minimizer.unwrap()).to_lowercase();
-                return bad("jamming.step_minimizer", v, "fire with contact.friction > 0");
+            let minimisers = [
+                ("fire.variant", Some(self.fire.variant)),
+                ("jamming.step_minimizer", j.step_minimizer),
+            ];
+            for (field, v) in minimisers {
+                if let Some(v) = v.filter(|&v| v != crate::minimize::FireVariant::Fire) {
+                    let v = format!("{v:?}").to_lowercase();
+                    return bad(field, v, "fire with contact.friction > 0");
+                }
             }
         }
         if !(j.pressure_tol > 0.0 && j.pressure_tol < 1.0) {

@@ -411,19 +411,18 @@ fn minimise_here(
     let what = if bx.is_some() { "pressure-controlled FIRE" } else { "FIRE" };
     let c = params.variant.constants();
     if law.tangential().is_some() {
-        if params.variant == FireVariant::Fire2 {
-            return Err(Error::Config(
-                "fire.variant = fire2 with contact.friction > 0: not supported (its half step \
-                 back would leave the tangential history behind); use fire"
-                    .into(),
-            ));
-        }
-        if params.variant == FireVariant::Lbfgs {
-            return Err(Error::Config(
-                "fire.variant = lbfgs with contact.friction > 0: not supported (a frictional \
-                 packing has no energy for its line search); use fire"
-                    .into(),
-            ));
+        let why = match params.variant {
+            FireVariant::Fire => None,
+            FireVariant::Fire2 => {
+                Some("its half step back would leave the tangential history behind")
+            }
+            FireVariant::Lbfgs => Some("a frictional packing has no energy for its line search"),
+        };
+        if let Some(why) = why {
+            let v = format!("{:?}", params.variant).to_lowercase();
+            return Err(Error::Config(format!(
+                "fire.variant = {v} with contact.friction > 0: not supported ({why}); use fire"
+            )));
         }
         crate::friction::enable_rotations(state);
     }

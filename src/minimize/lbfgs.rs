@@ -198,17 +198,18 @@ pub(super) fn minimise(
     let tol2 = params.force_tol * params.force_tol;
     let mut restarts_in_a_row = 0;
     let mut iter = 0u64;
+    let not_converged = |what: &str, x: &Point, evals: u64| Error::NotConverged {
+        what: what.into(),
+        fmax: x.fmax2.sqrt(),
+        iterations: evals,
+        tol: params.force_tol,
+    };
     let converged = |x: &Point, bx: &Option<BoxDof>| {
         x.fmax2 < tol2 && bx.as_ref().is_none_or(|b| b.converged())
     };
     while !converged(&x, &m.bx) {
         if evals >= params.max_iter {
-            return Err(Error::NotConverged {
-                what: "L-BFGS".into(),
-                fmax: x.fmax2.sqrt(),
-                iterations: evals,
-                tol: params.force_tol,
-            });
+            return Err(not_converged("L-BFGS", &x, evals));
         }
         if let Some(w) = watch.as_mut().filter(|_| iter % super::STOP_CHECK == 0) {
             if w.stop.load(Ordering::Relaxed) {
@@ -261,12 +262,7 @@ pub(super) fn minimise(
             x = point(state, &m.bx, c, u, ln_l);
             restarts_in_a_row += 1;
             if restarts_in_a_row > 1 || memory.is_empty() {
-                return Err(Error::NotConverged {
-                    what: "L-BFGS (line search)".into(),
-                    fmax: x.fmax2.sqrt(),
-                    iterations: evals,
-                    tol: params.force_tol,
-                });
+                return Err(not_converged("L-BFGS (line search)", &x, evals));
             }
             memory.clear();
             continue;
