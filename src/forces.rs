@@ -332,7 +332,10 @@ impl Pairs<'_> {
         let work = split_at(force, cuts()).into_iter().zip(s_parts).zip(z_parts).enumerate();
         let cross = (bounds.len() > 2).then(|| self.nl.cross_pairs(bounds));
         let one = |(b, out): (usize, BlockOut)| -> Vec<PairSums> {
-            self.block::<LEVEL, DAMP>(bounds[b], bounds[b + 1], cross.as_deref(), out)
+            crate::isa::hot(
+                #[inline(always)]
+                || self.block::<LEVEL, DAMP>(bounds[b], bounds[b + 1], cross.as_deref(), out),
+            )
         };
         let per_chunk: Vec<Vec<PairSums>> = if bounds.len() > 2 {
             let timed = |w| {
@@ -361,6 +364,7 @@ impl Pairs<'_> {
 
     /// The block [b0, b1). Returns, per chunk of CHUNK rows, the pair sums and then the
     /// particle sums (interleaved).
+    #[inline(always)]
     fn block<const LEVEL: u8, const DAMP: bool>(
         &self,
         b0: usize,

@@ -81,56 +81,61 @@ impl ShearIntegrator {
         // displacements (empty when there is no inner list), while d is in cache.
         let since = |d: &[DVec3], r: &[DVec3]| max_separation_squared(d, r).to_bits();
         let one = |(((p, u), (f, d)), r): BlockRefs| -> (f64, u64) {
-            if sllod {
-                for ((p, u), (f, d)) in
-                    p.iter_mut().zip(u.iter_mut()).zip(f.iter().zip(d.iter_mut()))
-                {
-                    if FINISH {
-                        *u += *f * h;
-                        u.x -= half_sllod * u.y;
+            crate::isa::hot(
+                #[inline(always)]
+                move || {
+                    if sllod {
+                        for ((p, u), (f, d)) in
+                            p.iter_mut().zip(u.iter_mut()).zip(f.iter().zip(d.iter_mut()))
+                        {
+                            if FINISH {
+                                *u += *f * h;
+                                u.x -= half_sllod * u.y;
+                            }
+                            *u += *f * h;
+                            u.x -= half_sllod * u.y;
+                            p.x += dg * (p.y - y0);
+                            let step = *u * dt;
+                            *p += step;
+                            *d += step;
+                        }
+                        return (max_length_squared(d), since(d, r));
                     }
-                    *u += *f * h;
-                    u.x -= half_sllod * u.y;
-                    p.x += dg * (p.y - y0);
-                    let step = *u * dt;
-                    *p += step;
-                    *d += step;
-                }
-                return (max_length_squared(d), since(d, r));
-            }
-            // The same arithmetic in the same order per particle, as three passes over each
-            // tile of TILE particles (small enough to stay in L1 between them): the affine
-            // shift (from the pre-drift y), kick and drift over the flat components, which
-            // vectorise (3-vectors do not fill SIMD lanes), and the largest displacement.
-            let (mut max_bits, mut since_bits) = (0u64, 0u64);
-            let tiles = p
-                .chunks_mut(TILE)
-                .zip(u.chunks_mut(TILE))
-                .zip(f.chunks(TILE).zip(d.chunks_mut(TILE)));
-            for (k, ((p, u), (f, d))) in tiles.enumerate() {
-                for p in p.iter_mut() {
-                    p.x += dg * (p.y - y0);
-                }
-                let pf: &mut [f64] = bytemuck::cast_slice_mut(p);
-                let uf: &mut [f64] = bytemuck::cast_slice_mut(u);
-                let df: &mut [f64] = bytemuck::cast_slice_mut(d);
-                let ff: &[f64] = bytemuck::cast_slice(f);
-                for (((p, u), f), d) in pf.iter_mut().zip(uf.iter_mut()).zip(ff).zip(df) {
-                    if FINISH {
-                        *u += *f * h;
+                    // The same arithmetic in the same order per particle, as three passes over each
+                    // tile of TILE particles (small enough to stay in L1 between them): the affine
+                    // shift (from the pre-drift y), kick and drift over the flat components, which
+                    // vectorise (3-vectors do not fill SIMD lanes), and the largest displacement.
+                    let (mut max_bits, mut since_bits) = (0u64, 0u64);
+                    let tiles = p
+                        .chunks_mut(TILE)
+                        .zip(u.chunks_mut(TILE))
+                        .zip(f.chunks(TILE).zip(d.chunks_mut(TILE)));
+                    for (k, ((p, u), (f, d))) in tiles.enumerate() {
+                        for p in p.iter_mut() {
+                            p.x += dg * (p.y - y0);
+                        }
+                        let pf: &mut [f64] = bytemuck::cast_slice_mut(p);
+                        let uf: &mut [f64] = bytemuck::cast_slice_mut(u);
+                        let df: &mut [f64] = bytemuck::cast_slice_mut(d);
+                        let ff: &[f64] = bytemuck::cast_slice(f);
+                        for (((p, u), f), d) in pf.iter_mut().zip(uf.iter_mut()).zip(ff).zip(df) {
+                            if FINISH {
+                                *u += *f * h;
+                            }
+                            *u += *f * h;
+                            let step = *u * dt;
+                            *p += step;
+                            *d += step;
+                        }
+                        // (Bit patterns order as the values here, NaN above all.)
+                        max_bits = max_bits.max(max_length_squared(d).to_bits());
+                        if !r.is_empty() {
+                            since_bits = since_bits.max(since(d, &r[k * TILE..k * TILE + d.len()]));
+                        }
                     }
-                    *u += *f * h;
-                    let step = *u * dt;
-                    *p += step;
-                    *d += step;
-                }
-                // (Bit patterns order as the values here, NaN above all.)
-                max_bits = max_bits.max(max_length_squared(d).to_bits());
-                if !r.is_empty() {
-                    since_bits = since_bits.max(since(d, &r[k * TILE..k * TILE + d.len()]));
-                }
-            }
-            (f64::from_bits(max_bits), since_bits)
+                    (f64::from_bits(max_bits), since_bits)
+                },
+            )
         };
         let cuts = block_bounds(state.len(), parallel_blocks(state.len()));
         let force = &state.force;
@@ -167,12 +172,17 @@ impl ShearIntegrator {
         let half_sllod = 0.5 * self.dt * self.rate;
         let sllod = self.dynamics == Dynamics::Sllod;
         let one = |(u, f): (&mut [DVec3], &[DVec3])| {
-            for (u, f) in u.iter_mut().zip(f) {
-                *u += *f * h;
-                if sllod {
-                    u.x -= half_sllod * u.y;
-                }
-            }
+            crate::isa::hot(
+                #[inline(always)]
+                move || {
+                    for (u, f) in u.iter_mut().zip(f) {
+                        *u += *f * h;
+                        if sllod {
+                            u.x -= half_sllod * u.y;
+                        }
+                    }
+                },
+            )
         };
         let cuts = block_bounds(state.len(), parallel_blocks(state.len()));
         let force = &state.force;

@@ -36,6 +36,7 @@ pub mod forces;
 pub mod friction;
 pub mod integrate;
 pub mod io;
+pub mod isa;
 pub mod ising;
 pub mod minimize;
 pub mod neighbor;

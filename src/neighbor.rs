@@ -39,12 +39,14 @@ use std::sync::{Arc, Mutex};
 /// or NaN) the order of the bit patterns as integers is the order of the values, with every
 /// NaN above +inf, so one integer max finds both; f64::max would skip a NaN and let a
 /// blown-up particle pass the skin test.
+#[inline(always)]
 pub fn max_length_squared(disp: &[DVec3]) -> f64 {
     f64::from_bits(disp.iter().map(|d| d.length_squared().to_bits()).max().unwrap_or(0))
 }
 
 /// The largest |a_i - b_i|^2 over the pairs of `a` and `b` (to the shorter's length), NaN
 /// when any is NaN, by the bit order of [`max_length_squared`].
+#[inline(always)]
 pub fn max_separation_squared(a: &[DVec3], b: &[DVec3]) -> f64 {
     f64::from_bits(
         a.iter().zip(b).map(|(a, b)| (*a - *b).length_squared().to_bits()).max().unwrap_or(0),

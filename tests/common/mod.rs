@@ -55,3 +55,42 @@ pub fn shear(cfg: &Config, dir: &Path, halt: Option<u64>) -> Outcome {
     let mut ctl = Control { stop: &stop, progress: &mut progress, halt_after_steps: halt };
     run::run_shear(cfg, dir, &mut ctl).unwrap()
 }
+
+/// Every file of `dir` except timings: the summaries without their wall-clock fields.
+pub fn contents(dir: &Path) -> Vec<(String, String)> {
+    fn strip(v: &mut serde_json::Value) {
+        if let Some(m) = v.as_object_mut() {
+            m.retain(|k, _| {
+                !["wall", "performance", "per_s", "threads"].iter().any(|w| k.contains(w))
+            });
+            m.values_mut().for_each(strip);
+        } else if let Some(a) = v.as_array_mut() {
+            a.iter_mut().for_each(strip);
+        }
+    }
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+                continue;
+            }
+            let name = p.strip_prefix(dir).unwrap().display().to_string();
+            let text = std::fs::read_to_string(&p).unwrap();
+            let text = if name.ends_with(".json") {
+                let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+                strip(&mut v);
+                v.to_string()
+            } else if name == "config.toml" {
+                text.lines().filter(|l| !l.starts_with("threads")).collect::<Vec<_>>().join("\n")
+            } else {
+                text
+            };
+            out.push((name, text));
+        }
+    }
+    out.sort();
+    out
+}

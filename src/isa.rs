@@ -1,0 +1,89 @@
+//! Runtime dispatch of the hot loops to an x86-64-v3 compilation (AVX2, BMI1/2, FMA, LZCNT,
+//! MOVBE) of the same source, when the CPU has it; the portable x86-64 build otherwise
+//! (docs/model.md §3.8).
+//!
+//! Same bits on both paths: Rust neither contracts `a * b + c` into a fused multiply-add nor
+//! reassociates floating-point sums, so the wider instructions compute the same IEEE
+//! operations in the same order (what the compiler gains is three-operand forms, wider lanes
+//! for the element-wise loops, and BMI for the index arithmetic). The tests run both paths and
+//! compare the bits; `SOFTSHEAR_ISA=baseline` in the environment forces the portable path.
+
+use std::sync::atomic::{AtomicU8, Ordering};
+
+/// The instruction sets the hot loops are compiled for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Isa {
+    /// The portable build (x86-64 with SSE2, or whatever the target is).
+    Baseline,
+    /// x86-64-v3, chosen at run time.
+    V3,
+}
+
+/// The environment variable that forces the portable path (`baseline`) or asks for the
+/// default (`auto`).
+pub const ENV: &str = "SOFTSHEAR_ISA";
+
+const UNDECIDED: u8 = 0;
+const BASELINE: u8 = 1;
+const V3: u8 = 2;
+
+static SELECTED: AtomicU8 = AtomicU8::new(UNDECIDED);
+
+/// Whether this CPU can run the v3 path.
+pub fn v3_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma")
+            && std::arch::is_x86_feature_detected!("bmi1")
+            && std::arch::is_x86_feature_detected!("bmi2")
+            && std::arch::is_x86_feature_detected!("lzcnt")
+            && std::arch::is_x86_feature_detected!("movbe")
+            && std::arch::is_x86_feature_detected!("f16c")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// The path in use: the one [`select`] chose, else v3 where the CPU has it unless
+/// `SOFTSHEAR_ISA=baseline`.
+pub fn selected() -> Isa {
+    match SELECTED.load(Ordering::Relaxed) {
+        BASELINE => Isa::Baseline,
+        V3 => Isa::V3,
+        _ => {
+            let forced = std::env::var(ENV).is_ok_and(|v| v.eq_ignore_ascii_case("baseline"));
+            let isa = if !forced && v3_available() { Isa::V3 } else { Isa::Baseline };
+            select(isa);
+            isa
+        }
+    }
+}
+
+/// Choose the path for the rest of the process (the tests compare both). Asking for v3 on a
+/// CPU without it selects the baseline; returns the path selected.
+pub fn select(isa: Isa) -> Isa {
+    let isa = if isa == Isa::V3 && !v3_available() { Isa::Baseline } else { isa };
+    SELECTED.store(if isa == Isa::V3 { V3 } else { BASELINE }, Ordering::Relaxed);
+    isa
+}
+
+/// Run `f` on the selected path. For its body to be compiled for v3, `f` must be an
+/// `#[inline(always)]` closure, and what it calls that matters `#[inline(always)]` too.
+#[inline(always)]
+pub fn hot<R>(f: impl FnOnce() -> R) -> R {
+    #[cfg(target_arch = "x86_64")]
+    if selected() == Isa::V3 {
+        // SAFETY: `selected` is V3 only when the CPU has every feature enabled below.
+        return unsafe { on_v3(f) };
+    }
+    f()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2,bmi1,bmi2,fma,lzcnt,popcnt,f16c,movbe")]
+unsafe fn on_v3<R>(f: impl FnOnce() -> R) -> R {
+    f()
+}
