@@ -202,9 +202,7 @@ fn aqs_jamming_and_resume_give_the_same_bits_on_1_2_and_3_threads() {
     // Far above jamming (phi 0.7, P_t 1e-2) FIRE converges in a few hundred iterations.
     let mut cfg = small_config(4096, 0.70, 1e-3, 0.03);
     cfg.fire.force_tol = 1e-5;
-    cfg.aqs.strain_step = 1e-3;
-    cfg.aqs.strain = 0.004;
-    cfg.aqs.window = [0.0, 0.004];
+    common::quick_aqs(&mut cfg);
     common::quick_jamming(&mut cfg);
     let mut runs: Vec<[Vec<(String, String)>; 3]> = Vec::new();
     for threads in [1, 2, 3] {

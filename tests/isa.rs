@@ -23,9 +23,7 @@ fn the_v3_path_gives_the_portable_bits_in_every_protocol() {
     // jamming protocol with FIRE and with L-BFGS steps (the virial and energy levels).
     let mut cfg = small_config(500, 0.66, 1e-3, 0.02);
     cfg.fire.force_tol = 1e-6;
-    cfg.aqs.strain_step = 1e-3;
-    cfg.aqs.strain = 0.004;
-    cfg.aqs.window = [0.0, 0.004];
+    common::quick_aqs(&mut cfg);
     common::quick_jamming(&mut cfg);
     let mut lbfgs = cfg.clone();
     lbfgs.jamming.step_minimizer = Some(softshear::minimize::FireVariant::Lbfgs);

@@ -21,6 +21,13 @@ pub fn small_config(n: usize, phi: f64, rate: f64, strain: f64) -> Config {
     c
 }
 
+/// An AQS protocol of four strain steps of 1e-3, all in the window.
+pub fn quick_aqs(c: &mut Config) {
+    c.aqs.strain_step = 1e-3;
+    c.aqs.strain = 0.004;
+    c.aqs.window = [0.0, 0.004];
+}
+
 /// A jamming-point protocol of one sample that finishes in moments: far above jamming
 /// (P_t = 1e-2, where FIRE converges in hundreds of iterations), two AQS steps.
 pub fn quick_jamming(c: &mut Config) {
