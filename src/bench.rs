@@ -443,6 +443,7 @@ pub fn run(a: &Options, say: &mut dyn FnMut(String)) -> Result<serde_json::Value
         };
         results.insert(section.to_string(), v);
     }
+    results.insert("isa".into(), format!("{:?}", crate::isa::selected()).into());
     let _ = std::fs::remove_dir_all(&b.work);
     let results = serde_json::Value::Object(results);
     if let Some(p) = &a.json {
@@ -528,9 +529,12 @@ impl Bench<'_> {
             }));
         }
         say(format!(
-            "particle-steps/s, median of {} repeats on {} thread(s); nbrs = half-list neighbours \
-             per particle, near = those of the inner list",
-            a.repeats, a.threads
+            "particle-steps/s, median of {} repeats on {} thread(s), the {:?} path \
+             (docs/model.md §3.8); nbrs = half-list neighbours per particle, near = those of the \
+             inner list",
+            a.repeats,
+            a.threads,
+            crate::isa::selected()
         ));
         Ok(rows.into())
     }

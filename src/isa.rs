@@ -19,9 +19,22 @@ pub enum Isa {
     V3,
 }
 
-/// The environment variable that forces the portable path (`baseline`) or asks for the
-/// default (`auto`).
+/// The environment variable that forces the portable path (`baseline`), or asks for the
+/// default (`auto`, the same as unset) or for v3 (`v3`, an error where the CPU lacks it).
 pub const ENV: &str = "SOFTSHEAR_ISA";
+
+/// Check [`ENV`]'s value, for a one-line error up front rather than a typo silently ignored.
+pub fn check_env() -> Result<(), String> {
+    let Ok(v) = std::env::var(ENV) else { return Ok(()) };
+    match v.to_ascii_lowercase().as_str() {
+        "" | "auto" | "baseline" => Ok(()),
+        "v3" if v3_available() => Ok(()),
+        "v3" => Err(format!(
+            "{ENV}=v3: this CPU lacks x86-64-v3 (AVX2, FMA, BMI1/2, LZCNT, MOVBE); allowed here: auto, baseline"
+        )),
+        _ => Err(format!("{ENV}={v}: allowed values are auto, baseline and v3")),
+    }
+}
 
 const UNDECIDED: u8 = 0;
 const BASELINE: u8 = 1;

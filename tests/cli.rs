@@ -65,6 +65,30 @@ fn bad_configs_fail_with_one_line_and_write_nothing() {
 }
 
 #[test]
+fn a_misspelt_isa_variable_is_refused_and_baseline_runs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let o = bin()
+        .env("SOFTSHEAR_ISA", "basline")
+        .arg("run")
+        .arg(fixture("good/minimal.toml"))
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("SOFTSHEAR_ISA=basline: allowed values are auto, baseline and v3"),
+        "{err}"
+    );
+    assert!(!out.exists());
+    let o = bin().env("SOFTSHEAR_ISA", "baseline").arg("ising").arg("--out").arg(&out).output();
+    assert!(o.unwrap().status.success());
+}
+
+#[test]
 fn bad_override_is_rejected_like_a_bad_file() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("out");

@@ -47,6 +47,10 @@ pub struct Performance {
     pub list_builds: u64,
     pub mean_neighbors: f64,
     pub threads: usize,
+    /// The instruction-set path of the hot loops ("V3" or "Baseline", docs/model.md §3.8;
+    /// absent from summaries written before it existed). The bits do not depend on it.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub isa: String,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -211,6 +215,7 @@ fn summarize(cfg: &Config, ck: &Checkpoint) -> Summary {
             list_builds: r.nl.builds,
             mean_neighbors: r.nl.mean_neighbors(),
             threads: rayon::current_num_threads(),
+            isa: format!("{:?}", crate::isa::selected()),
         },
     }
 }

@@ -34,7 +34,12 @@ fn main() {
         )
         .with_writer(std::io::stderr)
         .init();
-    let code = match Cli::parse().command {
+    let cli = Cli::parse();
+    if let Err(e) = softshear::isa::check_env() {
+        eprintln!("error: {e}");
+        std::process::exit(1);
+    }
+    let code = match cli.command {
         Cmd::Run(a) => with_run(a, |c, o, ctl| Ok(finish(o, run::run_shear(c, o, ctl)?))),
         Cmd::Aqs(a) => with_run(a, |c, o, ctl| Ok(finish(o, run::aqs::run_aqs(c, o, ctl)?))),
         Cmd::JammingPoint(j) => with_run(j.run, |c, o, ctl| {
