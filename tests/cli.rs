@@ -27,6 +27,14 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// `o` exited with status 1 and one line on stderr, which is returned.
+fn one_line_error(o: &Output) -> String {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    err
+}
+
 /// `o` failed with one config-error line on stderr containing `needle`, and wrote no `out`.
 fn assert_refused(o: &Output, what: &str, needle: &str, out: &Path) {
     let err = stderr(o);
@@ -76,9 +84,7 @@ fn a_misspelt_isa_variable_is_refused_and_baseline_runs() {
         .arg(&out)
         .output()
         .unwrap();
-    let err = stderr(&o);
-    assert_eq!(o.status.code(), Some(1), "{err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    let err = one_line_error(&o);
     assert!(
         err.contains("SOFTSHEAR_ISA=basline: allowed values are auto, baseline and v3"),
         "{err}"
@@ -253,9 +259,7 @@ fn exploding_run_stops_with_one_line_and_keeps_its_checkpoint() {
         .arg(&out)
         .output()
         .unwrap();
-    let err = stderr(&o);
-    assert_eq!(o.status.code(), Some(1), "{err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    let err = one_line_error(&o);
     assert!(err.contains("simulation failed at step"), "{err}");
     assert!(out.join("checkpoint.json").exists(), "the last checkpoint must survive");
     assert!(!out.join("summary.json").exists());
