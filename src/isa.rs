@@ -23,16 +23,28 @@ pub enum Isa {
 /// default (`auto`, the same as unset) or for v3 (`v3`, an error where the CPU lacks it).
 pub const ENV: &str = "SOFTSHEAR_ISA";
 
-/// Check [`ENV`]'s value, for a one-line error up front rather than a typo silently ignored.
-pub fn check_env() -> Result<(), String> {
-    let Ok(v) = std::env::var(ENV) else { return Ok(()) };
+/// The path [`ENV`] asks for: unset, empty or `auto`, v3 where the CPU has it; `baseline`;
+/// `v3`, an error where the CPU lacks it. Any other value is an error naming the allowed ones
+/// (the binary checks it up front, so that a typo is not silently ignored).
+pub fn requested() -> Result<Isa, String> {
+    let Ok(v) = std::env::var(ENV) else { return Ok(auto()) };
     match v.to_ascii_lowercase().as_str() {
-        "" | "auto" | "baseline" => Ok(()),
-        "v3" if v3_available() => Ok(()),
+        "" | "auto" => Ok(auto()),
+        "baseline" => Ok(Isa::Baseline),
+        "v3" if v3_available() => Ok(Isa::V3),
         "v3" => Err(format!(
             "{ENV}=v3: this CPU lacks x86-64-v3 (AVX2, FMA, BMI1/2, LZCNT, MOVBE); allowed here: auto, baseline"
         )),
         _ => Err(format!("{ENV}={v}: allowed values are auto, baseline and v3")),
+    }
+}
+
+/// v3 where the CPU has it.
+fn auto() -> Isa {
+    if v3_available() {
+        Isa::V3
+    } else {
+        Isa::Baseline
     }
 }
 
@@ -60,18 +72,13 @@ pub fn v3_available() -> bool {
     }
 }
 
-/// The path in use: the one [`select`] chose, else v3 where the CPU has it unless
-/// `SOFTSHEAR_ISA=baseline`.
+/// The path in use: the one [`select`] chose, else the one [`ENV`] asks for ([`requested`];
+/// an invalid value, which the binary refuses up front, counts as `auto`).
 pub fn selected() -> Isa {
     match SELECTED.load(Ordering::Relaxed) {
         BASELINE => Isa::Baseline,
         V3 => Isa::V3,
-        _ => {
-            let forced = std::env::var(ENV).is_ok_and(|v| v.eq_ignore_ascii_case("baseline"));
-            let isa = if !forced && v3_available() { Isa::V3 } else { Isa::Baseline };
-            select(isa);
-            isa
-        }
+        _ => select(requested().unwrap_or_else(|_| auto())),
     }
 }
 

@@ -35,7 +35,7 @@ fn main() {
         .with_writer(std::io::stderr)
         .init();
     let cli = Cli::parse();
-    if let Err(e) = softshear::isa::check_env() {
+    if let Err(e) = softshear::isa::requested() {
         eprintln!("error: {e}");
         std::process::exit(1);
     }
