@@ -51,6 +51,16 @@ pub fn median(v: &[f64]) -> f64 {
     }
 }
 
+/// Particle-steps of one timed repeat by default, the same work at every N. At N = 1000 that is
+/// 2e4 steps, long enough to amortise the first list build: repeats of 2000 steps measured
+/// 2.8e7 particle-steps/s at rate 1e-6, where 2e4 steps measure 3.2e7.
+pub const TIMED_PARTICLE_STEPS: f64 = 2e7;
+
+/// Timed steps per repeat at `n` particles ([`TIMED_PARTICLE_STEPS`]).
+pub fn timed_steps(n: usize) -> u64 {
+    (TIMED_PARTICLE_STEPS / n as f64).ceil() as u64
+}
+
 /// Relax a random packing (to a loose tolerance: the benchmark times the shear loop) and time
 /// `repeats` consecutive stretches of `steps` shear steps after a warm-up stretch.
 pub fn shear_throughput(case: &Case, base: &Config) -> Result<Timing, Error> {
@@ -460,7 +470,7 @@ impl Bench<'_> {
             phi,
             rate,
             dt: a.dt,
-            steps: if a.steps > 0 { a.steps } else { (2e7 / n as f64).ceil() as u64 },
+            steps: if a.steps > 0 { a.steps } else { timed_steps(n) },
             repeats: a.repeats,
             sample_every: a.sample_every,
         }
@@ -655,9 +665,10 @@ impl Bench<'_> {
             out.push((name, mean_step, step_s, c));
         }
         say(format!(
-            "jamming: L-BFGS steps take {:.2}x fewer force evaluations and {:.2}x less time per step",
-            out[0].1 / out[1].1,
-            out[0].2 / out[1].2
+            "jamming: L-BFGS steps take {:.2}x the force evaluations and {:.2}x the time per step \
+             of the configured steps",
+            out[1].1 / out[0].1,
+            out[1].2 / out[0].2
         ));
         let rows: serde_json::Map<String, serde_json::Value> = out
             .into_iter()

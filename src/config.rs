@@ -79,7 +79,7 @@ pub struct JammingConfig {
     /// The minimiser of the AQS steps (docs/model.md §5.3), one of `fire.variant`'s values;
     /// absent: `fire.variant`, as every run before the key existed. The isotropic start
     /// always uses `fire.variant`: L-BFGS compresses a random packing to a looser isotropic
-    /// state than FIRE does (README, "Engine throughput").
+    /// state than FIRE does (docs/performance.md §5.5).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub step_minimizer: Option<crate::minimize::FireVariant>,
 }

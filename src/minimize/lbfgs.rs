@@ -5,7 +5,7 @@
 //! Why it is here (issue 17): near jamming under pressure control FIRE spends most of an AQS
 //! step in a slow collective relaxation at forces of order P_t. A quasi-Newton step, which
 //! learns the curvature of the soft modes from the last few gradients, crosses it in fewer
-//! force evaluations (README, "Engine throughput").
+//! force evaluations (docs/performance.md §5).
 //!
 //! The degrees of freedom are the positions, in particle-id order (the neighbour list re-sorts
 //! the particles in memory, the history must not follow it), and, under pressure control, the
@@ -27,7 +27,7 @@ use std::sync::atomic::Ordering;
 /// Correction pairs kept (the memory m). Measured in a prototype on the jamming protocol
 /// (N = 256, P_t = 1e-5, 10 AQS steps from one relaxed state, scipy's L-BFGS-B): 8582 force
 /// evaluations per step at m = 5, 7775 at 10, 7160 at 20, against 17243 for FIRE on the same
-/// steps (README, "Engine throughput").
+/// steps (docs/performance.md §5.4).
 pub const LBFGS_MEMORY: usize = 10;
 /// Largest displacement of any degree of freedom in one step (d): the first step, and any
 /// step the curvature estimate makes longer, is cut to it (LAMMPS's `min_modify dmax` 0.1).

@@ -67,11 +67,11 @@ pub const LOWRATE_PHIS: [f64; 7] = [0.62, 0.63, 0.635, 0.64, 0.643, 0.646, 0.65]
 pub enum Preset {
     /// About 15 minutes on 2 cores.
     Quick,
-    /// Down to the paper's slow rates (1e-6) on a reduced grid: about 13 core-hours for the sweep
-    /// and 17 for the jamming point's 20 samples (the estimate it prints), a night on a
-    /// 16-core workstation, days on 2 cores.
+    /// Down to the paper's slow rates (1e-6) on a reduced grid: about 11 core-hours for the sweep,
+    /// 1.4 for the AQS stage and 15 for the jamming point's 20 samples (the estimate it prints),
+    /// a night on a 16-core workstation, days on 2 cores.
     Lowrate,
-    /// The paper's grid (docs/model.md §8).
+    /// The paper's grid (docs/model.md §8): about 350 core-hours (the estimate it prints).
     Paper,
     /// Seconds: for tests of the whole chain.
     #[value(hide = true)]

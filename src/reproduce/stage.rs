@@ -40,8 +40,8 @@ pub struct CostEstimate {
 }
 
 /// The benchmark's rates: the shear loop runs faster at slow rates (fewer list rebuilds; the
-/// README's throughput table: 1.2x between 1e-4 and 1e-6), and most of a long preset's steps
-/// are at 1e-6.
+/// bench tables in docs/performance.md §1: 1.2x between 1e-4 and 1e-6), and most of a long
+/// preset's steps are at 1e-6.
 pub const BENCH_RATES: [f64; 2] = [1e-4, 1e-6];
 
 /// A task's speed at `rate`: the benchmark's, geometric between the two rates, and held at the
@@ -105,7 +105,7 @@ pub fn estimate_cost(plan: &Plan, out: &Path) -> Result<CostEstimate, Error> {
             phi: 0.64,
             rate,
             dt: 0.1,
-            steps: 2000,
+            steps: bench::timed_steps(1000),
             repeats: 3,
             sample_every: 5,
         };

@@ -55,7 +55,8 @@ pub enum Cmd {
     /// (DIR/report.html, DIR/report.md). Reruns reuse finished work.
     Reproduce {
         /// quick (about 15 minutes on 2 cores), lowrate (rates down to 1e-6 on a reduced grid,
-        /// about 11 core-hours) or paper (the full grid; weeks of CPU).
+        /// about 30 core-hours) or paper (the full grid, about 350 core-hours); long presets
+        /// print their measured estimate first.
         #[arg(long, value_enum, default_value = "quick")]
         preset: Preset,
         #[arg(long, default_value = "out/reproduce")]
