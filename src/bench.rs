@@ -453,7 +453,7 @@ pub fn run(a: &Options, say: &mut dyn FnMut(String)) -> Result<serde_json::Value
         };
         results.insert(section.to_string(), v);
     }
-    results.insert("isa".into(), format!("{:?}", crate::isa::selected()).into());
+    results.insert("isa".into(), crate::isa::selected().name().into());
     let _ = std::fs::remove_dir_all(&b.work);
     let results = serde_json::Value::Object(results);
     if let Some(p) = &a.json {
@@ -539,12 +539,12 @@ impl Bench<'_> {
             }));
         }
         say(format!(
-            "particle-steps/s, median of {} repeats on {} thread(s), the {:?} path \
+            "particle-steps/s, median of {} repeats on {} thread(s), the {} path \
              (docs/model.md §3.8); nbrs = half-list neighbours per particle, near = those of the \
              inner list",
             a.repeats,
             a.threads,
-            crate::isa::selected()
+            crate::isa::selected().name()
         ));
         Ok(rows.into())
     }

@@ -19,6 +19,16 @@ pub enum Isa {
     V3,
 }
 
+impl Isa {
+    /// The name that run summaries and `bench` record.
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Baseline => "Baseline",
+            Isa::V3 => "V3",
+        }
+    }
+}
+
 /// The environment variable that forces the portable path (`baseline`), or asks for the
 /// default (`auto`, the same as unset) or for v3 (`v3`, an error where the CPU lacks it).
 pub const ENV: &str = "SOFTSHEAR_ISA";

@@ -100,12 +100,13 @@ fn minimising_cost(n: usize, steps: f64, per_step_at_1000: f64) -> f64 {
 /// benchmark of the shear loop (N = 1000, phi 0.64, at both [`BENCH_RATES`], one core).
 pub fn estimate_cost(plan: &Plan, out: &Path) -> Result<CostEstimate, Error> {
     let speed = |rate: f64| -> Result<f64, Error> {
+        let n = 1000;
         let case = bench::Case {
-            n: 1000,
+            n,
             phi: 0.64,
             rate,
             dt: 0.1,
-            steps: bench::timed_steps(1000),
+            steps: bench::timed_steps(n),
             repeats: 3,
             sample_every: 5,
         };

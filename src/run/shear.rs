@@ -215,7 +215,7 @@ fn summarize(cfg: &Config, ck: &Checkpoint) -> Summary {
             list_builds: r.nl.builds,
             mean_neighbors: r.nl.mean_neighbors(),
             threads: rayon::current_num_threads(),
-            isa: format!("{:?}", crate::isa::selected()),
+            isa: crate::isa::selected().name().into(),
         },
     }
 }

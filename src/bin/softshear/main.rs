@@ -35,9 +35,15 @@ fn main() {
         .with_writer(std::io::stderr)
         .init();
     let cli = Cli::parse();
-    if let Err(e) = softshear::isa::requested() {
-        eprintln!("error: {e}");
-        std::process::exit(1);
+    // The path is chosen once, here, so that a bad SOFTSHEAR_ISA stops the run up front.
+    match softshear::isa::requested() {
+        Ok(isa) => {
+            softshear::isa::select(isa);
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::exit(1);
+        }
     }
     let code = match cli.command {
         Cmd::Run(a) => with_run(a, |c, o, ctl| Ok(finish(o, run::run_shear(c, o, ctl)?))),
