@@ -9,6 +9,10 @@ repository as the committed form of that directory, and rebuilds the work direct
                                                               # (after SIGINT) stopped ones too
     scripts/campaign.py restore RESULTS WORK   # on a fresh machine, then rerun the same command
 
+    --skip-in OTHER (with sync, repeatable): leave out the sweep tasks that OTHER (another
+    committed campaign whose finished tasks this sweep shares, as results/resolution shares
+    results/lowrate's) already holds finished, so that no task is committed twice.
+
 What `sync` commits per task directory of the sweep:
 - finished (summary.json present): config.toml, summary.json and timeseries.csv.gz, the
   strain, sigma_el and z columns of timeseries.csv (what the stress-strain figures and P(sigma)
@@ -71,7 +75,7 @@ def sync_task(src: Path, dst: Path, checkpoints: bool) -> str:
     return "pending"
 
 
-def sync(work: Path, results: Path, checkpoints: bool) -> None:
+def sync(work: Path, results: Path, checkpoints: bool, skip_in: list) -> None:
     counts = {"done": 0, "checkpointed": 0, "running": 0, "pending": 0}
     for p in sorted(work.rglob("*")):
         rel = p.relative_to(work)
@@ -94,6 +98,8 @@ def sync(work: Path, results: Path, checkpoints: bool) -> None:
         (results / "jamming").symlink_to("../jamming_n1000")
     tasks = work / "sweep" / "tasks"
     for t in sorted(tasks.iterdir()) if tasks.exists() else []:
+        if any((o / "sweep" / "tasks" / t.name / "summary.json").exists() for o in skip_in):
+            continue
         counts[sync_task(t, results / "sweep" / "tasks" / t.name, checkpoints)] += 1
     print(", ".join(f"{v} {k}" for k, v in counts.items()))
 
@@ -118,8 +124,17 @@ def restore(results: Path, work: Path) -> None:
 
 
 if __name__ == "__main__":
-    args = [a for a in sys.argv[1:] if a != "--checkpoints"]
+    argv = sys.argv[1:]
+    skip_in = []
+    while "--skip-in" in argv:
+        k = argv.index("--skip-in")
+        skip_in.append(Path(argv[k + 1]))
+        del argv[k : k + 2]
+    args = [a for a in argv if a != "--checkpoints"]
     if len(args) != 3 or args[0] not in ("sync", "restore"):
         sys.exit(__doc__)
     a, b = Path(args[1]), Path(args[2])
-    sync(a, b, "--checkpoints" in sys.argv) if args[0] == "sync" else restore(a, b)
+    if args[0] == "sync":
+        sync(a, b, "--checkpoints" in argv, skip_in)
+    else:
+        restore(a, b)
