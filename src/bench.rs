@@ -25,6 +25,9 @@ pub struct Case {
     pub steps: u64,
     pub repeats: usize,
     pub sample_every: u64,
+    /// Coulomb friction of the contacts (`--set contact.friction=MU`; LAMMPS's
+    /// `tangential linear_history` with the same k_t and eta_t, bench/in.shear.lmp).
+    pub mu: f64,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -121,6 +124,7 @@ pub fn lammps_throughput(case: &Case, input: &Path, workdir: &Path) -> Result<Ve
                 ("dtfac", case.dt.to_string()),
                 ("tag", format!("bench{r}")),
                 ("ftol", "1e-6".into()),
+                ("mu", case.mu.to_string()),
             ],
         )?;
         let t = loop_time(&log, true).ok_or_else(|| log_error("no Loop time line"))?;
@@ -473,6 +477,7 @@ impl Bench<'_> {
             steps: if a.steps > 0 { a.steps } else { timed_steps(n) },
             repeats: a.repeats,
             sample_every: a.sample_every,
+            mu: self.base.contact.friction,
         }
     }
 

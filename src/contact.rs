@@ -4,7 +4,156 @@
 //! f_ij = [k xi_ij - eta (w_ij . n_ij)] n_ij for xi_ij = R_i + R_j - r_ij > 0 (docs/model.md §2), with the
 //! dissipative sign: d(xi)/dt = -(w . n), so the dashpot opposes the approach (ambiguity A4).
 
+use glam::DVec3;
 use serde::{Deserialize, Serialize};
+
+/// The geometry of one candidate pair as the pair loop finds it: the separation d = r_i - r_j
+/// (minimum image, Lees-Edwards shift included), its square and the contact distance
+/// R_i + R_j. The loop has checked the strict contact 0 < |d| < R_i + R_j.
+#[derive(Clone, Copy, Debug)]
+pub struct Geometry {
+    pub d: DVec3,
+    pub r2: f64,
+    pub reach: f64,
+}
+
+/// The motion of the two members: u_i - u_j (peculiar velocities), and for rotating laws
+/// the angular velocities and radii.
+#[derive(Clone, Copy, Debug)]
+pub struct Motion {
+    pub du: DVec3,
+    pub omega_i: DVec3,
+    pub omega_j: DVec3,
+    pub rad_i: f64,
+    pub rad_j: f64,
+}
+
+/// What drives one evaluation besides the positions (docs/model.md §3.2): the shear rate of
+/// the affine flow, the time step by which a contact history advances (0: read it only), and
+/// whether the dashpots act (off for minimisation).
+#[derive(Clone, Copy, Debug)]
+pub struct Drive {
+    pub shear_rate: f64,
+    pub dt: f64,
+    pub damped: bool,
+}
+
+/// A contact's observable terms (each entering the sums over i < j once).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Terms {
+    /// The elastic shear term f^el_x r_y (its symmetric part for non-central forces).
+    pub fxry_el: f64,
+    pub fxry_dis: f64,
+    /// f^el . r and f^dis . r (the normal forces only: a tangential force is normal to r).
+    pub virial_el: f64,
+    pub virial_dis: f64,
+    pub energy: f64,
+    /// The overlap xi.
+    pub xi: f64,
+}
+
+/// The law's answer for one contact: the force on i (minus that on j), the lever of the
+/// torques (each member feels -R n x F_t; zero for central laws), the observable terms, the
+/// history the contact carries on, and whether it slides.
+#[derive(Clone, Copy, Debug)]
+pub struct Contact<H> {
+    pub force: DVec3,
+    pub arm: DVec3,
+    pub terms: Terms,
+    pub history: H,
+    pub sliding: bool,
+}
+
+/// A per-contact history value. The table (`friction::ContactHistory`) stores it as a
+/// vector in the orientation of the lower particle id (`flip(-1)` turns it into the other
+/// member's); a law without history uses `()`.
+pub trait Oriented: Copy + Default + Send + Sync + 'static {
+    fn flip(self, sign: f64) -> Self;
+    fn from_stored(v: DVec3) -> Self;
+    fn stored(self) -> DVec3;
+}
+
+impl Oriented for () {
+    #[inline(always)]
+    fn flip(self, _: f64) -> Self {}
+    #[inline(always)]
+    fn from_stored(_: DVec3) -> Self {}
+    #[inline(always)]
+    fn stored(self) -> DVec3 {
+        DVec3::ZERO
+    }
+}
+
+impl Oriented for DVec3 {
+    #[inline(always)]
+    fn flip(self, sign: f64) -> Self {
+        self * sign
+    }
+    #[inline(always)]
+    fn from_stored(v: DVec3) -> Self {
+        v
+    }
+    #[inline(always)]
+    fn stored(self) -> DVec3 {
+        self
+    }
+}
+
+/// The law of one pair, what the one pair loop (`forces.rs`) is generic over (docs/model.md
+/// §2.3): given the geometry, the motion, the contact's history and the drive, the force and
+/// torque lever, the observable terms and the new history. A new law provides this and, if it
+/// carries a history, its type; the loop owns the neighbour traversal, the threads, the
+/// Newton's-third-law scatter, the history's storage and the sums.
+pub trait ContactLaw: Copy + Send + Sync {
+    /// Per-contact state carried from step to step (`()` for none).
+    type History: Oriented;
+    /// Contacts exert torques: the particles rotate (docs/model.md §2.2).
+    const ROTATES: bool;
+    /// The sums over contacts are taken in pair order, one term after the other, rather than
+    /// per chunk of rows: the order of the frictional loop before it ran in blocks, kept so
+    /// that its runs keep their bits.
+    const PAIR_ORDER_SUMS: bool;
+    fn contact(
+        &self,
+        g: &Geometry,
+        m: &Motion,
+        past: Self::History,
+        drive: &Drive,
+    ) -> Option<Contact<Self::History>>;
+}
+
+/// The frictionless spring-dashpot (docs/model.md §2): a central force, no history.
+impl ContactLaw for SpringDashpot {
+    type History = ();
+    const ROTATES: bool = false;
+    const PAIR_ORDER_SUMS: bool = false;
+
+    #[inline(always)]
+    fn contact(&self, g: &Geometry, m: &Motion, _: (), drive: &Drive) -> Option<Contact<()>> {
+        let r = g.r2.sqrt();
+        let inv = 1.0 / r;
+        let nrm = g.d * inv;
+        let xi = g.reach - r;
+        let (f_el, f_dis) = if drive.damped {
+            let mut w = m.du;
+            w.x += if self.dashpot_affine { drive.shear_rate } else { 0.0 } * g.d.y;
+            self.normal_force(xi, w.dot(nrm))
+        } else {
+            (self.stiffness * xi, 0.0)
+        };
+        let ry_over_r = g.d.y * inv;
+        let terms = Terms {
+            fxry_el: f_el * g.d.x * ry_over_r,
+            fxry_dis: f_dis * g.d.x * ry_over_r,
+            virial_el: f_el * r,
+            virial_dis: f_dis * r,
+            energy: self.energy(xi),
+            xi,
+        };
+        let force = nrm * (f_el + f_dis);
+        Some(Contact { force, arm: DVec3::ZERO, terms, history: (), sliding: false })
+    }
+}
 
 /// Spring constant k (units: the force unit over d), docs/model.md §13.
 pub const DEFAULT_STIFFNESS: f64 = 1.0;

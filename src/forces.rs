@@ -16,7 +16,10 @@
 //! hence for any thread count (the determinism contract). Cross pairs, a few per cent of all,
 //! are evaluated twice; nothing is buffered.
 
-use crate::contact::SpringDashpot;
+use crate::contact::{
+    Contact, ContactLaw, Drive, Geometry, Motion, Oriented, SpringDashpot, Terms,
+};
+use crate::friction::{ContactHistory, Frictional, Lookup};
 use crate::neighbor::{unpack, CrossPairs, NeighborList, PairTable};
 use crate::parallel::{parallel_blocks, split_at, Balance, CHUNK};
 use crate::space::ImageShifts;
@@ -111,19 +114,6 @@ impl ForceField {
     }
 }
 
-/// A contact's observable terms.
-#[derive(Clone, Copy, Debug, Default)]
-struct Terms {
-    /// f^el_x r_y.
-    fxry_el: f64,
-    fxry_dis: f64,
-    /// f^el . r and f^dis . r.
-    virial_el: f64,
-    virial_dis: f64,
-    energy: f64,
-    xi: f64,
-}
-
 impl PairSums {
     #[inline(always)]
     fn absorb(&mut self, t: &Terms) {
@@ -196,6 +186,7 @@ pub fn compute_in_blocks<const OBS: bool>(
     }
 }
 
+/// The law of the field's contacts, then the one loop over its pairs (docs/model.md §2.3).
 fn evaluate<const LEVEL: u8>(
     state: &mut State,
     nl: &NeighborList,
@@ -203,11 +194,32 @@ fn evaluate<const LEVEL: u8>(
     scratch: &mut Scratch,
     blocks: usize,
 ) -> PairSums {
-    if let Some(t) = field.law.tangential() {
-        let sums = crate::friction::evaluate(state, nl, field, t, scratch, LEVEL == ALL);
-        apply_drag(state, field);
-        return sums;
-    }
+    let drive = Drive { shear_rate: field.shear_rate, dt: field.dt, damped: field.damped };
+    let sums = match field.law.tangential() {
+        Some(tangential) => {
+            crate::friction::enable_rotations(state);
+            let law = Frictional { normal: field.law, tangential };
+            evaluate_law::<LEVEL, _>(state, nl, law, &drive, scratch, blocks)
+        }
+        None => evaluate_law::<LEVEL, _>(state, nl, field.law, &drive, scratch, blocks),
+    };
+    apply_drag(state, field);
+    sums
+}
+
+/// Whether contacts of law `L` carry a history.
+const fn has_history<L: ContactLaw>() -> bool {
+    std::mem::size_of::<L::History>() != 0
+}
+
+fn evaluate_law<const LEVEL: u8, L: ContactLaw>(
+    state: &mut State,
+    nl: &NeighborList,
+    law: L,
+    drive: &Drive,
+    scratch: &mut Scratch,
+    blocks: usize,
+) -> PairSums {
     let n = state.len();
     let bounds = scratch.balance.bounds(n, blocks);
     // Written only by observing evaluations; sized always so that every block has its share.
@@ -215,23 +227,62 @@ fn evaluate<const LEVEL: u8>(
     scratch.z.resize(n, 0);
     let shifts = ImageShifts::new(&state.space, nl.offset_build, nl.strain_build);
     let mut force = std::mem::take(&mut state.force);
+    force.resize(n, DVec3::ZERO);
+    let mut torque = Vec::new();
+    if L::ROTATES {
+        torque = std::mem::take(&mut state.torque);
+        torque.resize(n, DVec3::ZERO);
+    }
+    let history =
+        if has_history::<L>() { std::mem::take(&mut state.history) } else { Default::default() };
+    let lookup = has_history::<L>().then(|| Lookup::new(&history, nl.builds));
     let ctx = Pairs {
         pos: &state.pos,
         vel: &state.vel,
         radius: &state.radius,
+        omega: &state.omega,
+        id: &state.id,
         nl: nl.active(),
         shifts: &shifts,
-        law: field.law,
-        gd: if field.law.dashpot_affine { field.shear_rate } else { 0.0 },
+        law,
+        drive: *drive,
+        lookup: lookup.as_ref(),
     };
-    let sums = if field.damped {
-        ctx.run::<LEVEL, true>(&bounds, &mut force, scratch)
+    let (sums, written) = if drive.damped {
+        ctx.run::<LEVEL, true>(&bounds, &mut force, &mut torque, scratch)
     } else {
-        ctx.run::<LEVEL, false>(&bounds, &mut force, scratch)
+        ctx.run::<LEVEL, false>(&bounds, &mut force, &mut torque, scratch)
     };
+    drop(lookup);
     state.force = force;
-    apply_drag(state, field);
+    if L::ROTATES {
+        state.torque = torque;
+    }
+    if has_history::<L>() {
+        state.history = match written {
+            // An evaluation that advanced the contacts (dt > 0) replaces the history.
+            Some(parts) => history_of(parts, nl.builds),
+            None => history,
+        };
+    }
     sums
+}
+
+/// One stored contact: (lower id, higher id), the row it was met in, its history.
+type Stored<H> = ((u32, u32), u32, H);
+
+/// A pair in contact: j, the law's answer, the history key and the sign that orients it.
+type Met<H> = (usize, Contact<H>, (u32, u32), f64);
+
+/// The blocks' stored contacts, in block (= row) order, as the history table.
+fn history_of<H: Oriented>(parts: Vec<Vec<Stored<H>>>, builds: u64) -> ContactHistory {
+    let mut h = ContactHistory { list_builds: builds, ..Default::default() };
+    for (key, row, xi) in parts.into_iter().flatten() {
+        h.keys.push(key);
+        h.rows.push(row);
+        h.xi.push(xi.stored());
+    }
+    h
 }
 
 /// The background drag F_i -= zeta u_i (docs/model.md §3.7), with the half-step velocities,
@@ -246,147 +297,213 @@ fn apply_drag(state: &mut State, field: &ForceField) {
 
 /// The pair evaluator.
 #[derive(Clone, Copy)]
-struct Pairs<'a> {
+struct Pairs<'a, L: ContactLaw> {
     pos: &'a [DVec3],
     vel: &'a [DVec3],
     radius: &'a [f64],
+    /// Angular velocities (rotating laws only; empty otherwise).
+    omega: &'a [DVec3],
+    id: &'a [u32],
     /// The pairs to visit: the inner list (docs/model.md §3.4).
     nl: &'a PairTable,
     shifts: &'a ImageShifts,
-    law: SpringDashpot,
-    gd: f64,
+    law: L,
+    drive: Drive,
+    /// The stored contact history (laws with one only).
+    lookup: Option<&'a Lookup<'a>>,
 }
 
-/// One block's share of the outputs: its particles' forces, s_i and z_i.
-type BlockOut<'a> = ((&'a mut [DVec3], &'a mut [f64]), &'a mut [u32]);
+/// One block's share of the outputs: its particles' forces, s_i, z_i and torques (empty for
+/// laws without).
+type BlockOut<'a> = (((&'a mut [DVec3], &'a mut [f64]), &'a mut [u32]), &'a mut [DVec3]);
 
-impl Pairs<'_> {
+/// What a block returns besides its outputs: per chunk of CHUNK rows the pair sums and then
+/// the particle sums (interleaved); for laws summed in pair order, every contact's terms of
+/// its rows instead; the contacts it stored, and how many slide.
+struct BlockSums<H> {
+    chunks: Vec<PairSums>,
+    terms: Vec<Terms>,
+    stored: Vec<Stored<H>>,
+    sliding: u64,
+}
+
+/// One row's particle.
+struct Row {
+    pos: DVec3,
+    vel: DVec3,
+    radius: f64,
+    omega: DVec3,
+    id: u32,
+}
+
+/// The history key of a pair and the sign that turns the stored value (the lower id's
+/// orientation) into row i's.
+#[inline(always)]
+fn key_of(id_i: u32, id_j: u32) -> ((u32, u32), f64) {
+    if id_i < id_j {
+        ((id_i, id_j), 1.0)
+    } else {
+        ((id_j, id_i), -1.0)
+    }
+}
+
+impl<L: ContactLaw> Pairs<'_, L> {
     /// The same evaluator with the per-particle slices cut to one length, so that the
     /// optimiser checks a neighbour index once for all of them (the hot loop's bounds checks
     /// cost about 7 % of a step at N = 1000).
     fn one_length(&self) -> Self {
         let n = self.pos.len();
-        Self { pos: &self.pos[..n], vel: &self.vel[..n], radius: &self.radius[..n], ..*self }
+        let omega = if L::ROTATES { &self.omega[..n] } else { self.omega };
+        let id = if has_history::<L>() { &self.id[..n] } else { self.id };
+        Self {
+            pos: &self.pos[..n],
+            vel: &self.vel[..n],
+            radius: &self.radius[..n],
+            omega,
+            id,
+            ..*self
+        }
     }
 
-    /// One pair (i, entry e): the force on i and the observable terms `LEVEL` asks for; None
-    /// when the spheres do not touch.
+    /// Row i's particle, loaded once for all its pairs.
     #[inline(always)]
-    fn eval<const LEVEL: u8, const DAMP: bool>(
+    fn row(&self, i: usize) -> Row {
+        Row {
+            pos: self.pos[i],
+            vel: self.vel[i],
+            radius: self.radius[i],
+            omega: if L::ROTATES { self.omega[i] } else { DVec3::ZERO },
+            id: if has_history::<L>() { self.id[i] } else { 0 },
+        }
+    }
+
+    /// One pair (row i, entry e), its past history read by `past` (given the key): j, the
+    /// contact, the history key and the sign that orients it; None when the spheres do not
+    /// touch.
+    #[inline(always)]
+    fn eval<const DAMP: bool>(
         &self,
-        ri: DVec3,
-        ui: DVec3,
-        rad_i: f64,
+        row: &Row,
         e: u32,
-    ) -> Option<(DVec3, Terms)> {
+        past: impl FnOnce((u32, u32)) -> L::History,
+    ) -> Option<Met<L::History>> {
         let (j, code) = unpack(e);
-        let d = ri - self.pos[j] - self.shifts.shift[code];
+        let d = row.pos - self.pos[j] - self.shifts.shift[code];
         let r2 = d.length_squared();
-        let c = rad_i + self.radius[j];
+        let reach = row.radius + self.radius[j];
         // Strict contact (docs/model.md §2: xi > 0); coincident centres carry no defined normal.
-        if !(r2 < c * c && r2 > 0.0) {
+        if !(r2 < reach * reach && r2 > 0.0) {
             return None;
         }
-        let r = r2.sqrt();
-        let inv = 1.0 / r;
-        let nrm = d * inv;
-        let xi = c - r;
-        let (f_el, f_dis) = if DAMP {
-            let mut w = ui - self.vel[j];
-            w.x += self.gd * d.y;
-            self.law.normal_force(xi, w.dot(nrm))
-        } else {
-            (self.law.stiffness * xi, 0.0)
+        let (key, sign) =
+            if has_history::<L>() { key_of(row.id, self.id[j]) } else { ((0, 0), 1.0) };
+        let history = if has_history::<L>() { past(key).flip(sign) } else { Default::default() };
+        let omega_j = if L::ROTATES { self.omega[j] } else { DVec3::ZERO };
+        let m = Motion {
+            du: row.vel - self.vel[j],
+            omega_i: row.omega,
+            omega_j,
+            rad_i: row.radius,
+            rad_j: self.radius[j],
         };
-        let mut t = Terms::default();
-        if LEVEL == VIRIAL || LEVEL == ENERGY {
-            t.virial_el = f_el * r;
-        }
-        if LEVEL == ENERGY {
-            t.energy = self.law.energy(xi);
-        }
-        if LEVEL == ALL {
-            let ry_over_r = d.y * inv;
-            t = Terms {
-                fxry_el: f_el * d.x * ry_over_r,
-                fxry_dis: f_dis * d.x * ry_over_r,
-                virial_el: f_el * r,
-                virial_dis: f_dis * r,
-                energy: self.law.energy(xi),
-                xi,
-            };
-        }
-        Some((nrm * (f_el + f_dis), t))
+        let drive = Drive { damped: DAMP, ..self.drive };
+        let c = self.law.contact(&Geometry { d, r2, reach }, &m, history, &drive)?;
+        Some((j, c, key, sign))
     }
 
-    /// All blocks `bounds` (one block: a plain serial scatter).
+    /// All blocks `bounds` (one block: a plain serial scatter). Returns the sums and, when the
+    /// evaluation advanced a law's history, the contacts each block stored.
+    #[allow(clippy::type_complexity)]
     fn run<const LEVEL: u8, const DAMP: bool>(
         &self,
         bounds: &[usize],
         force: &mut [DVec3],
+        torque: &mut [DVec3],
         scratch: &mut Scratch,
-    ) -> PairSums {
+    ) -> (PairSums, Option<Vec<Vec<Stored<L::History>>>>) {
         let cuts = || bounds.iter().copied();
         let s_parts = split_at(&mut scratch.s, cuts());
         let z_parts = split_at(&mut scratch.z, cuts());
-        let work = split_at(force, cuts()).into_iter().zip(s_parts).zip(z_parts).enumerate();
+        let t_parts = if L::ROTATES {
+            split_at(torque, cuts())
+        } else {
+            (1..bounds.len()).map(|_| <&mut [DVec3]>::default()).collect()
+        };
+        let work = split_at(force, cuts()).into_iter().zip(s_parts).zip(z_parts).zip(t_parts);
+        let work = work.enumerate();
         let cross = (bounds.len() > 2).then(|| self.nl.cross_pairs(bounds));
-        let one = |(b, out): (usize, BlockOut)| -> Vec<PairSums> {
+        let one = |(b, out): (usize, BlockOut)| -> BlockSums<L::History> {
             crate::isa::hot(
                 #[inline(always)]
                 || self.block::<LEVEL, DAMP>(bounds[b], bounds[b + 1], cross.as_deref(), out),
             )
         };
-        let per_chunk: Vec<Vec<PairSums>> = if bounds.len() > 2 {
+        let per_block: Vec<BlockSums<L::History>> = if bounds.len() > 2 {
             let timed = |w| {
                 let t = Instant::now();
                 let sums = one(w);
                 (sums, t.elapsed().as_secs_f64())
             };
-            let (per_chunk, seconds): (Vec<_>, Vec<_>) =
+            let (per_block, seconds): (Vec<_>, Vec<_>) =
                 work.collect::<Vec<_>>().into_par_iter().map(timed).unzip();
             scratch.balance.record(&seconds);
-            per_chunk
+            per_block
         } else {
             work.map(one).collect()
         };
         let mut total = PairSums::default();
-        if LEVEL != FORCES {
+        if L::PAIR_ORDER_SUMS {
+            total = pair_order_sums::<LEVEL, _>(&per_block, &scratch.s, &scratch.z);
+        } else if LEVEL != FORCES {
             // Pair terms chunk by chunk in row order, then the particle terms likewise.
             for part in [0, 1] {
-                for c in per_chunk.iter().flat_map(|v| v.iter().skip(part).step_by(2)) {
+                for c in per_block.iter().flat_map(|v| v.chunks.iter().skip(part).step_by(2)) {
                     total = total.add(c);
                 }
             }
         }
-        total
+        let advanced = has_history::<L>() && self.drive.dt > 0.0;
+        let stored = advanced.then(|| per_block.into_iter().map(|b| b.stored).collect());
+        (total, stored)
     }
 
-    /// The block [b0, b1). Returns, per chunk of CHUNK rows, the pair sums and then the
-    /// particle sums (interleaved).
+    /// The block [b0, b1).
     #[inline(always)]
     fn block<const LEVEL: u8, const DAMP: bool>(
         &self,
         b0: usize,
         b1: usize,
         cross: Option<&CrossPairs>,
-        ((force, s_out), z_out): BlockOut,
-    ) -> Vec<PairSums> {
+        (((force, s_out), z_out), torque): BlockOut,
+    ) -> BlockSums<L::History> {
         let obs = LEVEL == ALL;
         let pairs = self.one_length();
+        let keep = has_history::<L>() && self.drive.dt > 0.0;
+        let mut out =
+            BlockSums { chunks: Vec::new(), terms: Vec::new(), stored: Vec::new(), sliding: 0 };
         // Terms from the rows of earlier blocks, in pair (= row) order, come first.
         for (k, f) in force.iter_mut().enumerate() {
             *f = DVec3::ZERO;
+            if L::ROTATES {
+                torque[k] = DVec3::ZERO;
+            }
             let (mut s, mut z) = (0.0, 0u32);
             if let Some(cross) = cross.filter(|_| b0 > 0) {
                 for &(pair, i) in cross.of(b0 + k) {
                     let e = self.nl.entries[pair as usize];
-                    let i = i as usize;
-                    let (ri, ui, rad_i) = (pairs.pos[i], pairs.vel[i], pairs.radius[i]);
-                    if let Some((fij, t)) = pairs.eval::<LEVEL, DAMP>(ri, ui, rad_i, e) {
-                        *f -= fij;
+                    let row = pairs.row(i as usize);
+                    let past = |key| {
+                        pairs.lookup.map_or_else(Default::default, |l| {
+                            L::History::from_stored(l.get_any(i, key))
+                        })
+                    };
+                    if let Some((j, c, _, _)) = pairs.eval::<DAMP>(&row, e, past) {
+                        *f -= c.force;
+                        if L::ROTATES {
+                            torque[k] -= c.arm * pairs.radius[j];
+                        }
                         if obs {
-                            s += t.fxry_el;
+                            s += c.terms.fxry_el;
                             z += 1;
                         }
                     }
@@ -397,17 +514,34 @@ impl Pairs<'_> {
                 z_out[k] = z;
             }
         }
-        let mut out = Vec::new();
+        let mut cursor = pairs.lookup.map(|l| l.cursor(b0 as u32));
         for c in (b0..b1).step_by(CHUNK) {
             let mut sums = PairSums::default();
             for i in c..(c + CHUNK).min(b1) {
-                let (ri, ui, rad_i) = (pairs.pos[i], pairs.vel[i], pairs.radius[i]);
                 let li = i - b0;
+                let row = pairs.row(i);
                 let mut fi = force[li];
                 let (mut si, mut zi) = if obs { (s_out[li], z_out[li]) } else { (0.0, 0) };
                 for &e in self.nl.neighbors(i) {
-                    if let Some((f, t)) = pairs.eval::<LEVEL, DAMP>(ri, ui, rad_i, e) {
-                        fi += f;
+                    let past = |key| match (pairs.lookup, cursor.as_mut()) {
+                        (Some(l), Some(cur)) => L::History::from_stored(l.get(cur, i as u32, key)),
+                        _ => Default::default(),
+                    };
+                    let Some((j, contact, key, sign)) = pairs.eval::<DAMP>(&row, e, past) else {
+                        continue;
+                    };
+                    let (f, t) = (contact.force, &contact.terms);
+                    fi += f;
+                    if L::ROTATES {
+                        torque[li] -= contact.arm * row.radius;
+                    }
+                    if keep {
+                        out.stored.push((key, i as u32, contact.history.flip(sign)));
+                    }
+                    if L::PAIR_ORDER_SUMS {
+                        out.terms.push(*t);
+                        out.sliding += contact.sliding as u64;
+                    } else {
                         if LEVEL == VIRIAL || LEVEL == ENERGY {
                             sums.virial_el += t.virial_el;
                         }
@@ -415,20 +549,24 @@ impl Pairs<'_> {
                             sums.energy += t.energy;
                         }
                         if obs {
-                            sums.absorb(&t);
-                            si += t.fxry_el;
-                            zi += 1;
+                            sums.absorb(t);
                         }
-                        let lj = unpack(e).0.wrapping_sub(b0);
-                        // A cross pair's other member belongs to a later block (j > i >= b0,
-                        // so lj is past the block's end), which evaluates the pair for
-                        // itself.
-                        if let Some(fj) = force.get_mut(lj) {
-                            *fj -= f;
-                            if obs {
-                                s_out[lj] += t.fxry_el;
-                                z_out[lj] += 1;
-                            }
+                    }
+                    if obs {
+                        si += t.fxry_el;
+                        zi += 1;
+                    }
+                    let lj = j.wrapping_sub(b0);
+                    // A cross pair's other member belongs to a later block (j > i >= b0,
+                    // so lj is past the block's end), which evaluates the pair for itself.
+                    if let Some(fj) = force.get_mut(lj) {
+                        *fj -= f;
+                        if L::ROTATES {
+                            torque[lj] -= contact.arm * pairs.radius[j];
+                        }
+                        if obs {
+                            s_out[lj] += t.fxry_el;
+                            z_out[lj] += 1;
                         }
                     }
                 }
@@ -438,9 +576,9 @@ impl Pairs<'_> {
                     z_out[li] = zi;
                 }
             }
-            out.push(sums);
+            out.chunks.push(sums);
             let mut part = PairSums::default();
-            if obs {
+            if obs && !L::PAIR_ORDER_SUMS {
                 for p in c..(c + CHUNK).min(b1) {
                     let (s, z) = (s_out[p - b0], z_out[p - b0] as u64);
                     part.s2 += s * s;
@@ -448,8 +586,38 @@ impl Pairs<'_> {
                     part.z2 += z * z;
                 }
             }
-            out.push(part);
+            out.chunks.push(part);
         }
         out
     }
+}
+
+/// The sums of a law summed in pair order: every contact's terms one after the other, in row
+/// order across the blocks, then the particle terms in particle order. (The elastic virial at
+/// every level, the rest when observing, as the frictional loop always summed them.)
+fn pair_order_sums<const LEVEL: u8, H>(
+    per_block: &[BlockSums<H>],
+    s: &[f64],
+    z: &[u32],
+) -> PairSums {
+    let mut sums = PairSums::default();
+    for t in per_block.iter().flat_map(|b| &b.terms) {
+        sums.virial_el += t.virial_el;
+        if LEVEL == ALL {
+            sums.fxry_el += t.fxry_el;
+            sums.fxry_dis += t.fxry_dis;
+            sums.virial_dis += t.virial_dis;
+            sums.energy += t.energy;
+            sums.max_overlap = sums.max_overlap.max(t.xi);
+        }
+    }
+    sums.sliding = per_block.iter().map(|b| b.sliding).sum();
+    if LEVEL == ALL {
+        for (&s, &z) in s.iter().zip(z) {
+            sums.s2 += s * s;
+            sums.contacts += z as u64;
+            sums.z2 += (z as u64) * (z as u64);
+        }
+    }
+    sums
 }

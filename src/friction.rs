@@ -22,13 +22,10 @@
 //! dynamics. An affine strain step outside the dynamics (AQS) adds its own tangential
 //! displacement ([`shear_history`]).
 //!
-//! The loop is serial over the rows of the half list in order (its bits do not depend on the
-//! thread count); the frictionless loop of `forces.rs` keeps its speed.
+//! The law ([`Frictional`]) is one [`ContactLaw`] of the one pair loop (`forces.rs`), which
+//! runs it in blocks on threads like the frictionless one; its history is stored here.
 
-use crate::contact::SpringDashpot;
-use crate::forces::{ForceField, PairSums, Scratch};
-use crate::neighbor::{unpack, NeighborList};
-use crate::space::ImageShifts;
+use crate::contact::{Contact, ContactLaw, Drive, Geometry, Motion, SpringDashpot, Terms};
 use crate::state::State;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -63,30 +60,46 @@ impl SpringDashpot {
     }
 }
 
-/// Lookups of one evaluation in the history of the last. On the same list build the rows
-/// are valid and visited in order: the stored contacts of row i follow those of earlier rows,
-/// so a lookup skips to row i and scans its few entries. After a build (particles re-sorted),
-/// a binary search in an index sorted once.
-struct Lookup<'a> {
+/// Lookups of one evaluation in the history of the last, shared by the blocks of the pair
+/// loop. On the same list build the rows are valid and sorted: the stored contacts of row i
+/// follow those of earlier rows, so a block walks its rows with a [`Cursor`], and a pair seen
+/// from a later block (a cross pair) finds its row by bisection. After a build (particles
+/// re-sorted), a binary search by key in an index sorted once.
+pub struct Lookup<'a> {
     history: &'a ContactHistory,
     walk: bool,
-    cursor: usize,
-    sorted: Option<Vec<u32>>,
+    sorted: Vec<u32>,
 }
 
+/// A block's walk along the stored rows.
+pub struct Cursor(usize);
+
 impl<'a> Lookup<'a> {
-    fn new(history: &'a ContactHistory, list_builds: u64) -> Self {
+    pub fn new(history: &'a ContactHistory, list_builds: u64) -> Self {
         let walk = history.list_builds == list_builds && history.rows.len() == history.keys.len();
-        Self { history, walk, cursor: 0, sorted: None }
+        let mut sorted = Vec::new();
+        if !walk {
+            sorted = (0..history.keys.len() as u32).collect();
+            sorted.sort_unstable_by_key(|&k| history.keys[k as usize]);
+        }
+        Self { history, walk, sorted }
     }
 
-    fn get(&mut self, row: u32, key: (u32, u32)) -> DVec3 {
+    /// A cursor at the first stored contact of row `row` or later.
+    pub fn cursor(&self, row: u32) -> Cursor {
+        Cursor(if self.walk { self.history.rows.partition_point(|&r| r < row) } else { 0 })
+    }
+
+    /// The stored displacement of `key` met in row `row`; rows asked through one cursor must
+    /// not decrease.
+    #[inline]
+    pub fn get(&self, cursor: &mut Cursor, row: u32, key: (u32, u32)) -> DVec3 {
         let h = self.history;
         if self.walk {
-            while h.rows.get(self.cursor).is_some_and(|&r| r < row) {
-                self.cursor += 1;
+            while h.rows.get(cursor.0).is_some_and(|&r| r < row) {
+                cursor.0 += 1;
             }
-            let mut k = self.cursor;
+            let mut k = cursor.0;
             while h.rows.get(k) == Some(&row) {
                 if h.keys[k] == key {
                     return h.xi[k];
@@ -95,15 +108,16 @@ impl<'a> Lookup<'a> {
             }
             return DVec3::ZERO;
         }
-        let sorted = self.sorted.get_or_insert_with(|| {
-            let mut idx: Vec<u32> = (0..h.keys.len() as u32).collect();
-            idx.sort_unstable_by_key(|&k| h.keys[k as usize]);
-            idx
-        });
-        match sorted.binary_search_by_key(&key, |&k| h.keys[k as usize]) {
-            Ok(p) => h.xi[sorted[p] as usize],
+        match self.sorted.binary_search_by_key(&key, |&k| h.keys[k as usize]) {
+            Ok(p) => h.xi[self.sorted[p] as usize],
             Err(_) => DVec3::ZERO,
         }
+    }
+
+    /// [`Lookup::get`] for a pair met out of row order (a cross pair).
+    #[inline]
+    pub fn get_any(&self, row: u32, key: (u32, u32)) -> DVec3 {
+        self.get(&mut self.cursor(row), row, key)
     }
 }
 
@@ -201,144 +215,86 @@ pub fn enable_rotations(state: &mut State) {
     }
 }
 
-/// The frictional contact forces and torques into `state.force` and `state.torque` (the
-/// caller adds the background drag), the history advanced by the field's `dt` (read only at
-/// dt = 0); the pair sums and, with
-/// `obs`, s_i and z_i as the frictionless loop gives them, with the stress's symmetric part:
-/// f_x r_y is (f_x r_y + f_y r_x) / 2, which for central forces is the same number
-/// (docs/model.md §6.1).
-pub fn evaluate(
-    state: &mut State,
-    nl: &NeighborList,
-    field: &ForceField,
-    t: Tangential,
-    scratch: &mut Scratch,
-    obs: bool,
-) -> PairSums {
-    let n = state.len();
-    enable_rotations(state);
-    if obs {
-        scratch.s.clear();
-        scratch.s.resize(n, 0.0);
-        scratch.z.clear();
-        scratch.z.resize(n, 0);
-    }
-    let shifts = ImageShifts::new(&state.space, nl.offset_build, nl.strain_build);
-    let law = field.law;
-    let damp = field.damped;
-    let gd_normal = if law.dashpot_affine { field.shear_rate } else { 0.0 };
-    let dt = field.dt;
-    let advance = dt > 0.0;
-    let eta_t = if damp { t.damping } else { 0.0 };
-    let mut force = std::mem::take(&mut state.force);
-    force.clear();
-    force.resize(n, DVec3::ZERO);
-    let mut torque = std::mem::take(&mut state.torque);
-    torque.clear();
-    torque.resize(n, DVec3::ZERO);
-    let history = std::mem::take(&mut state.history);
-    let mut lookup = Lookup::new(&history, nl.builds);
-    let mut keys = Vec::with_capacity(history.len() + 16);
-    let mut xis = Vec::with_capacity(history.len() + 16);
-    let mut rows = Vec::with_capacity(history.len() + 16);
-    let mut sums = PairSums::default();
-    let table = nl.active();
-    for i in 0..n {
-        let (ri, ui, wi, rad_i) = (state.pos[i], state.vel[i], state.omega[i], state.radius[i]);
-        for &e in table.neighbors(i) {
-            let (j, code) = unpack(e);
-            let d = ri - state.pos[j] - shifts.shift[code];
-            let r2 = d.length_squared();
-            let c = rad_i + state.radius[j];
-            if !(r2 < c * c && r2 > 0.0) {
-                continue;
+/// The frictional contact law (docs/model.md §2.2): the normal spring-dashpot and the
+/// Cundall-Strack tangential spring-dashpot with its Coulomb slider, the tangential
+/// displacement xi_t its history (stored as the lower id's contact point against the other's).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Frictional {
+    pub normal: SpringDashpot,
+    pub tangential: Tangential,
+}
+
+impl ContactLaw for Frictional {
+    type History = DVec3;
+    const ROTATES: bool = true;
+    const PAIR_ORDER_SUMS: bool = true;
+
+    /// The force on i with the stress's symmetric part in the terms: f_x r_y is
+    /// (f_x r_y + f_y r_x) / 2, which for central forces is the same number (docs/model.md
+    /// §6.1). Elastic: the normal and the tangential spring; dissipative: the dashpots (all of
+    /// F_t beyond the spring when sliding). The history advances by the drive's dt; at dt = 0
+    /// it is read, not changed.
+    #[inline(always)]
+    fn contact(
+        &self,
+        g: &Geometry,
+        m: &Motion,
+        past: DVec3,
+        drive: &Drive,
+    ) -> Option<Contact<DVec3>> {
+        let (law, t) = (&self.normal, &self.tangential);
+        let d = g.d;
+        let r = g.r2.sqrt();
+        // A division, not a multiplication by 1/r: the bits of every frictional run so far.
+        let nrm = d / r;
+        let overlap = g.reach - r;
+        let mut w = m.du;
+        let (f_el, f_dis) = if drive.damped {
+            let mut wn = w;
+            wn.x += if law.dashpot_affine { drive.shear_rate } else { 0.0 } * d.y;
+            law.normal_force(overlap, wn.dot(nrm))
+        } else {
+            (law.stiffness * overlap, 0.0)
+        };
+        // The true relative velocity of the contact points (the affine flow included).
+        w.x += drive.shear_rate * d.y;
+        let vc = w - (m.omega_i * m.rad_i + m.omega_j * m.rad_j).cross(nrm);
+        let vt = vc - nrm * vc.dot(nrm);
+        let eta_t = if drive.damped { t.damping } else { 0.0 };
+        let advance = drive.dt > 0.0;
+        let mut xi = past;
+        if advance {
+            let before = xi.length();
+            xi -= nrm * xi.dot(nrm);
+            let after = xi.length();
+            if after > 0.0 {
+                xi *= before / after;
             }
-            let r = r2.sqrt();
-            let nrm = d / r;
-            let overlap = c - r;
-            let mut w = ui - state.vel[j];
-            let (f_el, f_dis) = if damp {
-                let mut wn = w;
-                wn.x += gd_normal * d.y;
-                law.normal_force(overlap, wn.dot(nrm))
-            } else {
-                (law.stiffness * overlap, 0.0)
-            };
-            // The true relative velocity of the contact points (the affine flow included).
-            w.x += field.shear_rate * d.y;
-            let rad_j = state.radius[j];
-            let vc = w - (wi * rad_i + state.omega[j] * rad_j).cross(nrm);
-            let vt = vc - nrm * vc.dot(nrm);
-            // Stored as the displacement of the lower id's contact point against the other's.
-            let (id_i, id_j) = (state.id[i], state.id[j]);
-            let sign = if id_i < id_j { 1.0 } else { -1.0 };
-            let key = if id_i < id_j { (id_i, id_j) } else { (id_j, id_i) };
-            let mut xi = lookup.get(i as u32, key) * sign;
+            xi += vt * drive.dt;
+        }
+        let mut ft = -xi * t.stiffness - vt * eta_t;
+        let limit = t.friction * (f_el + f_dis).abs();
+        let ft_len = ft.length();
+        let sliding = ft_len > limit;
+        if sliding {
+            ft = if ft_len > 0.0 { ft * (limit / ft_len) } else { DVec3::ZERO };
             if advance {
-                let before = xi.length();
-                xi -= nrm * xi.dot(nrm);
-                let after = xi.length();
-                if after > 0.0 {
-                    xi *= before / after;
-                }
-                xi += vt * dt;
+                xi = -(ft + vt * eta_t) / t.stiffness;
             }
-            let mut ft = -xi * t.stiffness - vt * eta_t;
-            let limit = t.friction * (f_el + f_dis).abs();
-            let ft_len = ft.length();
-            let sliding = ft_len > limit;
-            if sliding {
-                ft = if ft_len > 0.0 { ft * (limit / ft_len) } else { DVec3::ZERO };
-                if advance {
-                    xi = -(ft + vt * eta_t) / t.stiffness;
-                }
-            }
-            keys.push(key);
-            rows.push(i as u32);
-            xis.push(xi * sign);
-            // The pressure's virial: the normal forces alone (F_t is normal to r), wanted at
-            // every iteration of pressure-controlled FIRE.
-            sums.virial_el += f_el * r;
-            let f = nrm * (f_el + f_dis) + ft;
-            force[i] += f;
-            force[j] -= f;
-            let arm = nrm.cross(ft);
-            torque[i] -= arm * rad_i;
-            torque[j] -= arm * rad_j;
-            if obs {
-                // Elastic: the normal spring and the tangential spring; dissipative: the
-                // dashpots (all of F_t beyond the spring when sliding).
-                let ft_el = if sliding { ft + vt * eta_t } else { -xi * t.stiffness };
-                let fel = nrm * f_el + ft_el;
-                let fdis = nrm * f_dis + (ft - ft_el);
-                let sym = |f: DVec3| 0.5 * (f.x * d.y + f.y * d.x);
-                let s = sym(fel);
-                sums.fxry_el += s;
-                sums.fxry_dis += sym(fdis);
-                sums.virial_dis += f_dis * r;
-                sums.energy += law.energy(overlap) + 0.5 * t.stiffness * xi.length_squared();
-                sums.max_overlap = sums.max_overlap.max(overlap);
-                scratch.s[i] += s;
-                scratch.s[j] += s;
-                scratch.z[i] += 1;
-                scratch.z[j] += 1;
-            }
-            sums.sliding += sliding as u64;
         }
+        let ft_el = if sliding { ft + vt * eta_t } else { -xi * t.stiffness };
+        let fel = nrm * f_el + ft_el;
+        let fdis = nrm * f_dis + (ft - ft_el);
+        let sym = |f: DVec3| 0.5 * (f.x * d.y + f.y * d.x);
+        let terms = Terms {
+            fxry_el: sym(fel),
+            fxry_dis: sym(fdis),
+            virial_el: f_el * r,
+            virial_dis: f_dis * r,
+            energy: law.energy(overlap) + 0.5 * t.stiffness * xi.length_squared(),
+            xi: overlap,
+        };
+        let force = nrm * (f_el + f_dis) + ft;
+        Some(Contact { force, arm: nrm.cross(ft), terms, history: xi, sliding })
     }
-    if obs {
-        for (&s, &z) in scratch.s.iter().zip(&scratch.z) {
-            sums.s2 += s * s;
-            sums.contacts += z as u64;
-            sums.z2 += (z as u64) * (z as u64);
-        }
-    }
-    state.force = force;
-    state.torque = torque;
-    state.history = if advance {
-        ContactHistory { keys, xi: xis, rows, list_builds: nl.builds }
-    } else {
-        history
-    };
-    sums
 }

@@ -109,6 +109,7 @@ pub fn estimate_cost(plan: &Plan, out: &Path) -> Result<CostEstimate, Error> {
             steps: bench::timed_steps(n),
             repeats: 3,
             sample_every: 5,
+            mu: 0.0,
         };
         Ok(bench::shear_throughput(&case, &Config::default())?.median)
     };
