@@ -322,6 +322,8 @@ type BlockOut<'a> = (((&'a mut [DVec3], &'a mut [f64]), &'a mut [u32]), &'a mut 
 /// its rows instead; the contacts it stored, and how many slide.
 struct BlockSums<H> {
     chunks: Vec<PairSums>,
+    /// The first block's sums in pair order (laws summed so).
+    head: PairSums,
     terms: Vec<Terms>,
     stored: Vec<Stored<H>>,
     sliding: u64,
@@ -479,8 +481,13 @@ impl<L: ContactLaw> Pairs<'_, L> {
         let obs = LEVEL == ALL;
         let pairs = self.one_length();
         let keep = has_history::<L>() && self.drive.dt > 0.0;
-        let mut out =
-            BlockSums { chunks: Vec::new(), terms: Vec::new(), stored: Vec::new(), sliding: 0 };
+        let mut out = BlockSums {
+            chunks: Vec::new(),
+            head: PairSums::default(),
+            terms: Vec::new(),
+            stored: Vec::new(),
+            sliding: 0,
+        };
         // Terms from the rows of earlier blocks, in pair (= row) order, come first.
         for (k, f) in force.iter_mut().enumerate() {
             *f = DVec3::ZERO;
@@ -539,8 +546,19 @@ impl<L: ContactLaw> Pairs<'_, L> {
                         out.stored.push((key, i as u32, contact.history.flip(sign)));
                     }
                     if L::PAIR_ORDER_SUMS {
-                        out.terms.push(*t);
                         out.sliding += contact.sliding as u64;
+                        // The first block sums in pair order at once; later ones keep their
+                        // terms for the sum to go on through them after the blocks. (Only
+                        // the virial below the observing level, as the serial loop summed.)
+                        if LEVEL == ALL && b0 == 0 {
+                            out.head.absorb(t);
+                        } else if LEVEL != FORCES && b0 == 0 {
+                            out.head.virial_el += t.virial_el;
+                        } else if LEVEL == ALL {
+                            out.terms.push(*t);
+                        } else if LEVEL != FORCES {
+                            out.terms.push(Terms { virial_el: t.virial_el, ..Terms::default() });
+                        }
                     } else {
                         if LEVEL == VIRIAL || LEVEL == ENERGY {
                             sums.virial_el += t.virial_el;
@@ -593,22 +611,20 @@ impl<L: ContactLaw> Pairs<'_, L> {
 }
 
 /// The sums of a law summed in pair order: every contact's terms one after the other, in row
-/// order across the blocks, then the particle terms in particle order. (The elastic virial at
-/// every level, the rest when observing, as the frictional loop always summed them.)
+/// order across the blocks (the first block's already summed, the others' kept), then the
+/// particle terms in particle order. (The elastic virial at every level but the plain forces,
+/// the rest when observing, as the serial frictional loop summed them.)
 fn pair_order_sums<const LEVEL: u8, H>(
     per_block: &[BlockSums<H>],
     s: &[f64],
     z: &[u32],
 ) -> PairSums {
-    let mut sums = PairSums::default();
-    for t in per_block.iter().flat_map(|b| &b.terms) {
-        sums.virial_el += t.virial_el;
+    let mut sums = per_block.first().map_or_else(PairSums::default, |b| b.head);
+    for t in per_block.iter().skip(1).flat_map(|b| &b.terms) {
         if LEVEL == ALL {
-            sums.fxry_el += t.fxry_el;
-            sums.fxry_dis += t.fxry_dis;
-            sums.virial_dis += t.virial_dis;
-            sums.energy += t.energy;
-            sums.max_overlap = sums.max_overlap.max(t.xi);
+            sums.absorb(t);
+        } else {
+            sums.virial_el += t.virial_el;
         }
     }
     sums.sliding = per_block.iter().map(|b| b.sliding).sum();

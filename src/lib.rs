@@ -42,6 +42,7 @@ pub mod minimize;
 pub mod neighbor;
 pub mod observe;
 pub mod parallel;
+pub mod peak;
 pub mod plot;
 pub mod prepare;
 pub mod protocol;

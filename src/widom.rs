@@ -8,8 +8,11 @@
 //! The fitted curve is a parabola in log chi through the largest grid value and its two
 //! neighbours (the spec's optional refinement), joined to straight lines in log chi between the
 //! other grid points. A maximum on the first or last grid point has no interior peak: its
-//! position is that grid point and [`WidomPoint::at_edge`] says so.
+//! position is that grid point and [`WidomPoint::at_edge`] says so. Beside that reading, the
+//! other estimators of [`crate::peak`] locate the same peak; their spread and the union of
+//! their bootstrap intervals ([`WidomPoint::phi_union`]) are what verdicts compare.
 
+use crate::peak::{self, parabola};
 use crate::rng::Stream;
 use serde::{Deserialize, Serialize};
 
@@ -42,6 +45,27 @@ pub struct WidomPoint {
     pub chi_peak_ci: [f64; 2],
     /// Fraction of bootstrap resamples whose maximum is interior (NaN without samples).
     pub p_interior: f64,
+    /// The peak's position and height by each estimator of [`peak::ESTIMATORS`] (3-point
+    /// log-parabola, 5-point log-parabola, cubic spline); absent from tables written before
+    /// them (NaN).
+    #[serde(default = "nan3")]
+    pub phi_estimates: [f64; 3],
+    #[serde(default = "nan3")]
+    pub chi_estimates: [f64; 3],
+    /// The union of the estimators' 90 % bootstrap intervals and their spread: the interval
+    /// that verdicts comparing peaks use (without samples, the spread alone).
+    #[serde(default = "nan2")]
+    pub phi_union: [f64; 2],
+    #[serde(default = "nan2")]
+    pub chi_union: [f64; 2],
+}
+
+fn nan2() -> [f64; 2] {
+    [f64::NAN; 2]
+}
+
+fn nan3() -> [f64; 3] {
+    [f64::NAN; 3]
 }
 
 impl WidomPoint {
@@ -64,15 +88,6 @@ struct Peak {
     log_chi: f64,
     /// ln chi = a x^2 + b x + c over [phi_{k-1}, phi_{k+1}] (interior peaks only).
     cap: Option<[f64; 3]>,
-}
-
-/// Parabola through three points, as (a, b, c) of a x^2 + b x + c.
-fn parabola(x: [f64; 3], y: [f64; 3]) -> [f64; 3] {
-    let d01 = (y[1] - y[0]) / (x[1] - x[0]);
-    let d12 = (y[2] - y[1]) / (x[2] - x[1]);
-    let a = (d12 - d01) / (x[2] - x[0]);
-    let b = d01 - a * (x[0] + x[1]);
-    [a, b, y[0] - a * x[0] * x[0] - b * x[0]]
 }
 
 fn peak_of(x: &[f64], y: &[f64]) -> Peak {
@@ -133,6 +148,9 @@ pub fn widom_point(phi: &[f64], chi: &[f64]) -> Option<WidomPoint> {
     let x: Vec<f64> = pts.iter().map(|p| p.0).collect();
     let y: Vec<f64> = pts.iter().map(|p| p.1.ln()).collect();
     let pk = peak_of(&x, &y);
+    let all = peak::locate_all(&x, &y);
+    let phi_estimates = all.map(|l| l.phi);
+    let chi_estimates = all.map(|l| l.log_chi.exp());
     let cut = pk.log_chi + RANGE_FRACTION.ln();
     let (lo, hi) = (crossing(&x, &y, &pk, cut, -1), crossing(&x, &y, &pk, cut, 1));
     Some(WidomPoint {
@@ -147,6 +165,10 @@ pub fn widom_point(phi: &[f64], chi: &[f64]) -> Option<WidomPoint> {
         phi_peak_ci: [f64::NAN; 2],
         chi_peak_ci: [f64::NAN; 2],
         p_interior: f64::NAN,
+        phi_estimates,
+        chi_estimates,
+        phi_union: peak::spread(&phi_estimates),
+        chi_union: peak::spread(&chi_estimates),
     })
 }
 
@@ -159,6 +181,8 @@ pub fn widom_bootstrap(phi: &[f64], samples: &[Vec<f64>], rng: &mut Stream) -> O
     let mut w = widom_point(phi, &means)?;
     let mut pos = Vec::with_capacity(BOOTSTRAP);
     let mut height = Vec::with_capacity(BOOTSTRAP);
+    let mut pos_by: [Vec<f64>; 3] = Default::default();
+    let mut height_by: [Vec<f64>; 3] = Default::default();
     let mut interior = 0usize;
     let mut draw = vec![0.0; phi.len()];
     for _ in 0..BOOTSTRAP {
@@ -173,10 +197,14 @@ pub fn widom_bootstrap(phi: &[f64], samples: &[Vec<f64>], rng: &mut Stream) -> O
         if let Some(b) = widom_point(phi, &draw) {
             pos.push(b.phi_peak);
             height.push(b.chi_peak);
+            for k in 0..3 {
+                pos_by[k].push(b.phi_estimates[k]);
+                height_by[k].push(b.chi_estimates[k]);
+            }
             interior += usize::from(!b.at_edge);
         }
     }
-    let ci = |v: &mut Vec<f64>| {
+    let mut ci = |v: &mut Vec<f64>| {
         v.sort_by(|a, b| a.total_cmp(b));
         let q = |f: f64| v[((f * v.len() as f64) as usize).min(v.len() - 1)];
         [q(CI_TAIL), q(1.0 - CI_TAIL)]
@@ -185,6 +213,13 @@ pub fn widom_bootstrap(phi: &[f64], samples: &[Vec<f64>], rng: &mut Stream) -> O
         w.phi_peak_ci = ci(&mut pos);
         w.chi_peak_ci = ci(&mut height);
         w.p_interior = interior as f64 / pos.len() as f64;
+        let mut with = |by: &mut [Vec<f64>; 3], own: [f64; 2]| {
+            let mut all: Vec<[f64; 2]> = by.iter_mut().map(&mut ci).collect();
+            all.push(own);
+            peak::union(&all)
+        };
+        w.phi_union = with(&mut pos_by, w.phi_union);
+        w.chi_union = with(&mut height_by, w.chi_union);
     }
     Some(w)
 }

@@ -123,6 +123,10 @@ mod tests {
             phi_peak_ci: ci,
             chi_peak_ci: [1.0, 1.0],
             p_interior,
+            phi_estimates: [0.5 * (ci[0] + ci[1]); 3],
+            chi_estimates: [1.0; 3],
+            phi_union: ci,
+            chi_union: [1.0, 1.0],
         }
     }
 

@@ -48,12 +48,12 @@ fn scorecard_table(md: &mut String, h: &Headline) {
 /// The fitted susceptibility peaks with their bootstrap intervals.
 fn peaks_table(md: &mut String, h: &Headline) {
     let _ = writeln!(md, "\n## Peaks of the susceptibilities\n");
-    let _ = writeln!(md, "| observable | rate | grid max (phi, chi) | fitted peak phi [90 % bootstrap] | height [90 % bootstrap] | 90 % range | P(interior) |\n|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "| observable | rate | grid max (phi, chi) | fitted peak phi [90 % bootstrap] | 5-point, spline | union of the estimators' intervals | height [90 % bootstrap] | 90 % range | P(interior) |\n|---|---|---|---|---|---|---|---|---|");
     for w in &h.peaks {
         let p = &w.point;
         let _ = writeln!(
             md,
-            "| {} | {:e} | {}, {:.3} | {:.4} [{:.4}, {:.4}] | {:.3} [{:.3}, {:.3}] | {:.4}–{:.4} | {:.2}{} |",
+            "| {} | {:e} | {}, {:.3} | {:.4} [{:.4}, {:.4}] | {:.4}, {:.4} | {:.4}–{:.4} | {:.3} [{:.3}, {:.3}] | {:.4}–{:.4} | {:.2}{} |",
             w.observable,
             w.rate,
             p.phi_max,
@@ -61,6 +61,10 @@ fn peaks_table(md: &mut String, h: &Headline) {
             p.phi_peak,
             p.phi_peak_ci[0],
             p.phi_peak_ci[1],
+            p.phi_estimates[1],
+            p.phi_estimates[2],
+            p.phi_union[0],
+            p.phi_union[1],
             p.chi_peak,
             p.chi_peak_ci[0],
             p.chi_peak_ci[1],

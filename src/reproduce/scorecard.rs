@@ -72,12 +72,16 @@ fn order(a: [f64; 2], b: [f64; 2]) -> i32 {
     }
 }
 
+/// A peak's position with its bootstrap interval and the union over the estimators (what the
+/// verdicts compare).
 fn show_peak(g: f64, p: &WidomPoint) -> String {
-    format!("{g:e}: {:.4} [{:.4}, {:.4}]", p.phi_peak, p.phi_peak_ci[0], p.phi_peak_ci[1])
+    let (c, u) = (p.phi_peak_ci, p.phi_union);
+    format!("{g:e}: {:.4} [{:.4}, {:.4}; union {:.4}, {:.4}]", p.phi_peak, c[0], c[1], u[0], u[1])
 }
 
 fn show_height(g: f64, p: &WidomPoint) -> String {
-    format!("{g:e}: {:.2} [{:.2}, {:.2}]", p.chi_peak, p.chi_peak_ci[0], p.chi_peak_ci[1])
+    let (c, u) = (p.chi_peak_ci, p.chi_union);
+    format!("{g:e}: {:.2} [{:.2}, {:.2}; union {:.2}, {:.2}]", p.chi_peak, c[0], c[1], u[0], u[1])
 }
 
 /// Least-squares slope of log sigma against log rate, with its standard error.
@@ -198,9 +202,9 @@ fn peak_moves(d: &Data, obs: &str, name: &str) -> Claim {
     }
     let measured = pts.iter().map(|(g, p)| show_peak(*g, p)).collect::<Vec<_>>().join("; ");
     // pts are slowest first: a falling rate is going from pts[k+1] to pts[k].
-    let reversed = pts.windows(2).any(|w| order(w[0].1.phi_peak_ci, w[1].1.phi_peak_ci) < 0);
-    let ends = order(pts[0].1.phi_peak_ci, pts[pts.len() - 1].1.phi_peak_ci);
-    let below = pts.iter().all(|(_, p)| p.phi_peak_ci[1] < d.phi_j());
+    let reversed = pts.windows(2).any(|w| order(w[0].1.phi_union, w[1].1.phi_union) < 0);
+    let ends = order(pts[0].1.phi_union, pts[pts.len() - 1].1.phi_union);
+    let below = pts.iter().all(|(_, p)| p.phi_union[1] < d.phi_j());
     let (v, why) = if reversed || ends < 0 {
         (Verdict::NotReproduced, "the peak moves down as the rate falls")
     } else if !below {
@@ -227,8 +231,8 @@ fn peak_grows(d: &Data) -> Claim {
         );
     }
     let measured = pts.iter().map(|(g, p)| show_height(*g, p)).collect::<Vec<_>>().join("; ");
-    let reversed = pts.windows(2).any(|w| order(w[0].1.chi_peak_ci, w[1].1.chi_peak_ci) < 0);
-    let ends = order(pts[0].1.chi_peak_ci, pts[pts.len() - 1].1.chi_peak_ci);
+    let reversed = pts.windows(2).any(|w| order(w[0].1.chi_union, w[1].1.chi_union) < 0);
+    let ends = order(pts[0].1.chi_union, pts[pts.len() - 1].1.chi_union);
     let v = if reversed || ends < 0 {
         Verdict::NotReproduced
     } else if ends > 0 {
@@ -263,8 +267,8 @@ fn slow_step(d: &Data, obs: &str, saturates: bool) -> Claim {
     let (Some(p6), Some(p5)) = (d.peak(a, obs), d.peak(b, obs)) else {
         return claim(c, crit, "no peak".into(), Verdict::Inconclusive, "");
     };
-    let moved = order(p6.phi_peak_ci, p5.phi_peak_ci) != 0;
-    let grew = order(p6.chi_peak_ci, p5.chi_peak_ci) != 0;
+    let moved = order(p6.phi_union, p5.phi_union) != 0;
+    let grew = order(p6.chi_union, p5.chi_union) != 0;
     let measured = format!(
         "{}; {}; {}; {}",
         show_peak(a, p6),
@@ -308,7 +312,7 @@ fn widom_distinct(d: &Data) -> Claim {
         .map(|(g, s, z)| format!("{g:e}: sigma {:.4}, z {:.4}", s.phi_peak, z.phi_peak))
         .collect::<Vec<_>>()
         .join("; ");
-    let distinct = both.iter().filter(|(_, s, z)| order(s.phi_peak_ci, z.phi_peak_ci) != 0).count();
+    let distinct = both.iter().filter(|(_, s, z)| order(s.phi_union, z.phi_union) != 0).count();
     let v = if distinct > 0 { Verdict::Reproduced } else { Verdict::Inconclusive };
     claim(c, crit, format!("{measured} ({distinct} of {} rates distinct)", both.len()), v, "")
 }

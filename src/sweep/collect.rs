@@ -87,13 +87,15 @@ impl std::fmt::Display for WidomRow {
         let p = &self.point;
         write!(
             f,
-            "rate {:e} {}: peak at phi = {:.4} [90 % bootstrap {:.4}, {:.4}], chi = {:.3}, \
-             90 % range {:.4}..{:.4}, P(interior) = {:.2}{}",
+            "rate {:e} {}: peak at phi = {:.4} [90 % bootstrap {:.4}, {:.4}; over the \
+             estimators {:.4}, {:.4}], chi = {:.3}, 90 % range {:.4}..{:.4}, P(interior) = {:.2}{}",
             self.rate,
             self.observable,
             p.phi_peak,
             p.phi_peak_ci[0],
             p.phi_peak_ci[1],
+            p.phi_union[0],
+            p.phi_union[1],
             p.chi_peak,
             p.phi_lo,
             p.phi_hi,
@@ -322,6 +324,12 @@ fn write_tables(out: &Path, rows: &[EnsembleRow], widom: &[WidomRow]) -> Result<
         "p_interior",
         "at_edge",
         "flat",
+        "phi_peak_parabola5",
+        "phi_peak_spline",
+        "phi_union_lo",
+        "phi_union_hi",
+        "chi_union_lo",
+        "chi_union_hi",
     ])
     .map_err(|e| csv_err(out, e))?;
     for r in widom {
@@ -343,6 +351,12 @@ fn write_tables(out: &Path, rows: &[EnsembleRow], widom: &[WidomRow]) -> Result<
             format!("{:e}", p.p_interior),
             p.at_edge.to_string(),
             p.flat.to_string(),
+            format!("{:e}", p.phi_estimates[1]),
+            format!("{:e}", p.phi_estimates[2]),
+            format!("{:e}", p.phi_union[0]),
+            format!("{:e}", p.phi_union[1]),
+            format!("{:e}", p.chi_union[0]),
+            format!("{:e}", p.chi_union[1]),
         ])
         .map_err(|e| csv_err(out, e))?;
     }
