@@ -14,7 +14,9 @@
 //! so every particle still receives its terms in the canonical order, and the global sums are
 //! reduced per row chunk in row order: the result has the same bits for any number of blocks,
 //! hence for any thread count (the determinism contract). Cross pairs, a few per cent of all,
-//! are evaluated twice; nothing is buffered.
+//! are evaluated twice. The loop is generic over the contact law (docs/model.md §2.3); a law
+//! summed in pair order (the frictional one) has its later blocks keep their contacts' terms,
+//! which are summed after the blocks, so its sums keep the serial loop's order.
 
 use crate::contact::{
     Contact, ContactLaw, Drive, Geometry, Motion, Oriented, SpringDashpot, Terms,
@@ -318,8 +320,9 @@ struct Pairs<'a, L: ContactLaw> {
 type BlockOut<'a> = (((&'a mut [DVec3], &'a mut [f64]), &'a mut [u32]), &'a mut [DVec3]);
 
 /// What a block returns besides its outputs: per chunk of CHUNK rows the pair sums and then
-/// the particle sums (interleaved); for laws summed in pair order, every contact's terms of
-/// its rows instead; the contacts it stored, and how many slide.
+/// the particle sums (interleaved); for laws summed in pair order, the first block's sums
+/// (`head`) or a later block's contact terms (`terms`); the contacts it stored, and how many
+/// slide.
 struct BlockSums<H> {
     chunks: Vec<PairSums>,
     /// The first block's sums in pair order (laws summed so).
