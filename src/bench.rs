@@ -561,7 +561,7 @@ impl Bench<'_> {
         say: &mut dyn FnMut(String),
         threads: bool,
     ) -> Result<serde_json::Value, Error> {
-        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let cores = crate::parallel::usable_cores();
         let (what, s) = if threads {
             let c = self.case(self.a.large_n, 0.64, 1e-4);
             ("threads (one run on all cores)", thread_scaling(&c, &self.base, cores)?)

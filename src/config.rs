@@ -226,12 +226,42 @@ pub enum TrajectoryFormat {
     Gsd,
 }
 
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RunConfig {
-    /// Worker threads for the force loop; 0 = all cores. Results do not depend on it.
+    /// Worker threads for the force loop; 0 = the cores this process may use (its CPU
+    /// affinity and cgroup quota, and at most Slurm's `SLURM_CPUS_PER_TASK`). Results do not
+    /// depend on it.
     pub threads: usize,
+    /// Most integration steps (shear) or minimisations (AQS and jamming steps) a run may ask
+    /// for; a config past it is refused up front. Neither limit changes a run's bits or its
+    /// identity.
+    pub max_steps: f64,
+    /// Most output a run may be expected to write (series, trajectory), in GiB.
+    pub max_output_gib: f64,
 }
+
+/// Default `run.max_steps`: 1e10 is gamma-dot = 1e-8 to strain 10 at Delta t = 0.1 t0 (the
+/// paper's slowest rate, 1e-7 to strain 5, is 5e8); `shear.rate = 1e-300` asked for 1e301.
+pub const DEFAULT_MAX_STEPS: f64 = 1e10;
+/// Default `run.max_output_gib`: well inside a workstation's disk; `shear.strain = 1e300`
+/// wrote 530 MB of series in 25 s before it.
+pub const DEFAULT_MAX_OUTPUT_GIB: f64 = 10.0;
+/// Fastest shear rate (1/t0). Past it the strain per contact time exceeds 10 and the
+/// Delta gamma bound drives Delta t below 1e-7 t0: no dense-flow regime the model describes
+/// (the paper: 1e-7 to 1e-2), and `rate = 1e300` "succeeded" with sigma_dis ~ 1e299.
+pub const MAX_RATE: f64 = 10.0;
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        Self { threads: 0, max_steps: DEFAULT_MAX_STEPS, max_output_gib: DEFAULT_MAX_OUTPUT_GIB }
+    }
+}
+
+/// Bytes per row of `series.csv`, generously.
+const SERIES_ROW_BYTES: f64 = 400.0;
+/// Bytes per particle of a trajectory frame (extended XYZ with velocities and sigma_i).
+const FRAME_BYTES_PER_PARTICLE: f64 = 200.0;
 
 impl Config {
     /// Parse a TOML document, apply `key=value` overrides, and validate.
@@ -459,8 +489,16 @@ impl Config {
         if j.samples == 0 {
             return bad("jamming.samples", "0".into(), ">= 1");
         }
-        if let Some(r) = self.flow_curve.rates.iter().find(|r| !(**r > 0.0 && r.is_finite())) {
+        let rates = &self.flow_curve.rates;
+        if let Some(r) = rates.iter().find(|r| !(**r > 0.0 && r.is_finite())) {
             return bad("flow_curve.rates", r.to_string(), "a list of rates > 0");
+        }
+        // Empty, there is nothing to fit (a panic once the AQS stage had run); a repeated rate
+        // is a point counted twice, which makes the fit's errors meaningless.
+        let repeated = rates.iter().enumerate().any(|(k, r)| rates[..k].contains(r));
+        if rates.is_empty() || repeated {
+            let v = format!("{rates:?}");
+            return bad("flow_curve.rates", v, "a non-empty list of distinct rates > 0");
         }
         if s.init_file.is_none() {
             let l = crate::state::box_length(s.n, s.phi);
@@ -468,7 +506,104 @@ impl Config {
             crate::neighbor::check_box(l, cutoff)?;
             check_size(s.n)?;
         }
-        self.validate_windows()
+        self.validate_windows()?;
+        self.validate_stability()?;
+        self.validate_work()
+    }
+
+    /// The explicit step of the shear integrator must resolve the fastest two-body mode of
+    /// each contact spring and dashpot (docs/model.md §3.5): the normal law, and with friction
+    /// the tangential one, whose reduced mass is m/7 (translation and rolling). A law past it
+    /// runs without error to nonsense (tangential damping 1e6 gave sigma_el = +681, sigma_dis
+    /// = -681) or makes every contact slide.
+    fn validate_stability(&self) -> Result<(), Error> {
+        let sh = &self.shear;
+        let (dt, _) = crate::integrate::step_schedule(sh.rate, sh.max_dt, sh.max_strain_step);
+        let (m, c) = (self.system.mass, &self.contact);
+        let mut modes = vec![("contact", c.stiffness, c.damping, m / 2.0)];
+        if let Some(t) = c.tangential() {
+            let mt = m * crate::friction::TANGENTIAL_REDUCED_MASS;
+            modes.push(("contact.tangential", t.stiffness, t.damping, mt));
+        }
+        for (law, k, eta, mu) in modes {
+            let rate = crate::contact::fastest_rate(k, eta, mu);
+            if !(rate * dt < crate::contact::EXPLICIT_STABILITY) {
+                // Name what sets the fast mode: the dashpot when overdamped, else the spring.
+                let overdamped = eta * eta > 4.0 * k * mu;
+                let (key, v) = if overdamped { ("damping", eta) } else { ("stiffness", k) };
+                let field = if law == "contact" {
+                    format!("contact.{key}")
+                } else {
+                    format!("{law}_{key}")
+                };
+                return Err(Error::Config(format!(
+                    "{field} = {}: with shear.max_dt = {} the step is past the explicit \
+                     integrator's stability bound (the pair's fastest mode times dt = {:.3}, \
+                     must be < 2); lower shear.max_dt or the stiffness and damping",
+                    show(v),
+                    sh.max_dt,
+                    rate * dt
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// The work and output a config asks for, bounded by `run.max_steps` and
+    /// `run.max_output_gib` (each may be raised), and the shear rate by [`MAX_RATE`].
+    fn validate_work(&self) -> Result<(), Error> {
+        let r = &self.run;
+        if !(r.max_steps >= 1.0) {
+            let v = show(r.max_steps);
+            return Err(Error::Config(format!("run.max_steps = {v}: must be >= 1")));
+        }
+        if !(r.max_output_gib > 0.0) {
+            let v = r.max_output_gib;
+            return Err(Error::Config(format!("run.max_output_gib = {}: must be > 0", show(v))));
+        }
+        let sh = &self.shear;
+        if sh.rate > MAX_RATE {
+            return Err(Error::Config(format!(
+                "shear.rate = {}: must be in (0, {MAX_RATE}] (1/t0)",
+                show(sh.rate)
+            )));
+        }
+        let (_, dgamma) = crate::integrate::step_schedule(sh.rate, sh.max_dt, sh.max_strain_step);
+        let j = &self.jamming;
+        let counts = [
+            ("shear.strain", sh.strain, sh.strain / dgamma, "steps"),
+            ("aqs.strain", self.aqs.strain, self.aqs.strain / self.aqs.strain_step, "AQS steps"),
+            ("jamming.strain", j.strain, j.samples as f64 * j.strain / j.strain_step, "AQS steps"),
+        ];
+        for (field, v, steps, what) in counts {
+            if steps > r.max_steps {
+                return Err(Error::Config(format!(
+                    "{field} = {}: asks for {steps:.3e} {what}, more than run.max_steps = {:e} \
+                     (raise it with --set run.max_steps=... if that is meant)",
+                    show(v),
+                    r.max_steps
+                )));
+            }
+        }
+        let o = &self.output;
+        let n = self.system.n as f64;
+        let mut bytes = sh.strain / o.series_every * SERIES_ROW_BYTES;
+        if o.trajectory_every > 0.0 {
+            bytes += sh.strain / o.trajectory_every * n * FRAME_BYTES_PER_PARTICLE;
+        }
+        let gib = bytes / (1u64 << 30) as f64;
+        if gib > r.max_output_gib {
+            return Err(Error::Config(format!(
+                "output.series_every = {}, output.trajectory_every = {}: about {gib:.3e} GiB of \
+                 output over shear.strain = {}, more than run.max_output_gib = {} (raise it \
+                 with --set run.max_output_gib=... if that is meant)",
+                show(o.series_every),
+                show(o.trajectory_every),
+                show(sh.strain),
+                r.max_output_gib
+            )));
+        }
+        Ok(())
     }
 
     /// Values that are each in range but together leave a run without data or without end:
@@ -513,6 +648,17 @@ impl Config {
             );
         }
         Ok(())
+    }
+}
+
+/// A number as a person reads it in an error: plain where short, else in e-notation (1e300,
+/// not 301 digits).
+fn show(v: f64) -> String {
+    let plain = v.to_string();
+    if plain.len() > 12 {
+        format!("{v:e}")
+    } else {
+        plain
     }
 }
 

@@ -197,6 +197,23 @@ fn is_zero(v: &f64) -> bool {
     *v == 0.0
 }
 
+/// The bound on (fastest rate x dt) past which an explicit step of a damped spring grows
+/// instead of decaying: velocity Verlet is stable for omega dt < 2, the explicit dashpot for
+/// (eta / mu) dt < 2, and an overdamped pair's fast root is what both become.
+pub const EXPLICIT_STABILITY: f64 = 2.0;
+
+/// The fastest rate |s| of a two-body spring-dashpot mode mu x'' = -k x - eta x' (the larger
+/// root of mu s^2 + eta s + k = 0 in modulus): omega = sqrt(k / mu) when underdamped,
+/// eta / 2mu + sqrt((eta / 2mu)^2 - omega^2) when overdamped (docs/model.md §3.5).
+pub fn fastest_rate(stiffness: f64, damping: f64, reduced_mass: f64) -> f64 {
+    let (w2, c) = (stiffness / reduced_mass, 0.5 * damping / reduced_mass);
+    if c * c <= w2 {
+        w2.sqrt()
+    } else {
+        c + (c * c - w2).sqrt()
+    }
+}
+
 /// The dashpot that gives restitution `e` to a head-on collision of two particles of mass m
 /// (reduced mass m/2): the inverse of [`SpringDashpot::restitution`],
 /// eta = sqrt(2 m k / (1 + (pi / ln e)^2)), and at e = 0 critical damping sqrt(2 m k)

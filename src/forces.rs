@@ -444,10 +444,11 @@ impl<L: ContactLaw> Pairs<'_, L> {
             )
         };
         let per_block: Vec<BlockSums<L::History>> = if bounds.len() > 2 {
+            // Finish times from the region's start (see Balance::record).
+            let start = Instant::now();
             let timed = |w| {
-                let t = Instant::now();
                 let sums = one(w);
-                (sums, t.elapsed().as_secs_f64())
+                (sums, start.elapsed().as_secs_f64())
             };
             let (per_block, seconds): (Vec<_>, Vec<_>) =
                 work.collect::<Vec<_>>().into_par_iter().map(timed).unzip();

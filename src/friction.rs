@@ -33,6 +33,10 @@ use serde::{Deserialize, Serialize};
 /// k_t / k = 2/7: the tangential and normal oscillations of two solid spheres then have the
 /// same period (Silbert et al. 2001; LAMMPS's default for `Kt NULL`).
 pub const DEFAULT_KT_OVER_K: f64 = 2.0 / 7.0;
+/// The reduced mass of the tangential mode of a pair, in units of m: the contact point moves
+/// by translation (1/m each, 2/m) and rolling (R^2 / I = 5 / 2m each, 5/m), so 1/mu_t = 7/m
+/// for spheres of any two sizes.
+pub const TANGENTIAL_REDUCED_MASS: f64 = 1.0 / 7.0;
 /// eta_t / eta = 1/2 (LAMMPS's default for `gamma_t NULL`).
 pub const DEFAULT_ETAT_OVER_ETA: f64 = 0.5;
 /// Moment of inertia of a solid sphere, I = (2/5) m R^2.

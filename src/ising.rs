@@ -82,6 +82,10 @@ const TABLE_BETAS: (f64, f64, usize) = (0.05, 1e-4, 3500);
 /// field, located on a 1e-5 grid) into `out`; returns the peaks.
 pub fn write_tables(fields: &[f64], out: &std::path::Path) -> Result<Vec<Peak>, crate::Error> {
     use crate::io::Table;
+    // Refused before anything is written (NaN printed a 309-digit peak position).
+    if let Some(h) = fields.iter().find(|h| !(h.is_finite() && **h > 0.0)) {
+        return Err(crate::Error::Config(format!("--h {h}: each field must be finite and > 0")));
+    }
     std::fs::create_dir_all(out).map_err(|e| crate::Error::io(out, e))?;
     let mut t = Table::open(out.join("ising.csv"), &["h", "beta", "m", "chi"], true, 0)?;
     let (b0, db, steps) = TABLE_BETAS;

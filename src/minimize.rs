@@ -64,6 +64,18 @@ pub struct FireParams {
     pub dt_max: f64,
 }
 
+impl FireParams {
+    /// The time steps in the units the minimiser integrates in: `fire.dt_start` and
+    /// `fire.dt_max` are in units of the contact time sqrt(m_f / k) (unit fictitious mass,
+    /// docs/model.md §5.1), so that a stiffer contact keeps the same stability margin (with
+    /// k = 10 the fixed 0.4 sat past the velocity-Verlet bound and FIRE never converged).
+    /// At k = 1, the paper's unit, the factor is exactly 1 and the bits are unchanged.
+    pub fn in_contact_time(&self, stiffness: f64) -> Self {
+        let t = (1.0 / stiffness).sqrt();
+        Self { dt_start: self.dt_start * t, dt_max: self.dt_max * t, ..*self }
+    }
+}
+
 impl Default for FireParams {
     fn default() -> Self {
         Self {
@@ -407,6 +419,7 @@ fn minimise_here(
             what: format!("non-finite position of particle {i} at the start of a minimisation"),
         });
     }
+    let params = &params.in_contact_time(law.stiffness);
     let bx = target.map(|target| BoxDof { target, v: 0.0, f: 0.0, pressure: 0.0 });
     let what = if bx.is_some() { "pressure-controlled FIRE" } else { "FIRE" };
     let c = params.variant.constants();

@@ -266,7 +266,7 @@ impl NeighborList {
         for p in state.pos.iter_mut() {
             *p = space.wrap(*p);
         }
-        let mut cells = CellGrid::new(space.l, self.cutoff_max());
+        let mut cells = CellGrid::new(space.l, self.cutoff_max(), state.len());
         if let Some(grid) = cells.as_mut() {
             let perm = grid.sort_order(&state.pos);
             state.permute(&perm);
@@ -558,8 +558,15 @@ pub fn check_box(l: f64, cutoff: f64) -> Result<(), Error> {
     Ok(())
 }
 
-/// A cubic cell grid of side >= the list cutoff; absent when fewer than 3 cells fit per edge
-/// (the list then falls back to the O(N^2) scan, which finds the same pairs).
+/// Most cells per particle a grid may have. A dense packing has about half a cell per particle;
+/// a dilute box (phi = 1e-9, or an init file's huge `Lattice`) would ask for a grid without
+/// bound (a 798 GB allocation at N = 1000), so its cells grow instead: a cell larger than the
+/// cutoff finds the same pairs.
+const MAX_CELLS_PER_PARTICLE: usize = 64;
+
+/// A cubic cell grid of side >= the list cutoff, at most [`MAX_CELLS_PER_PARTICLE`] cells per
+/// particle; absent when fewer than 3 cells fit per edge (the list then falls back to the
+/// O(N^2) scan, which finds the same pairs).
 struct CellGrid {
     nc: usize,
     w: f64,
@@ -570,8 +577,9 @@ struct CellGrid {
 }
 
 impl CellGrid {
-    fn new(l: f64, cutoff: f64) -> Option<Self> {
-        let nc = (l / cutoff).floor() as usize;
+    fn new(l: f64, cutoff: f64, n: usize) -> Option<Self> {
+        let most = ((MAX_CELLS_PER_PARTICLE * n.max(1)) as f64).cbrt().floor();
+        let nc = (l / cutoff).floor().min(most) as usize;
         if nc < 3 {
             return None;
         }

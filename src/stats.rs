@@ -297,6 +297,79 @@ mod tests {
         assert!((chi - 1.0).abs() < 0.05, "chi = {chi}");
     }
 
+    /// R realisations of an AR(1) series x_t = a x_(t-1) + u_t (u uniform on [-1/2, 1/2]) of
+    /// T samples through a window: per realisation (the mean of x, its block error, chi_sigma,
+    /// its jackknife error), with the particle mean square x^2 + 1.
+    fn ar1_windows(a: f64, r: usize, t: usize) -> Vec<[f64; 4]> {
+        let mut seed = 987654321u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        (0..r)
+            .map(|_| {
+                let mut w = WindowStats::new(0.0, 1.0, 100);
+                // Start in the stationary state: burn in 50 correlation times.
+                let mut x = 0.0;
+                for _ in 0..1000 {
+                    x = a * x + next();
+                }
+                for k in 0..t {
+                    x = a * x + next();
+                    let o = Observables {
+                        strain: (k + 1) as f64 / t as f64,
+                        sigma_el: x,
+                        sigma_local_sq: x * x + 1.0,
+                        ..Default::default()
+                    };
+                    w.add(&o);
+                }
+                let s = w.summary();
+                [s.sigma_el.mean, s.sigma_el.se, s.chi_sigma.mean, s.chi_sigma.se]
+            })
+            .collect()
+    }
+
+    /// Mean and variance (n - 1) of `v`.
+    fn mean_var(v: &[f64]) -> (f64, f64) {
+        let n = v.len() as f64;
+        let m = v.iter().sum::<f64>() / n;
+        (m, v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1.0))
+    }
+
+    #[test]
+    fn block_and_jackknife_errors_match_a_correlated_series_within_their_uncertainty() {
+        // a = 0.9: integrated correlation time tau = (1 + a) / (1 - a) = 19 samples, so errors
+        // that ignored the correlation would be sqrt(19) = 4.4x too small. T = 20000 gives
+        // blocks of 1000 samples (bias of the block variance about tau / 1000 = 2 %).
+        let (a, r, t) = (0.9, 400, 20_000);
+        let w = ar1_windows(a, r, t);
+        let col = |c: usize| w.iter().map(|x| x[c]).collect::<Vec<f64>>();
+        // The mean: exact variance of the mean of a stationary AR(1) series, to O(tau / T).
+        let var_x = (1.0 / 12.0) / (1.0 - a * a);
+        let tau = (1.0 + a) / (1.0 - a);
+        let exact = var_x * tau / t as f64;
+        let (_, spread) = mean_var(&col(0));
+        let se2: Vec<f64> = col(1).iter().map(|s| s * s).collect();
+        let (m_se2, v_se2) = mean_var(&se2);
+        // The realisations' own spread agrees with the formula (the generator is right)...
+        let sigma_spread = (2.0 / (r as f64 - 1.0)).sqrt();
+        assert!((spread / exact - 1.0).abs() < 4.0 * sigma_spread, "{spread} vs {exact}");
+        // ...and so does the mean squared block error, within 4 of its own standard errors
+        // and the block bias.
+        let sigma_blocks = (v_se2 / r as f64).sqrt() / m_se2;
+        let bias = tau / (t / BLOCKS) as f64;
+        let ratio = m_se2 / exact;
+        assert!((ratio - 1.0).abs() < 4.0 * sigma_blocks + 2.0 * bias, "block: {ratio}");
+        // chi's jackknife error against the spread of chi over the realisations.
+        let (_, chi_spread) = mean_var(&col(2));
+        let jk2: Vec<f64> = col(3).iter().map(|s| s * s).collect();
+        let (m_jk2, v_jk2) = mean_var(&jk2);
+        let ratio = m_jk2 / chi_spread;
+        let sigma = ((v_jk2 / r as f64).sqrt() / m_jk2).hypot(sigma_spread);
+        assert!((ratio - 1.0).abs() < 4.0 * sigma + 2.0 * bias, "jackknife: {ratio} +- {sigma}");
+    }
+
     #[test]
     fn coherent_signal_gives_chi_n() {
         // Every particle carries the same fluctuating value: Var_t(x) = Q2 - S1^2, chi = N.

@@ -247,20 +247,22 @@ fn help_explains_every_option() {
 
 #[test]
 fn exploding_run_stops_with_one_line_and_keeps_its_checkpoint() {
-    // Stiff contacts (k = 400, so omega dt ~ 4 at dt = 0.1) from an unrelaxed overlapping
-    // start: velocity Verlet is unstable and overlaps explode within a few steps.
+    // Stiff undamped contacts (k = 90: one pair's omega dt = 1.9 passes the stability check,
+    // a particle's many contacts do not) from an unrelaxed overlapping start: overlaps explode
+    // within a few steps, and the message points at the start.
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("boom");
     let o = bin()
         .arg("run")
         .arg(fixture("good/minimal.toml"))
-        .args(["--set", "system.relax=false", "--set", "contact.stiffness=400"])
+        .args(["--set", "system.relax=false", "--set", "contact.stiffness=90"])
         .args(["--set", "contact.damping=0", "--set", "output.sample_every=1", "--out"])
         .arg(&out)
         .output()
         .unwrap();
     let err = one_line_error(&o);
     assert!(err.contains("simulation failed at step"), "{err}");
+    assert!(err.contains("look first at the start"), "{err}");
     assert!(out.join("checkpoint.json").exists(), "the last checkpoint must survive");
     assert!(!out.join("summary.json").exists());
 }

@@ -345,3 +345,67 @@ fn a_key_added_with_its_default_keeps_the_identity_of_earlier_runs() {
         t.tasks[0].hash
     );
 }
+
+/// A live process other than this one, and the `run.lock` text that names it.
+fn foreign_holder() -> (std::process::Child, String) {
+    let other = std::process::Command::new("sleep").arg("30").spawn().unwrap();
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap();
+    let text = format!("{} {}", host.trim(), other.id());
+    (other, text)
+}
+
+#[test]
+fn planning_is_refused_while_an_executor_or_a_changed_task_is_running() {
+    // Regression (hardening III, 1): re-planning beside a live `sweep run` moved its running
+    // task aside, and the executor went on with the old configs, which collect then mixed
+    // with the new ones.
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("s");
+    let plan = tmp.path().join("plan.toml");
+    let text = std::fs::read_to_string(fixture("sweeps/tiny.toml")).unwrap();
+    std::fs::write(&plan, &text).unwrap();
+    let table = sweep::create(&plan, &dir).unwrap();
+    let t = &table.tasks[0];
+    let td = sweep::task_dir(&dir, t);
+    std::fs::create_dir_all(&td).unwrap();
+    std::fs::write(td.join("config.toml"), t.config.to_toml()).unwrap();
+    let changed = text.replace("\"shear.strain\" = 0.3", "\"shear.strain\" = 0.25");
+    std::fs::write(&plan, changed.replace("[0.1, 0.3]", "[0.1, 0.25]")).unwrap();
+
+    // An executor of the sweep is alive: refused, naming it, and nothing moved.
+    let (mut exec, holder) = foreign_holder();
+    let lock = dir.join(format!("executor.{}.lock", exec.id()));
+    std::fs::write(&lock, &holder).unwrap();
+    let e = sweep::create(&plan, &dir).unwrap_err().to_string();
+    assert!(e.contains(&format!("process {}", exec.id())) && e.contains("executor"), "{e}");
+    assert!(td.join("config.toml").exists(), "the running task was moved aside");
+    exec.kill().unwrap();
+    exec.wait().unwrap();
+
+    // The executor is gone but a run-task (a Slurm element) runs the changed task: refused.
+    let (mut task, holder) = foreign_holder();
+    std::fs::write(td.join("run.lock"), &holder).unwrap();
+    let e = sweep::create(&plan, &dir).unwrap_err().to_string();
+    assert!(e.contains(&format!("process {}", task.id())), "{e}");
+    assert!(td.join("config.toml").exists() && !lock.exists(), "stale executor lock kept");
+    task.kill().unwrap();
+    task.wait().unwrap();
+
+    // Nobody runs it: the plan moves the old run aside.
+    let t2 = sweep::create(&plan, &dir).unwrap();
+    assert_eq!(t2.stale.len(), 1, "{:?}", t2.stale);
+    assert!(!td.exists());
+}
+
+#[test]
+fn an_executor_holds_its_lock_only_while_it_runs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("s");
+    sweep::create(&fixture("sweeps/tiny.toml"), &dir).unwrap();
+    let stop = AtomicBool::new(true);
+    let lock = dir.join(format!("executor.{}.lock", std::process::id()));
+    let seen = std::sync::atomic::AtomicBool::new(false);
+    sweep::run_local(&dir, 1, &stop, &|_| seen.store(lock.exists(), Ordering::SeqCst)).unwrap();
+    assert!(seen.load(Ordering::SeqCst), "no executor lock while running");
+    assert!(!lock.exists(), "the executor lock outlived the executor");
+}

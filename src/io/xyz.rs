@@ -76,8 +76,21 @@ pub fn read(path: &Path) -> Result<State, Error> {
     parse(&text).map_err(|what| Error::Format { path: path.display().to_string(), what })
 }
 
+/// The first frame of `text`. Lines after its particles must start another frame (a lone
+/// count line): a header count below the particle lines would otherwise drop the rest silently.
 pub fn parse(text: &str) -> Result<State, String> {
-    parse_frame(&mut text.lines()).map(|f| f.state)
+    let mut lines = text.lines();
+    let frame = parse_frame(&mut lines)?;
+    if let Some(next) = lines.find(|l| !l.trim().is_empty()) {
+        if next.trim().parse::<usize>().is_err() {
+            let n = frame.state.len();
+            return Err(format!(
+                "line 1: {n} particles, but more particle lines follow line {} (the count is too low)",
+                n + 2
+            ));
+        }
+    }
+    Ok(frame.state)
 }
 
 /// One frame as read back: the state and the per-particle extras when the file has them.
@@ -121,7 +134,7 @@ fn parse_frame<'a>(lines: &mut impl Iterator<Item = &'a str>) -> Result<Frame, S
         && lattice[6] == 0.0
         && lattice[7] == 0.0
         && lattice[8] == l;
-    if !(cubic && l > 0.0) {
+    if !(cubic && l > 0.0 && l.is_finite()) {
         return Err(
             "line 2: Lattice must be a cubic box sheared along x: \"L 0 0 D L 0 0 0 L\"".into()
         );
@@ -143,6 +156,8 @@ fn parse_frame<'a>(lines: &mut impl Iterator<Item = &'a str>) -> Result<Frame, S
     let z_c = col("z_i");
     let mut sigma_i = Vec::new();
     let mut z_i = Vec::new();
+    // Before any allocation: a header claiming 1e12 particles is refused, not an abort.
+    crate::config::check_size(n).map_err(|e| e.to_string())?;
     let mut space = LeesEdwardsBox::new(l);
     space.strain = strain;
     let mut pos = Vec::with_capacity(n);
@@ -199,7 +214,6 @@ fn parse_frame<'a>(lines: &mut impl Iterator<Item = &'a str>) -> Result<Frame, S
     if let Some(k) = bad(&pos).or(bad(&vel)).or(bad(&omega)) {
         return Err(format!("particle line {}: a position or velocity is not finite", k + 1));
     }
-    crate::config::check_size(n).map_err(|e| e.to_string())?;
     let mut state = State::new(space, pos);
     state.vel = vel;
     state.radius = radius;

@@ -252,7 +252,10 @@ impl ShearRun {
                         strain: o.strain,
                         what: format!(
                             "overlap {:.3e} d exceeds {MAX_OVERLAP} d or stress not finite \
-                             (sigma_el = {:e}); lower shear.max_dt",
+                             (sigma_el = {:e}). The step passed the stability check of each \
+                             contact, so look first at the start (deep overlaps of an init file \
+                             or of system.relax = false), the rate and contact.damping against \
+                             system.mass; a smaller shear.max_dt helps only an unresolved step",
                             o.max_overlap, o.sigma_el
                         ),
                     });

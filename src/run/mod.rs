@@ -254,6 +254,12 @@ pub fn execute_in_dir<J: Job>(
     fresh: impl FnOnce(&mut Control) -> Result<J, Error>,
 ) -> Result<Outcome<J::Summary>, Error> {
     if finished(protocol, cfg, dir)? {
+        // A kill between the summary and the lock's removal left the lock of a dead process
+        // in a finished directory; a live holder's stays.
+        let lock = dir.join(LOCK);
+        if lock.exists() && RunLock::holder(&lock).is_none() {
+            let _ = std::fs::remove_file(&lock);
+        }
         return Ok(Outcome::AlreadyDone);
     }
     let check = |j: &mut J| {
@@ -297,13 +303,9 @@ impl RunLock {
                     return Ok(Self(p));
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                    let held = std::fs::read_to_string(&p).unwrap_or_default();
-                    let mut it = held.split_whitespace();
-                    let (h, pid) = (it.next().unwrap_or(""), it.next().unwrap_or(""));
-                    let alive = Path::new("/proc").join(pid).exists() && !pid.is_empty();
-                    if h != host.trim() || (alive && pid != std::process::id().to_string()) {
+                    if let Some(holder) = Self::holder(&p) {
                         return Err(Error::Busy(format!(
-                            "{} is in use by process {pid} on {h} (remove {} if that process is gone)",
+                            "{} is in use by {holder} (remove {} if that process is gone)",
                             what.display(),
                             p.display()
                         )));
@@ -314,6 +316,18 @@ impl RunLock {
             }
         }
         Err(Error::Busy(format!("{}: could not take {}", what.display(), p.display())))
+    }
+
+    /// "process PID on HOST" when the lock file `p` is held by another live process (or one on
+    /// another host, which this one cannot see); None when it is free, stale or ours.
+    pub fn holder(p: &Path) -> Option<String> {
+        let held = std::fs::read_to_string(p).ok()?;
+        let host = std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap_or_default();
+        let mut it = held.split_whitespace();
+        let (h, pid) = (it.next().unwrap_or(""), it.next().unwrap_or(""));
+        let alive = Path::new("/proc").join(pid).exists() && !pid.is_empty();
+        let ours = pid == std::process::id().to_string();
+        (h != host.trim() || (alive && !ours)).then(|| format!("process {pid} on {h}"))
     }
 }
 
@@ -404,8 +418,10 @@ pub fn in_pool<T: Send>(
     cfg: &Config,
     f: impl FnOnce() -> Result<T, Error> + Send,
 ) -> Result<T, Error> {
+    let threads =
+        if cfg.run.threads == 0 { crate::parallel::usable_cores() } else { cfg.run.threads };
     rayon::ThreadPoolBuilder::new()
-        .num_threads(cfg.run.threads)
+        .num_threads(threads)
         .build()
         .map_err(|e| Error::Config(format!("run.threads = {}: {e}", cfg.run.threads)))?
         .install(f)
@@ -489,6 +505,8 @@ const ADDED_KEYS: &[&str] = &[
     "output.correlation_every",
     "output.trajectory_format",
     "jamming.box_scale",
+    "run.max_steps",
+    "run.max_output_gib",
 ];
 
 /// The TOML text of a config without the lines of [`ADDED_KEYS`] that hold their default.
@@ -533,7 +551,7 @@ fn without_added_defaults(text: &str) -> String {
 fn physics_of(protocol: Protocol, c: &Config) -> Config {
     let norm = |c: &Config| {
         let mut c = c.clone();
-        c.run.threads = 0;
+        c.run = Default::default();
         c.output.checkpoint_interval = 0.0;
         c.neighbor.margin = crate::config::NeighborConfig::default().margin;
         // The dashpot it resolved into carries the physics.

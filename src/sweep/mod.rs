@@ -260,20 +260,63 @@ pub fn plan(sweep_path: &Path) -> Result<TaskTable, Error> {
 /// directory holding a run of another config (the sweep's `[set]` or base changed since) is
 /// stale: it is moved aside to `<name>.stale-K`, never deleted, so that the task runs again;
 /// [`TaskTable::stale`] names them.
+///
+/// Planning is refused while the sweep is in use: while a `sweep run` executor works in it
+/// (it would go on with the old configs and mix them into `collect`), or while a task that
+/// would move aside is running (a Slurm element, `run-task`). Nothing moves before all are
+/// checked.
 pub fn create(sweep_path: &Path, dir: &Path) -> Result<TaskTable, Error> {
     let mut table = plan(sweep_path)?;
     std::fs::create_dir_all(dir.join("tasks")).map_err(|e| Error::io(dir, e))?;
+    if let Some(holder) = executor_of(dir)? {
+        return Err(Error::Busy(format!(
+            "{}: a sweep executor ({holder}) is running in it; stop it before planning again",
+            dir.display()
+        )));
+    }
+    let mut stale = Vec::new();
     for t in &table.tasks {
         if let Some(old) = recorded_config(dir, t)? {
             if !run::same_physics(run::Protocol::Shear, &old, &t.config) {
-                table.stale.push(move_aside(dir, t, "stale")?);
+                // Taken and released: busy means a live process is running the old config.
+                drop(run::RunLock::acquire(&task_dir(dir, t))?);
+                stale.push(t);
             }
         }
+    }
+    for t in stale {
+        table.stale.push(move_aside(dir, t, "stale")?);
     }
     let text = std::fs::read(sweep_path).map_err(|e| Error::io(sweep_path, e))?;
     io::write_atomic(&dir.join(SWEEP), &text)?;
     io::write_json(&dir.join(TASKS), &table)?;
     Ok(table)
+}
+
+/// The lock file of one `sweep run` executor (several may share a sweep: each skips the
+/// tasks another holds).
+fn executor_lock(dir: &Path) -> PathBuf {
+    dir.join(format!("{EXECUTOR_LOCK_PREFIX}{}.lock", std::process::id()))
+}
+
+const EXECUTOR_LOCK_PREFIX: &str = "executor.";
+
+/// A live executor of the sweep in `dir` other than this process, if any.
+fn executor_of(dir: &Path) -> Result<Option<String>, Error> {
+    let entries = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
+    Ok(entries.flatten().find_map(|e| {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let mine = name.starts_with(EXECUTOR_LOCK_PREFIX) && name.ends_with(".lock");
+        if !mine {
+            return None;
+        }
+        let holder = run::RunLock::holder(&e.path());
+        if holder.is_none() && e.path() != executor_lock(dir) {
+            // Left by a dead executor.
+            let _ = std::fs::remove_file(e.path());
+        }
+        holder
+    }))
 }
 
 pub fn load(dir: &Path) -> Result<TaskTable, Error> {
@@ -320,6 +363,13 @@ pub fn run_task(dir: &Path, t: &Task, stop: &AtomicBool, force: bool) -> Result<
             std::fs::remove_dir_all(&d).map_err(|e| Error::io(&d, e))?;
             run::run_shear(&cfg, &d, &mut ctl)
         }
+        // The run's advice (another --out) is not run-task's.
+        Err(Error::Mismatch(_)) => Err(Error::Mismatch(format!(
+            "{} holds a run of a different config than task {} of the sweep; rerun with \
+             --force to discard it, or plan the sweep again (it moves such runs aside)",
+            d.display(),
+            t.id
+        ))),
         other => other,
     };
     if let Err(Error::Busy(_)) = &r {
@@ -350,6 +400,7 @@ pub fn run_local(
     stop: &AtomicBool,
     report: &(dyn Fn(SweepProgress) + Sync),
 ) -> Result<SweepProgress, Error> {
+    let _executor = run::RunLock::file(executor_lock(dir), dir)?;
     let table = load(dir)?;
     let pending: Vec<&Task> =
         table.tasks.iter().filter(|t| state_of(dir, t) != TaskState::Done).collect();
@@ -367,8 +418,7 @@ pub fn run_local(
     // Plain worker threads pulling from a shared index: each task builds its own one-thread
     // pool, and blocking in a nested rayon pool would let an outer rayon worker start more tasks
     // than `jobs`.
-    let jobs =
-        if jobs == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { jobs };
+    let jobs = if jobs == 0 { crate::parallel::usable_cores() } else { jobs };
     let next = AtomicUsize::new(0);
     std::thread::scope(|scope| {
         for _ in 0..jobs.min(pending.len()) {

@@ -12,7 +12,7 @@ use softshear::reproduce::{self, Headline};
 use softshear::run::{self, Control, OneLine, Outcome, Phase, Progress};
 use softshear::{bench, sweep};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 /// Exit status of a run stopped by a signal after writing its checkpoint (EX_TEMPFAIL: rerun
@@ -83,6 +83,14 @@ fn finish<S: OneLine>(out: &Path, outcome: Outcome<S>) -> i32 {
             println!("{}: already complete (summary.json present); nothing to do", out.display());
             0
         }
+        Outcome::Interrupted { .. } if !holds_checkpoint(out) => {
+            eprintln!(
+                "interrupted before the first checkpoint; nothing to resume in {}; rerun the \
+                 same command to start",
+                out.display()
+            );
+            EXIT_INTERRUPTED
+        }
         Outcome::Interrupted { .. } => {
             eprintln!(
                 "interrupted; checkpoint in {}; rerun the same command to resume",
@@ -105,7 +113,21 @@ fn finish<S: OneLine>(out: &Path, outcome: Outcome<S>) -> i32 {
     }
 }
 
-/// Load the config of `a`, install the signal handlers and the progress bar, and run `f`.
+/// Whether `out` or one of its subdirectories (a jamming sample, a flow-curve rate) holds a
+/// checkpoint.
+fn holds_checkpoint(out: &Path) -> bool {
+    let here = |d: &Path| d.join(run::CHECKPOINT).exists();
+    here(out)
+        || std::fs::read_dir(out).into_iter().flatten().flatten().any(|e| {
+            let p = e.path();
+            here(&p)
+                || std::fs::read_dir(&p).into_iter().flatten().flatten().any(|e| here(&e.path()))
+        })
+}
+
+/// Install the signal handlers, load the config of `a`, show the progress bar, and run `f`.
+/// The handlers come first, so that a signal in the first milliseconds is an interrupt (75)
+/// like any other, not a kill (143).
 fn with_run(
     a: RunArgs,
     f: impl FnOnce(&Config, &Path, &mut Control) -> Result<i32>,
@@ -114,27 +136,35 @@ fn with_run(
     if let Some(t) = a.threads {
         sets.push(format!("run.threads={t}"));
     }
+    let stop = stop_flag()?;
     let cfg = Config::load(&a.config, &sets)?;
     let out = a
         .out
         .unwrap_or_else(|| PathBuf::from("out").join(a.config.file_stem().unwrap_or_default()));
-    let stop = stop_flag()?;
     let bar = ProgressBar::new(0);
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} {msg} [{bar:30}] {human_pos}/{human_len} steps  {per_sec}  ETA {eta}",
-        )
-        .expect("template")
-        .progress_chars("=> "),
-    );
+    let steps = ProgressStyle::with_template(
+        "{spinner} {msg} [{bar:30}] {human_pos}/{human_len} steps  {per_sec}  ETA {eta}",
+    )
+    .expect("template")
+    .progress_chars("=> ");
+    // FIRE stops at its tolerance, long before its cap: a bar and an ETA against the cap
+    // ("0/10,000,000 steps, ETA 3m") would say nothing true.
+    let relaxing = ProgressStyle::with_template("{spinner} {msg}  {per_sec}").expect("template");
+    bar.set_style(steps.clone());
+    let relax_shown = AtomicBool::new(false);
     let mut progress = |p: Progress| {
         if p.phase == Phase::Relax {
-            bar.set_length(p.total_steps);
+            if !relax_shown.swap(true, Ordering::Relaxed) {
+                bar.set_style(relaxing.clone());
+            }
             bar.set_position(p.step);
             let f =
                 if p.fmax.is_nan() { String::new() } else { format!(", max|F| {:.1e}", p.fmax) };
-            bar.set_message(format!("relaxing (FIRE{f})"));
+            bar.set_message(format!("relaxing (FIRE, {} iterations{f})", p.step));
             return;
+        }
+        if relax_shown.swap(false, Ordering::Relaxed) {
+            bar.set_style(steps.clone());
         }
         bar.set_length(p.total_steps);
         bar.set_position(p.step);
