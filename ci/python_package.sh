@@ -18,8 +18,8 @@ if ! "$py" -m venv "$venv/env" >/dev/null 2>&1; then
 fi
 env=$venv/env/bin
 timeout 900 "$env/pip" install -q maturin numpy pytest pandas gsd freud-analysis matplotlib
-(cd python && timeout 900 "$env/maturin" build --release -q -o "$venv/wheels")
-"$env/pip" install -q "$venv"/wheels/*.whl
+# The README's one-line install: pip builds the wheel through maturin, the build backend.
+timeout 1200 "$env/pip" install -q ./python
 cd "$venv"
 # SOFTSHEAR_CI: a missing optional reader (gsd, freud) fails instead of skipping.
 SOFTSHEAR_CI=1 SOFTSHEAR_CLI=$root/target/release/softshear \

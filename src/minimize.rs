@@ -157,7 +157,7 @@ fn one() -> f64 {
 }
 
 /// The box coordinate's scale factor: 1, c = sqrt(V) (see [`box_scale`]). A first look
-/// (issue 17; one N = 256 sample, its first 20 AQS steps at P_t = 1e-5) counted 2.74e4 FIRE
+/// (the minimiser study, docs/performance.md §5.1; one N = 256 sample, its first 20 AQS steps at P_t = 1e-5) counted 2.74e4 FIRE
 /// iterations per step at 1, 2.42e4 at 2, 1.79e4 at 3, 1.80e4 at 4 and 3.00e4 at 10, while 0.1
 /// and 0.3 failed to converge. Over 4 samples x 100 AQS steps (session 10) 3 gave 2.19e4
 /// iterations per step against 2.07e4 at 1, within the samples' spread, so the default stays.

@@ -307,7 +307,7 @@ fn reproduce_for_slurm_writes_each_stage_as_one_command() {
 
 #[test]
 fn a_directory_of_one_protocol_refuses_another() {
-    // Regression (issue 16.2): `run x.toml; aqs x.toml` used to answer "already complete".
+    // Regression: `run x.toml; aqs x.toml` used to answer "already complete".
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("x");
     let run = |cmd: &str| {
@@ -351,7 +351,7 @@ fn a_directory_of_one_protocol_refuses_another() {
 
 #[test]
 fn a_signal_during_fire_stops_the_run_with_exit_75() {
-    // Regression (issue 16.3): INT and TERM were ignored while FIRE relaxed the start. A
+    // Regression: INT and TERM were ignored while FIRE relaxed the start. A
     // tolerance FIRE cannot reach keeps it relaxing until the signal.
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("fire");
@@ -389,7 +389,7 @@ fn a_signal_during_fire_stops_the_run_with_exit_75() {
 
 #[test]
 fn a_series_shorter_than_its_checkpoint_is_refused_not_padded() {
-    // Regression (issue 16.6): resuming after the series was cut padded it with NUL bytes.
+    // Regression: resuming after the series was cut padded it with NUL bytes.
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("cut");
     let run = |extra: &[&str]| run_minimal(extra, &out);
@@ -409,7 +409,7 @@ fn a_series_shorter_than_its_checkpoint_is_refused_not_padded() {
 
 #[test]
 fn bad_init_files_and_sizes_fail_with_one_line_before_anything_runs() {
-    // Regression (issue 16.7): odd N, a negative radius (then minutes in FIRE), a NaN
+    // Regression: odd N, a negative radius (then minutes in FIRE), a NaN
     // coordinate, and a system too large for memory (an abort with a stale lock).
     let tmp = tempfile::tempdir().unwrap();
     let good = tmp.path().join("good");
@@ -477,7 +477,7 @@ fn bad_init_files_and_sizes_fail_with_one_line_before_anything_runs() {
 
 #[test]
 fn file_errors_name_the_file_once() {
-    // Regression (issue 16.9): the OS error was printed twice, and a TOML syntax error did not
+    // Regression: the OS error was printed twice, and a TOML syntax error did not
     // name its file.
     let tmp = tempfile::tempdir().unwrap();
     let o = bin().arg("run").arg(tmp.path().join("missing.toml")).output().unwrap();
@@ -504,7 +504,7 @@ fn file_errors_name_the_file_once() {
 
 #[test]
 fn temporaries_of_killed_writers_are_cleaned_up_on_resume() {
-    // Regression (issue 16.8): checkpoint.json.<pid>.tmp files of killed runs stayed behind.
+    // Regression: checkpoint.json.<pid>.tmp files of killed runs stayed behind.
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("litter");
     let run = |extra: &[&str]| run_minimal(extra, &out);

@@ -160,5 +160,5 @@ fn a_sweep_collects_xi_with_its_error_over_seeds() {
     let row = c.ensemble[0].xi.expect("an xi column");
     assert!((row.mean - xi.iter().sum::<f64>() / xi.len() as f64).abs() < 1e-12);
     let header = std::fs::read_to_string(dir.join("collect/ensemble.csv")).unwrap();
-    assert!(header.lines().next().unwrap().ends_with(",xi,xi_se,xi_lo,xi_hi"));
+    assert!(header.lines().next().unwrap().contains(",xi,xi_se,xi_lo,xi_hi,phi_measured"));
 }

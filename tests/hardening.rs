@@ -1,4 +1,4 @@
-//! What a demanding user broke (hardening III): sizes refused or bounded before allocation,
+//! What a demanding user broke: sizes refused or bounded before allocation,
 //! work and output bounded, unstable contact laws refused, FIRE at any stiffness, and the
 //! small lies of messages and exit codes. Each test fails on the build before the fix.
 

@@ -175,7 +175,7 @@ fn a_task_held_by_another_process_is_skipped_not_failed() {
 
 #[test]
 fn a_replanned_sweep_with_a_changed_config_reruns_the_changed_tasks() {
-    // Regression (issue 16.1): changing a [set] value and planning again reused the old
+    // Regression: changing a [set] value and planning again reused the old
     // results, and collect returned the old tables.
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("s");
@@ -218,7 +218,7 @@ fn a_replanned_sweep_with_a_changed_config_reruns_the_changed_tasks() {
 
 #[test]
 fn collect_skips_and_reports_a_task_without_statistics() {
-    // Regression (issue 16.5): one summary with null statistics broke the whole collect.
+    // Regression: one summary with null statistics broke the whole collect.
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("s");
     let none = AtomicBool::new(false);
@@ -356,7 +356,7 @@ fn foreign_holder() -> (std::process::Child, String) {
 
 #[test]
 fn planning_is_refused_while_an_executor_or_a_changed_task_is_running() {
-    // Regression (hardening III, 1): re-planning beside a live `sweep run` moved its running
+    // Regression: re-planning beside a live `sweep run` moved its running
     // task aside, and the executor went on with the old configs, which collect then mixed
     // with the new ones.
     let tmp = tempfile::tempdir().unwrap();
@@ -408,4 +408,58 @@ fn an_executor_holds_its_lock_only_while_it_runs() {
     sweep::run_local(&dir, 1, &stop, &|_| seen.store(lock.exists(), Ordering::SeqCst)).unwrap();
     assert!(seen.load(Ordering::SeqCst), "no executor lock while running");
     assert!(!lock.exists(), "the executor lock outlived the executor");
+}
+
+#[test]
+fn a_sweep_over_friction_keeps_each_coefficients_distribution_apart() {
+    // collect keyed pdf.csv by (phi, rate) alone, so the P(sigma) of two friction coefficients
+    // shared one key, and the ensemble rows had the coefficient only inside `point`.
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("s");
+    let plan = tmp.path().join("mu.toml");
+    let text = std::fs::read_to_string(fixture("sweeps/tiny.toml")).unwrap();
+    let grid = text.find("[grid]").unwrap();
+    let sweep = format!(
+        "{}[grid]\n\"system.phi\" = [0.66]\n\"shear.rate\" = [1e-2]\n\
+         \"contact.friction\" = [0.0, 0.5]\n\"system.seed\" = [1]\n",
+        &text[..grid]
+    );
+    std::fs::write(&plan, sweep).unwrap();
+    sweep::create(&plan, &dir).unwrap();
+    let none = AtomicBool::new(false);
+    assert_eq!(sweep::run_local(&dir, 2, &none, &|_| {}).unwrap().done, 2);
+    collect::collect(&dir).unwrap();
+    let table = |f: &str| {
+        let mut r = csv::Reader::from_path(dir.join("collect").join(f)).unwrap();
+        let h: Vec<String> = r.headers().unwrap().iter().map(str::to_string).collect();
+        let rows: Vec<Vec<String>> =
+            r.records().map(|x| x.unwrap().iter().map(str::to_string).collect()).collect();
+        (h, rows)
+    };
+    let col = |h: &[String], name: &str| h.iter().position(|c| c == name).unwrap();
+    let (h, rows) = table("pdf.csv");
+    let (mu, density, phi) = (col(&h, "contact.friction"), col(&h, "density"), col(&h, "phi"));
+    let mut by_mu: std::collections::BTreeMap<String, Vec<f64>> = Default::default();
+    for r in &rows {
+        assert_eq!(r[phi].parse::<f64>().unwrap(), 0.66);
+        by_mu.entry(r[mu].clone()).or_default().push(r[density].parse().unwrap());
+    }
+    assert_eq!(by_mu.len(), 2, "{:?}", by_mu.keys());
+    let d: Vec<&Vec<f64>> = by_mu.values().collect();
+    assert_ne!(d[0], d[1], "the two coefficients' distributions are the same rows");
+    let (h, rows) = table("ensemble.csv");
+    let (mu, measured) = (col(&h, "contact.friction"), col(&h, "phi_measured"));
+    let mut mus: Vec<f64> = rows.iter().map(|r| r[mu].parse().unwrap()).collect();
+    mus.sort_by(f64::total_cmp);
+    assert_eq!(mus, vec![0.0, 0.5]);
+    for r in &rows {
+        let m: f64 = r[measured].parse().unwrap();
+        assert!((m - 0.66).abs() < 1e-9, "measured phi {m}");
+    }
+    let (h, rows) = table("widom.csv");
+    assert!(!h.iter().any(|c| c == "system.phi"), "phi is along the curve, not a column");
+    let mu = col(&h, "contact.friction");
+    let mut mus: Vec<&str> = rows.iter().map(|r| r[mu].as_str()).collect();
+    mus.dedup();
+    assert_eq!(mus.len(), 2, "one curve per coefficient: {mus:?}");
 }

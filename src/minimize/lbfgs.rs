@@ -2,7 +2,7 @@
 //! docs/model.md §5.3) on the same objective and to the same convergence test as FIRE: the
 //! elastic energy at fixed box, or the enthalpy U + P_t V with the box edge free.
 //!
-//! Why it is here (issue 17): near jamming under pressure control FIRE spends most of an AQS
+//! Why it is here (the minimiser study, docs/performance.md §5): near jamming under pressure control FIRE spends most of an AQS
 //! step in a slow collective relaxation at forces of order P_t. A quasi-Newton step, which
 //! learns the curvature of the soft modes from the last few gradients, crosses it in fewer
 //! force evaluations (docs/performance.md §5).

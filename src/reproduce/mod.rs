@@ -50,11 +50,11 @@ pub const PAPER_HB_N: f64 = 0.62;
 pub const PAPER_HB_N_TOL: f64 = 0.08;
 
 /// Samples per point of the quick preset: 3 ran in about 7 of its 15 minutes on 2 cores, and
-/// the peak intervals are what more samples narrow (issue 14), so it spends the rest on them.
+/// the peak intervals are what more samples narrow (docs/model.md §6.5), so it spends the rest on them.
 pub const QUICK_SEEDS: usize = 5;
 
 /// Strain between velocity-correlation samples in the quick preset: 100 samples over its
-/// window 1-3, so that the report draws xi(phi) beside the chi_sigma peaks (issue 18), at
+/// window 1-3, so that the report draws xi(phi) beside the chi_sigma peaks (README, "Does the velocity-correlation length peak where χ_σ does?"), at
 /// about a per cent of the shear loop (docs/model.md §6.6).
 pub const QUICK_CORRELATION_EVERY: f64 = 0.02;
 

@@ -1,5 +1,5 @@
 //! Whether the phi grid resolves each susceptibility peak at the slow rates, and where to add
-//! points when it does not (issue 14: a peak must be interior at every rate <= 1e-4, its
+//! points when it does not (a peak must be interior at every rate <= 1e-4, its
 //! position known to better than the grid spacing). The answer is a list of phi values per rate
 //! and the `[[extra]]` blocks of a sweep file that add them (the sweep keeps finished tasks).
 

@@ -4,9 +4,14 @@
 //!   samples of <sigma_el>, <z>, chi_sigma and chi_z (per-sample chi, then the mean, as the
 //!   paper does) with standard errors and 95 % bootstrap intervals over samples, and the pooled
 //!   chi from all samples' moments together (a diagnostic: it adds between-sample variance).
-//! - `pdf.csv`: P(sigma_el) of the steady-state series pooled over samples, linear and log bins.
+//! - `pdf.csv`: P(sigma_el) of the steady-state series pooled over the samples of a point,
+//!   linear and log bins.
 //! - `widom.csv`/`.json`: for each rate (and any other parameter), the peak of chi_sigma and
 //!   chi_z over phi with the 90 % range and the edge flag ([`crate::widom`]).
+//!
+//! Each table ends with one column per swept key (its value, as the task table writes it; the
+//! seed aside, and phi aside in `widom.csv`), and `ensemble.csv` with `phi_measured`, the
+//! prepared states' volume fraction: a reader selects by column, never by parsing `point`.
 //!
 //! Output order is fixed (sorted parameters) and the bootstrap is seeded, so the tables are
 //! identical whichever machine or scheduler ran the tasks.
@@ -14,7 +19,7 @@
 use super::{load, state_of, task_dir, Task, TaskState};
 use crate::error::Error;
 use crate::io;
-use crate::io::{csv_err, read_json, read_series, Table};
+use crate::io::{csv_err, read_json, read_series};
 use crate::rng::Stream;
 use crate::run::Summary;
 use crate::stats::{Block, Estimate};
@@ -71,12 +76,27 @@ pub struct EnsembleRow {
     /// §6.6); absent where no task sampled the correlations.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub xi: Option<Stat>,
+    /// The swept parameters of the point (without the seed), each (key, value): what `point`
+    /// says, one value per key, so that no reader parses it back out of the string.
+    #[serde(default)]
+    pub params: Vec<(String, String)>,
+    /// The volume fraction of the prepared states, mean over the samples (the configured one is
+    /// `phi`; an init file or a rescaled box can differ). NaN in tables of earlier builds.
+    #[serde(default = "nan")]
+    pub phi_measured: f64,
+}
+
+fn nan() -> f64 {
+    f64::NAN
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct WidomRow {
     /// The curve: all parameters but phi and the seed.
     pub curve: String,
+    /// The same, each (key, value).
+    #[serde(default)]
+    pub params: Vec<(String, String)>,
     pub rate: f64,
     pub observable: String,
     pub point: WidomPoint,
@@ -127,12 +147,31 @@ fn usable(s: &Summary) -> bool {
 }
 
 fn point_key(t: &Task, skip: &[&str]) -> String {
-    t.params
-        .iter()
-        .filter(|(k, _)| !skip.contains(&k.as_str()))
-        .map(|(k, v)| format!("{k}={v}"))
-        .collect::<Vec<_>>()
-        .join(" ")
+    point_params(t, skip).iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(" ")
+}
+
+/// The swept parameters of task `t` but those in `skip`.
+fn point_params(t: &Task, skip: &[&str]) -> Vec<(String, String)> {
+    t.params.iter().filter(|(k, _)| !skip.contains(&k.as_str())).cloned().collect()
+}
+
+/// Every swept key of the sweep but the seed, in the order the tasks name them: one column
+/// each in the tables.
+fn swept_keys(tasks: &[Task]) -> Vec<String> {
+    let mut keys: Vec<String> = Vec::new();
+    for (k, _) in tasks.iter().flat_map(|t| &t.params) {
+        if k != "system.seed" && !keys.contains(k) {
+            keys.push(k.clone());
+        }
+    }
+    keys
+}
+
+/// The value of each of `keys` in `params` (empty where a task does not sweep it).
+fn values_of(keys: &[String], params: &[(String, String)]) -> Vec<String> {
+    keys.iter()
+        .map(|k| params.iter().find(|(pk, _)| pk == k).map(|p| p.1.clone()).unwrap_or_default())
+        .collect()
 }
 
 /// Analyse the finished tasks of the sweep in `dir` and write the tables into `dir/collect`.
@@ -158,12 +197,15 @@ pub fn collect(dir: &Path) -> Result<Collected, Error> {
     }
     let mut rng = Stream::new(BOOTSTRAP_SEED);
     let mut rows = Vec::new();
-    let mut pdf = Table::open(
-        out.join("pdf.csv"),
-        &["phi", "rate", "log_bins", "sigma_lo", "sigma_hi", "density", "count"],
-        true,
-        0,
-    )?;
+    let keys = swept_keys(&table.tasks);
+    // pdf.csv is keyed by every swept key: keyed by (phi, rate) alone, a sweep over another
+    // parameter (friction, dynamics) put the distributions of different models under one key.
+    let pdf_path = out.join("pdf.csv");
+    let mut pdf = csv::Writer::from_path(&pdf_path).map_err(|e| csv_err(&out, e))?;
+    let pdf_header =
+        ["point", "phi", "rate", "log_bins", "sigma_lo", "sigma_hi", "density", "count"];
+    pdf.write_record(pdf_header.iter().map(|h| h.to_string()).chain(keys.iter().cloned()))
+        .map_err(|e| csv_err(&out, e))?;
     for (point, members) in &groups {
         let cfg = &members[0].1.config;
         let n = members[0].1.preparation.n;
@@ -195,6 +237,8 @@ pub fn collect(dir: &Path) -> Result<Collected, Error> {
                     .collect();
                 (!xi.is_empty()).then(|| stat(&xi, &mut rng))
             },
+            params: point_params(members[0].0, &["system.seed"]),
+            phi_measured: col(|s| s.preparation.phi).iter().sum::<f64>() / members.len() as f64,
         });
         // Steady-state sigma_el series of all samples of this point.
         let mut sig = Vec::new();
@@ -207,13 +251,18 @@ pub fn collect(dir: &Path) -> Result<Collected, Error> {
                     .map(|r| r.sigma_el),
             );
         }
+        let values = values_of(&keys, &point_params(members[0].0, &["system.seed"]));
         for (log, bins) in [(false, histogram(&sig, false)), (true, histogram(&sig, true))] {
             for (a, b, d, c) in bins {
-                pdf.row(&[cfg.system.phi, cfg.shear.rate, log as u8 as f64, a, b, d, c as f64])?;
+                let nums = [cfg.system.phi, cfg.shear.rate, log as u8 as f64, a, b, d, c as f64];
+                let rec = std::iter::once(point.clone())
+                    .chain(nums.iter().map(|v| format!("{v:e}")))
+                    .chain(values.iter().cloned());
+                pdf.write_record(rec).map_err(|e| csv_err(&out, e))?;
             }
         }
     }
-    pdf.flush()?;
+    pdf.flush().map_err(|e| Error::io(&pdf_path, e))?;
     // Widom lines: one curve per everything-but-phi.
     let mut curves: BTreeMap<String, Vec<&EnsembleRow>> = BTreeMap::new();
     for (r, (_, members)) in rows.iter().zip(&groups) {
@@ -230,6 +279,12 @@ pub fn collect(dir: &Path) -> Result<Collected, Error> {
             if let Some(point) = widom_bootstrap(&phi, &chi, &mut rng) {
                 widom.push(WidomRow {
                     curve: curve.clone(),
+                    params: pts[0]
+                        .params
+                        .iter()
+                        .filter(|(k, _)| k != "system.phi")
+                        .cloned()
+                        .collect(),
                     rate: pts[0].rate,
                     observable: name.into(),
                     point,
@@ -237,7 +292,7 @@ pub fn collect(dir: &Path) -> Result<Collected, Error> {
             }
         }
     }
-    write_tables(&out, &rows, &widom)?;
+    write_tables(&out, &keys, &rows, &widom)?;
     let c = Collected {
         tasks_done: done,
         tasks_total: table.tasks.len(),
@@ -249,7 +304,14 @@ pub fn collect(dir: &Path) -> Result<Collected, Error> {
     Ok(c)
 }
 
-fn write_tables(out: &Path, rows: &[EnsembleRow], widom: &[WidomRow]) -> Result<(), Error> {
+/// `ensemble.csv` and `widom.csv`: after the fixed columns, `phi_measured` (ensemble) and
+/// one column per swept key (`keys`; the widom curves' keys without phi).
+fn write_tables(
+    out: &Path,
+    keys: &[String],
+    rows: &[EnsembleRow],
+    widom: &[WidomRow],
+) -> Result<(), Error> {
     let mut w = csv::Writer::from_path(out.join("ensemble.csv")).map_err(|e| csv_err(out, e))?;
     let header = [
         "point",
@@ -279,7 +341,8 @@ fn write_tables(out: &Path, rows: &[EnsembleRow], widom: &[WidomRow]) -> Result<
     // The correlation length's columns only where some task sampled it.
     let with_xi = rows.iter().any(|r| r.xi.is_some());
     let xi_header = ["xi", "xi_se", "xi_lo", "xi_hi"];
-    let header = header.iter().chain(xi_header.iter().filter(|_| with_xi));
+    let header = header.iter().chain(xi_header.iter().filter(|_| with_xi)).map(|h| h.to_string());
+    let header = header.chain(["phi_measured".to_string()]).chain(keys.iter().cloned());
     w.write_record(header).map_err(|e| csv_err(out, e))?;
     for r in rows {
         let mut rec = vec![
@@ -303,11 +366,14 @@ fn write_tables(out: &Path, rows: &[EnsembleRow], widom: &[WidomRow]) -> Result<
             });
             rec.extend([x.mean, x.se, x.ci_lo, x.ci_hi].iter().map(|v| format!("{v:e}")));
         }
+        rec.push(format!("{:e}", r.phi_measured));
+        rec.extend(values_of(keys, &r.params));
         w.write_record(&rec).map_err(|e| csv_err(out, e))?;
     }
     w.flush().map_err(|e| Error::io(out, e))?;
     let mut w = csv::Writer::from_path(out.join("widom.csv")).map_err(|e| csv_err(out, e))?;
-    w.write_record([
+    let curve_keys: Vec<String> = keys.iter().filter(|k| *k != "system.phi").cloned().collect();
+    let fixed = [
         "curve",
         "rate",
         "observable",
@@ -330,11 +396,12 @@ fn write_tables(out: &Path, rows: &[EnsembleRow], widom: &[WidomRow]) -> Result<
         "phi_union_hi",
         "chi_union_lo",
         "chi_union_hi",
-    ])
-    .map_err(|e| csv_err(out, e))?;
+    ];
+    let header = fixed.iter().map(|h| h.to_string()).chain(curve_keys.iter().cloned());
+    w.write_record(header).map_err(|e| csv_err(out, e))?;
     for r in widom {
         let p = r.point;
-        w.write_record([
+        let fixed = [
             r.curve.clone(),
             format!("{:e}", r.rate),
             r.observable.clone(),
@@ -357,8 +424,9 @@ fn write_tables(out: &Path, rows: &[EnsembleRow], widom: &[WidomRow]) -> Result<
             format!("{:e}", p.phi_union[1]),
             format!("{:e}", p.chi_union[0]),
             format!("{:e}", p.chi_union[1]),
-        ])
-        .map_err(|e| csv_err(out, e))?;
+        ];
+        let values = values_of(&curve_keys, &r.params);
+        w.write_record(fixed.into_iter().chain(values)).map_err(|e| csv_err(out, e))?;
     }
     w.flush().map_err(|e| Error::io(out, e))
 }

@@ -63,12 +63,17 @@ pub fn shear(cfg: &Config, dir: &Path, halt: Option<u64>) -> Outcome {
     run::run_shear(cfg, dir, &mut ctl).unwrap()
 }
 
+/// Keys of `[run]` that bound the work a config may ask for: added after the golden hashes
+/// were written, recorded in every config, and without effect on any other bit.
+const RUN_LIMITS: [&str; 2] = ["max_steps", "max_output_gib"];
+
 /// Every file of `dir` except timings: the summaries without their wall-clock fields.
 pub fn contents(dir: &Path) -> Vec<(String, String)> {
     fn strip(v: &mut serde_json::Value) {
         if let Some(m) = v.as_object_mut() {
             m.retain(|k, _| {
                 !["wall", "performance", "per_s", "threads"].iter().any(|w| k.contains(w))
+                    && !RUN_LIMITS.contains(&k.as_str())
             });
             m.values_mut().for_each(strip);
         } else if let Some(a) = v.as_array_mut() {
@@ -91,7 +96,10 @@ pub fn contents(dir: &Path) -> Vec<(String, String)> {
                 strip(&mut v);
                 v.to_string()
             } else if name == "config.toml" {
-                text.lines().filter(|l| !l.starts_with("threads")).collect::<Vec<_>>().join("\n")
+                let kept = |l: &&str| {
+                    !l.starts_with("threads") && !RUN_LIMITS.iter().any(|k| l.starts_with(k))
+                };
+                text.lines().filter(kept).collect::<Vec<_>>().join("\n")
             } else {
                 text
             };
