@@ -155,6 +155,13 @@ pub struct ShearConfig {
     pub dynamics: Dynamics,
 }
 
+impl ShearConfig {
+    /// (Delta t, Delta gamma) of the step schedule ([`crate::integrate::step_schedule`]).
+    pub fn schedule(&self) -> (f64, f64) {
+        crate::integrate::step_schedule(self.rate, self.max_dt, self.max_strain_step)
+    }
+}
+
 impl Default for ShearConfig {
     fn default() -> Self {
         Self {
@@ -393,7 +400,7 @@ impl Config {
         if !(sh.max_strain_step > 0.0 && sh.max_strain_step <= 1e-2) {
             return bad("shear.max_strain_step", sh.max_strain_step.to_string(), "in (0, 1e-2]");
         }
-        let (dt, _) = crate::integrate::step_schedule(sh.rate, sh.max_dt, sh.max_strain_step);
+        let (dt, _) = sh.schedule();
         let zeta_max = s.mass / dt;
         if !(zeta < zeta_max) {
             let allowed =
@@ -518,7 +525,7 @@ impl Config {
     /// = -681) or makes every contact slide.
     fn validate_stability(&self) -> Result<(), Error> {
         let sh = &self.shear;
-        let (dt, _) = crate::integrate::step_schedule(sh.rate, sh.max_dt, sh.max_strain_step);
+        let (dt, _) = sh.schedule();
         let (m, c) = (self.system.mass, &self.contact);
         let mut modes = vec![("contact", c.stiffness, c.damping, m / 2.0)];
         if let Some(t) = c.tangential() {
@@ -568,7 +575,7 @@ impl Config {
                 show(sh.rate)
             )));
         }
-        let (_, dgamma) = crate::integrate::step_schedule(sh.rate, sh.max_dt, sh.max_strain_step);
+        let (_, dgamma) = sh.schedule();
         let j = &self.jamming;
         let counts = [
             ("shear.strain", sh.strain, sh.strain / dgamma, "steps"),
@@ -623,7 +630,7 @@ impl Config {
             }
         }
         let sh = &self.shear;
-        let (_, dgamma) = crate::integrate::step_schedule(sh.rate, sh.max_dt, sh.max_strain_step);
+        let (_, dgamma) = sh.schedule();
         let samples = ((sh.window[1] - sh.window[0]) / dgamma) / self.output.sample_every as f64;
         if samples < MIN_WINDOW_SAMPLES {
             return bad(

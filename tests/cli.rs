@@ -382,8 +382,12 @@ fn a_signal_during_fire_stops_the_run_with_exit_75() {
         let o = child.wait_with_output().unwrap();
         assert!(t.elapsed().as_secs_f64() < 5.0, "{sig}: took {:?} to stop", t.elapsed());
         assert_eq!(o.status.code(), Some(75), "{sig}: {}", stderr(&o));
-        // Nothing was prepared, so nothing is recorded: the directory takes any config next.
+        // Nothing was prepared, so nothing is recorded: the directory takes any config next,
+        // and the message does not claim a checkpoint (it said "checkpoint in DIR").
         assert!(!out.join("config.toml").exists() && !out.join("run.lock").exists(), "{sig}");
+        assert!(!out.join("checkpoint.json").exists(), "{sig}");
+        let err = stderr(&o);
+        assert!(err.contains("interrupted before the first checkpoint"), "{sig}: {err}");
     }
 }
 

@@ -218,34 +218,4 @@ fn messages_say_what_happened() {
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("--h NaN: each field must be finite and > 0"), "{}", stderr(&o));
     assert!(!tmp.path().join("i").exists());
-    // A stop in FIRE writes no checkpoint, and the message said "checkpoint in DIR".
-    let out = tmp.path().join("fire");
-    let child = bin()
-        .arg("run")
-        .arg(fixture("good/minimal.toml"))
-        .args([
-            "--set",
-            "system.n=4000",
-            "--set",
-            "system.phi=0.7",
-            "--set",
-            "fire.force_tol=1e-300",
-        ])
-        .arg("--out")
-        .arg(&out)
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    // Wait until it is past its start (the lock is taken before FIRE begins).
-    let t = std::time::Instant::now();
-    while !out.join("run.lock").exists() && t.elapsed().as_secs() < 30 {
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    std::thread::sleep(std::time::Duration::from_millis(200));
-    let killed = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
-    assert!(killed.success());
-    let o = child.wait_with_output().unwrap();
-    assert_eq!(o.status.code(), Some(75), "{}", stderr(&o));
-    assert!(!out.join("checkpoint.json").exists());
-    assert!(stderr(&o).contains("interrupted before the first checkpoint"), "{}", stderr(&o));
 }

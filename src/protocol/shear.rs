@@ -8,7 +8,7 @@
 use crate::config::Config;
 use crate::error::Error;
 use crate::forces::{self, ForceField, Scratch};
-use crate::integrate::{step_schedule, ShearIntegrator};
+use crate::integrate::ShearIntegrator;
 use crate::neighbor::NeighborList;
 use crate::observe::Observables;
 use crate::state::State;
@@ -60,7 +60,7 @@ pub struct ShearSettings {
 impl ShearSettings {
     pub fn from_config(cfg: &Config, strain0: f64) -> Self {
         let sh = &cfg.shear;
-        let (dt, dgamma) = step_schedule(sh.rate, sh.max_dt, sh.max_strain_step);
+        let (dt, dgamma) = sh.schedule();
         let steps_for = |strain: f64| ((strain / dgamma).round() as u64).max(1);
         Self {
             integrator: ShearIntegrator {

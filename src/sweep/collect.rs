@@ -251,7 +251,7 @@ pub fn collect(dir: &Path) -> Result<Collected, Error> {
                     .map(|r| r.sigma_el),
             );
         }
-        let values = values_of(&keys, &point_params(members[0].0, &["system.seed"]));
+        let values = values_of(&keys, &rows.last().expect("pushed above").params);
         for (log, bins) in [(false, histogram(&sig, false)), (true, histogram(&sig, true))] {
             for (a, b, d, c) in bins {
                 let nums = [cfg.system.phi, cfg.shear.rate, log as u8 as f64, a, b, d, c as f64];
