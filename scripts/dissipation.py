@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Issue 18's experiment: which local dissipation makes the low-phi flow Newtonian?
+"""Which local dissipation makes the low-phi flow Newtonian? (README, "Which dissipation gives
+Newtonian flow at low φ")
 
 Reads the collected ensembles of the sweeps examples/sweeps/dissipation_{paper,drag,bubble}.toml
 (`softshear sweep collect` of each; the paper sweep holds the paper's equation of motion and
@@ -17,6 +18,8 @@ import json
 import math
 import os
 import sys
+
+from ensemble_stats import mean_se
 
 work = sys.argv[1]
 out = sys.argv[2] if len(sys.argv) > 2 else "results/dissipation"
@@ -47,11 +50,7 @@ def rows_of(sweep, want):
         points.setdefault(key, []).append((ss["sigma_el"]["mean"], ss["z"]["mean"]))
     out = []
     for (phi, rate), v in sorted(points.items()):
-        def ms(x):
-            m = sum(x) / len(x)
-            se = math.sqrt(sum((a - m) ** 2 for a in x) / (len(x) - 1) / len(x)) if len(x) > 1 else float("nan")
-            return m, se
-        s, z = ms([a[0] for a in v]), ms([a[1] for a in v])
+        s, z = mean_se([a[0] for a in v]), mean_se([a[1] for a in v])
         out.append({"phi": phi, "rate": rate, "seeds": len(v), "sigma": s[0], "sigma_se": s[1], "z": z[0], "z_se": z[1]})
     return out
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Issue 19's physics: the jamming point phi_J(mu) and the chi_sigma(phi) scan with friction.
+"""Friction's physics (README, "What friction changes"): the jamming point phi_J(mu) and the chi_sigma(phi) scan with friction.
 
 Reads, from WORK:
 - jam_mu<mu>/: `softshear jamming-point examples/jamming.toml --set contact.friction=<mu>
@@ -27,19 +27,13 @@ import os
 import shutil
 import sys
 
+from ensemble_stats import mean_se
+
 work = sys.argv[1]
 out = sys.argv[2] if len(sys.argv) > 2 else "results/friction"
 here = os.path.dirname(os.path.abspath(__file__))
 reference = os.path.join(here, "..", "results", "jamming_n1000")
 os.makedirs(out, exist_ok=True)
-
-
-def ms(x):
-    if not x:
-        return float("nan"), float("nan")
-    m = sum(x) / len(x)
-    se = math.sqrt(sum((a - m) ** 2 for a in x) / (len(x) - 1) / len(x)) if len(x) > 1 else float("nan")
-    return m, se
 
 
 def window_means(phi_gamma, lo, hi):
@@ -49,7 +43,7 @@ def window_means(phi_gamma, lo, hi):
         g = float(r["strain"])
         if lo - 1e-12 <= g <= hi + 1e-12:
             per.setdefault(r["sample"], []).append(float(r["phi"]))
-    return ms([sum(v) / len(v) for v in per.values()]), len(per)
+    return mean_se([sum(v) / len(v) for v in per.values()]), len(per)
 
 
 def jam_row(mu, d, protocol):

@@ -15,6 +15,8 @@ values and `fix nve/sphere`), from frictionless FIRE-relaxed starts.
 """
 import argparse, json, math, os, subprocess, sys
 
+from ensemble_stats import mean_se
+
 ap = argparse.ArgumentParser()
 ap.add_argument("--phi", default="0.60,0.66")
 ap.add_argument("--seeds", type=int, default=4)
@@ -31,14 +33,6 @@ exe = os.path.join(root, "target", "release", "softshear")
 lmp_in = os.path.join(root, "bench", "in.shear.lmp")
 os.makedirs(a.out, exist_ok=True)
 nsteps = round(a.strain / (a.rate * a.dt))
-
-
-def mean_se(v):
-    m = sum(v) / len(v)
-    if len(v) < 2:
-        return m, float("nan")
-    var = sum((x - m) ** 2 for x in v) / (len(v) - 1)
-    return m, math.sqrt(var / len(v))
 
 
 def lammps(phi, seed):

@@ -356,57 +356,64 @@ pub fn thread_scaling(case: &Case, base: &Config, threads: usize) -> Result<Scal
 /// AQS steps timed by `bench --sections jamming` (about 9e4 FIRE iterations each at N = 1000).
 const JAMMING_BENCH_STEPS: u64 = 10;
 
-/// What `softshear bench` runs (its command-line options).
-#[derive(Clone, Debug, clap::Args)]
+/// What `softshear bench` runs (the binary maps its command-line options onto this).
+#[derive(Clone, Debug)]
 pub struct Options {
     /// Sections to run: `single` (one-core table against LAMMPS), `ensemble` (independent runs
     /// on all cores), `threads` (one large run on all cores, bits checked), `fire` (FIRE
     /// relaxation against LAMMPS `min_style fire`); not by default: `jamming` (force
     /// evaluations and time per AQS step and per sample of the jamming-point protocol, N =
     /// 1000, its steps by the configured minimiser and by L-BFGS: about two minutes).
-    #[arg(long, value_delimiter = ',', default_values_t = ["single".to_string(), "ensemble".into(), "threads".into(), "fire".into()])]
     pub sections: Vec<String>,
     /// Particle numbers of the single-core table (with --phi and --rate: their grid instead of
     /// the standard cases N = 1000 and 8000 at phi 0.64, phi 0.62 and 0.65, and rate 1e-6).
-    #[arg(long, value_delimiter = ',')]
     pub n: Vec<usize>,
     /// Volume fractions of the single-core grid (default 0.64).
-    #[arg(long, value_delimiter = ',')]
     pub phi: Vec<f64>,
     /// Shear rates of the single-core grid (1/t0; default 1e-4).
-    #[arg(long, value_delimiter = ',')]
     pub rate: Vec<f64>,
     /// Time step (t0).
-    #[arg(long, default_value_t = 0.1)]
     pub dt: f64,
     /// Timed steps per repeat (0: 2e7 / N, i.e. the same work at every N).
-    #[arg(long, default_value_t = 0)]
     pub steps: u64,
     /// Timed repeats (the median is reported).
-    #[arg(long, default_value_t = 5)]
     pub repeats: usize,
     /// Observe every this many steps, as in production.
-    #[arg(long, default_value_t = 5)]
     pub sample_every: u64,
     /// Threads of the single-core table (0 = all cores).
-    #[arg(long, default_value_t = 1)]
     pub threads: usize,
     /// N of the thread-scaling section.
-    #[arg(long, default_value_t = 64000)]
     pub large_n: usize,
     /// Override a config key of the benchmarked model (contact, neighbour, FIRE settings),
     /// e.g. --set fire.dt_max=0.3 (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// Skip LAMMPS even if `lmp` is on PATH.
-    #[arg(long)]
     pub no_lammps: bool,
     /// LAMMPS input for the comparison.
-    #[arg(long, default_value = "bench/in.shear.lmp")]
     pub lammps_input: PathBuf,
     /// Write the results as JSON here.
-    #[arg(long)]
     pub json: Option<PathBuf>,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Self {
+            sections: ["single", "ensemble", "threads", "fire"].map(String::from).to_vec(),
+            n: Vec::new(),
+            phi: Vec::new(),
+            rate: Vec::new(),
+            dt: 0.1,
+            steps: 0,
+            repeats: 5,
+            sample_every: 5,
+            threads: 1,
+            large_n: 64000,
+            set: Vec::new(),
+            no_lammps: false,
+            lammps_input: PathBuf::from("bench/in.shear.lmp"),
+            json: None,
+        }
+    }
 }
 
 /// The sections `bench` knows.

@@ -9,7 +9,7 @@ use crate::contact::{SpringDashpot, DEFAULT_MASS};
 use crate::error::Error;
 use crate::integrate::{Dynamics, DEFAULT_MAX_DT, DEFAULT_MAX_STRAIN_STEP};
 use crate::minimize::FireParams;
-use crate::neighbor::{DEFAULT_MARGIN, DEFAULT_SKIN};
+pub use crate::neighbor::NeighborConfig;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
@@ -177,22 +177,6 @@ impl Default for ShearConfig {
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct NeighborConfig {
-    /// Verlet skin in d.
-    pub skin: f64,
-    /// Gap margin in d of the inner list that the force loop visits (docs/model.md §3.4);
-    /// 0 visits the whole list. Changes the speed only, never the bits.
-    pub margin: f64,
-}
-
-impl Default for NeighborConfig {
-    fn default() -> Self {
-        Self { skin: DEFAULT_SKIN, margin: DEFAULT_MARGIN }
-    }
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
 pub struct OutputConfig {
     /// Observe (and accumulate window statistics) every this many steps (docs/model.md §11 A11: 1–10).
     pub sample_every: u64,
@@ -336,11 +320,27 @@ impl Config {
         toml::to_string(self).expect("config serialises")
     }
 
+    /// Refuse a config any field of which is out of range, naming the field and the allowed
+    /// range (README, exit status), section by section, then the checks that join sections.
     pub fn validate(&self) -> Result<(), Error> {
+        self.validate_system()?;
+        self.validate_contact()?;
+        self.validate_shear()?;
+        self.validate_neighbor()?;
+        self.validate_fire()?;
+        self.validate_output()?;
+        self.validate_aqs()?;
+        self.validate_jamming()?;
+        self.validate_flow_curve()?;
+        self.validate_size()?;
+        self.validate_windows()?;
+        self.validate_stability()?;
+        self.validate_work()
+    }
+
+    /// `[system]`: N, phi and the mass.
+    fn validate_system(&self) -> Result<(), Error> {
         let s = &self.system;
-        let bad = |field: &str, value: String, allowed: &str| {
-            Err(Error::Config(format!("{field} = {value}: must be {allowed}")))
-        };
         if s.init_file.is_none() {
             if s.n < 2 || s.n % 2 != 0 {
                 return bad("system.n", s.n.to_string(), "an even number >= 2 (N/2 per species)");
@@ -352,6 +352,11 @@ impl Config {
         if !(s.mass > 0.0 && s.mass.is_finite()) {
             return bad("system.mass", s.mass.to_string(), "> 0");
         }
+        Ok(())
+    }
+
+    /// `[contact]`: the normal law and, with friction only, the tangential one.
+    fn validate_contact(&self) -> Result<(), Error> {
         let c = &self.contact;
         if !(c.stiffness > 0.0 && c.stiffness.is_finite()) {
             return bad("contact.stiffness", c.stiffness.to_string(), "> 0");
@@ -375,6 +380,12 @@ impl Config {
                 return bad(key, v.to_string(), "given only with contact.friction > 0");
             }
         }
+        Ok(())
+    }
+
+    /// `[shear]` and `[drag]`, whose explicit step must stay below m / dt.
+    fn validate_shear(&self) -> Result<(), Error> {
+        let s = &self.system;
         let zeta = self.drag.coefficient;
         if !(zeta >= 0.0 && zeta.is_finite()) {
             return bad("drag.coefficient", zeta.to_string(), ">= 0");
@@ -407,6 +418,11 @@ impl Config {
                 format!("< m / dt = {zeta_max} (the explicit drag step is unstable past it)");
             return bad("drag.coefficient", zeta.to_string(), &allowed);
         }
+        Ok(())
+    }
+
+    /// `[neighbor]`: the skin and the inner list's margin.
+    fn validate_neighbor(&self) -> Result<(), Error> {
         if !(self.neighbor.skin > 0.0 && self.neighbor.skin <= 2.0) {
             return bad("neighbor.skin", self.neighbor.skin.to_string(), "in (0, 2] d");
         }
@@ -414,6 +430,11 @@ impl Config {
             let m = self.neighbor.margin.to_string();
             return bad("neighbor.margin", m, "in [0, neighbor.skin] d");
         }
+        Ok(())
+    }
+
+    /// `[fire]`.
+    fn validate_fire(&self) -> Result<(), Error> {
         let f = &self.fire;
         if !(f.force_tol > 0.0) {
             return bad("fire.force_tol", f.force_tol.to_string(), "finite and > 0");
@@ -428,6 +449,11 @@ impl Config {
         if f.max_iter == 0 {
             return bad("fire.max_iter", "0".into(), ">= 1");
         }
+        Ok(())
+    }
+
+    /// `[output]`.
+    fn validate_output(&self) -> Result<(), Error> {
         let o = &self.output;
         if o.sample_every == 0 {
             return bad("output.sample_every", "0".into(), ">= 1 step");
@@ -449,6 +475,11 @@ impl Config {
         if !(o.checkpoint_interval > 0.0) {
             return bad("output.checkpoint_interval", o.checkpoint_interval.to_string(), "> 0 s");
         }
+        Ok(())
+    }
+
+    /// `[aqs]`.
+    fn validate_aqs(&self) -> Result<(), Error> {
         let a = &self.aqs;
         if !(a.strain_step > 0.0 && a.strain_step <= 0.1) {
             return bad("aqs.strain_step", a.strain_step.to_string(), "in (0, 0.1]");
@@ -461,6 +492,11 @@ impl Config {
                 &format!("[lo, hi] with 0 <= lo < hi <= aqs.strain = {}", a.strain),
             );
         }
+        Ok(())
+    }
+
+    /// `[jamming]`, and its minimisers with friction.
+    fn validate_jamming(&self) -> Result<(), Error> {
         let j = &self.jamming;
         if !(j.pressure > 0.0 && j.pressure.is_finite()) {
             return bad("jamming.pressure", j.pressure.to_string(), "> 0 (k/d)");
@@ -468,7 +504,7 @@ impl Config {
         if !(j.box_scale > 0.0 && j.box_scale.is_finite()) {
             return bad("jamming.box_scale", j.box_scale.to_string(), "> 0 (1: c = sqrt(V))");
         }
-        if self.contact.friction > 0.0 {
+        if self.contact.is_frictional() {
             let minimisers = [
                 ("fire.variant", Some(self.fire.variant)),
                 ("jamming.step_minimizer", j.step_minimizer),
@@ -496,6 +532,11 @@ impl Config {
         if j.samples == 0 {
             return bad("jamming.samples", "0".into(), ">= 1");
         }
+        Ok(())
+    }
+
+    /// `[flow_curve]`.
+    fn validate_flow_curve(&self) -> Result<(), Error> {
         let rates = &self.flow_curve.rates;
         if let Some(r) = rates.iter().find(|r| !(**r > 0.0 && r.is_finite())) {
             return bad("flow_curve.rates", r.to_string(), "a list of rates > 0");
@@ -507,15 +548,19 @@ impl Config {
             let v = format!("{rates:?}");
             return bad("flow_curve.rates", v, "a non-empty list of distinct rates > 0");
         }
+        Ok(())
+    }
+
+    /// A generated packing's box must hold the neighbour cutoff, and its N this machine's memory.
+    fn validate_size(&self) -> Result<(), Error> {
+        let s = &self.system;
         if s.init_file.is_none() {
             let l = crate::state::box_length(s.n, s.phi);
             let cutoff = 2.0 * 0.5 * crate::state::LARGE_DIAMETER + self.neighbor.skin;
             crate::neighbor::check_box(l, cutoff)?;
-            check_size(s.n)?;
+            crate::memory::check_size(s.n)?;
         }
-        self.validate_windows()?;
-        self.validate_stability()?;
-        self.validate_work()
+        Ok(())
     }
 
     /// The explicit step of the shear integrator must resolve the fastest two-body mode of
@@ -617,9 +662,6 @@ impl Config {
     /// infinite strains and tolerances, and statistics windows that would hold fewer than
     /// [`MIN_WINDOW_SAMPLES`] observations (their means and chi would be NaN).
     fn validate_windows(&self) -> Result<(), Error> {
-        let bad = |field: &str, value: String, allowed: &str| {
-            Err(Error::Config(format!("{field} = {value}: must be {allowed}")))
-        };
         if !self.fire.force_tol.is_finite() {
             return bad("fire.force_tol", self.fire.force_tol.to_string(), "finite and > 0");
         }
@@ -658,6 +700,11 @@ impl Config {
     }
 }
 
+/// The refusal of one field: its name, its value and what it must be (one line).
+fn bad(field: &str, value: String, allowed: &str) -> Result<(), Error> {
+    Err(Error::Config(format!("{field} = {value}: must be {allowed}")))
+}
+
 /// A number as a person reads it in an error: plain where short, else in e-notation (1e300,
 /// not 301 digits).
 fn show(v: f64) -> String {
@@ -671,33 +718,6 @@ fn show(v: f64) -> String {
 
 /// The fewest observations a statistics window may hold (a variance needs two).
 pub const MIN_WINDOW_SAMPLES: f64 = 2.0;
-
-/// Bytes per particle of a run, generously (state, list, cells, scratch, checkpoint text).
-const BYTES_PER_PARTICLE: f64 = 4096.0;
-
-/// Refuse an `n` the index packing or this machine's free memory cannot hold, before any
-/// allocation (an abort would leave a lock behind).
-pub fn check_size(n: usize) -> Result<(), Error> {
-    if n > crate::neighbor::MAX_PARTICLES {
-        return Err(Error::Config(format!(
-            "system.n = {n}: must be <= {} (the neighbour list's index width)",
-            crate::neighbor::MAX_PARTICLES
-        )));
-    }
-    let free = std::fs::read_to_string("/proc/meminfo").ok().and_then(|m| {
-        let line = m.lines().find(|l| l.starts_with("MemAvailable:"))?;
-        line.split_whitespace().nth(1)?.parse::<f64>().ok().map(|kb| kb * 1024.0)
-    });
-    let need = n as f64 * BYTES_PER_PARTICLE;
-    match free {
-        Some(free) if need > free => Err(Error::Config(format!(
-            "system.n = {n}: needs about {:.1} GiB, more than the {:.1} GiB free on this machine",
-            need / (1u64 << 30) as f64,
-            free / (1u64 << 30) as f64
-        ))),
-        _ => Ok(()),
-    }
-}
 
 /// Apply one `a.b.c=value` override; the value is read as TOML (number, bool, array, quoted
 /// string) and, failing that, as a bare string.

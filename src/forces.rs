@@ -199,7 +199,7 @@ fn evaluate<const LEVEL: u8>(
     let drive = Drive { shear_rate: field.shear_rate, dt: field.dt, damped: field.damped };
     let sums = match field.law.tangential() {
         Some(tangential) => {
-            crate::friction::enable_rotations(state);
+            state.enable_rotations();
             let law = Frictional { normal: field.law, tangential };
             evaluate_law::<LEVEL, _>(state, nl, law, &drive, scratch, blocks)
         }
@@ -330,6 +330,24 @@ struct BlockSums<H> {
     terms: Vec<Terms>,
     stored: Vec<Stored<H>>,
     sliding: u64,
+}
+
+impl<H> BlockSums<H> {
+    /// One contact's terms of a law summed in pair order: the first block sums them at once;
+    /// later ones keep them for the sum to go on through them after the blocks. (Only the
+    /// virial below the observing level, as the serial loop summed.)
+    #[inline(always)]
+    fn pair_order<const LEVEL: u8>(&mut self, t: &Terms, first_block: bool) {
+        if LEVEL == ALL && first_block {
+            self.head.absorb(t);
+        } else if LEVEL != FORCES && first_block {
+            self.head.virial_el += t.virial_el;
+        } else if LEVEL == ALL {
+            self.terms.push(*t);
+        } else if LEVEL != FORCES {
+            self.terms.push(Terms { virial_el: t.virial_el, ..Terms::default() });
+        }
+    }
 }
 
 /// One row's particle.
@@ -473,26 +491,22 @@ impl<L: ContactLaw> Pairs<'_, L> {
         (total, stored)
     }
 
-    /// The block [b0, b1).
+    /// The forces (torques, stress and contact counts when observing) on the block's rows
+    /// from pairs owned by rows of earlier blocks, in pair (= row) order; they start each
+    /// row's sums, so a pair seen from two blocks adds up as in one serial pass.
     #[inline(always)]
-    fn block<const LEVEL: u8, const DAMP: bool>(
+    #[allow(clippy::too_many_arguments)]
+    fn earlier_rows<const LEVEL: u8, const DAMP: bool>(
         &self,
+        pairs: &Self,
         b0: usize,
-        b1: usize,
         cross: Option<&CrossPairs>,
-        (((force, s_out), z_out), torque): BlockOut,
-    ) -> BlockSums<L::History> {
+        force: &mut [DVec3],
+        s_out: &mut [f64],
+        z_out: &mut [u32],
+        torque: &mut [DVec3],
+    ) {
         let obs = LEVEL == ALL;
-        let pairs = self.one_length();
-        let keep = has_history::<L>() && self.drive.dt > 0.0;
-        let mut out = BlockSums {
-            chunks: Vec::new(),
-            head: PairSums::default(),
-            terms: Vec::new(),
-            stored: Vec::new(),
-            sliding: 0,
-        };
-        // Terms from the rows of earlier blocks, in pair (= row) order, come first.
         for (k, f) in force.iter_mut().enumerate() {
             *f = DVec3::ZERO;
             if L::ROTATES {
@@ -525,6 +539,29 @@ impl<L: ContactLaw> Pairs<'_, L> {
                 z_out[k] = z;
             }
         }
+    }
+
+    /// The block [b0, b1).
+    #[inline(always)]
+    fn block<const LEVEL: u8, const DAMP: bool>(
+        &self,
+        b0: usize,
+        b1: usize,
+        cross: Option<&CrossPairs>,
+        (((force, s_out), z_out), torque): BlockOut,
+    ) -> BlockSums<L::History> {
+        let obs = LEVEL == ALL;
+        let pairs = self.one_length();
+        let keep = has_history::<L>() && self.drive.dt > 0.0;
+        let mut out = BlockSums {
+            chunks: Vec::new(),
+            head: PairSums::default(),
+            terms: Vec::new(),
+            stored: Vec::new(),
+            sliding: 0,
+        };
+        // Terms from the rows of earlier blocks, in pair (= row) order, come first.
+        self.earlier_rows::<LEVEL, DAMP>(&pairs, b0, cross, force, s_out, z_out, torque);
         let mut cursor = pairs.lookup.map(|l| l.cursor(b0 as u32));
         for c in (b0..b1).step_by(CHUNK) {
             let mut sums = PairSums::default();
@@ -551,18 +588,7 @@ impl<L: ContactLaw> Pairs<'_, L> {
                     }
                     if L::PAIR_ORDER_SUMS {
                         out.sliding += contact.sliding as u64;
-                        // The first block sums in pair order at once; later ones keep their
-                        // terms for the sum to go on through them after the blocks. (Only
-                        // the virial below the observing level, as the serial loop summed.)
-                        if LEVEL == ALL && b0 == 0 {
-                            out.head.absorb(t);
-                        } else if LEVEL != FORCES && b0 == 0 {
-                            out.head.virial_el += t.virial_el;
-                        } else if LEVEL == ALL {
-                            out.terms.push(*t);
-                        } else if LEVEL != FORCES {
-                            out.terms.push(Terms { virial_el: t.virial_el, ..Terms::default() });
-                        }
+                        out.pair_order::<LEVEL>(t, b0 == 0);
                     } else {
                         if LEVEL == VIRIAL || LEVEL == ENERGY {
                             sums.virial_el += t.virial_el;

@@ -20,13 +20,13 @@
 //! `dt` (the step just drifted: the MD step, or FIRE's); one with `dt = 0` (an observation,
 //! the start's evaluation) reads it without changing it, so observing never changes the
 //! dynamics. An affine strain step outside the dynamics (AQS) adds its own tangential
-//! displacement ([`shear_history`]).
+//! displacement ([`ContactHistory::shear`]).
 //!
 //! The law ([`Frictional`]) is one [`ContactLaw`] of the one pair loop (`forces.rs`), which
 //! runs it in blocks on threads like the frictionless one; its history is stored here.
 
 use crate::contact::{Contact, ContactLaw, Drive, Geometry, Motion, SpringDashpot, Terms};
-use crate::state::State;
+use crate::space::LeesEdwardsBox;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
@@ -54,9 +54,15 @@ pub struct Tangential {
 }
 
 impl SpringDashpot {
-    /// The tangential law, when the contacts have friction (mu > 0).
+    /// Whether the contacts have friction (mu > 0): the one answer to "frictional?"; the engine
+    /// then runs [`Frictional`], whose type says it rotates (`ContactLaw::ROTATES`).
+    pub fn is_frictional(&self) -> bool {
+        self.friction > 0.0
+    }
+
+    /// The tangential law, when the contacts have friction.
     pub fn tangential(&self) -> Option<Tangential> {
-        (self.friction > 0.0).then(|| Tangential {
+        self.is_frictional().then(|| Tangential {
             stiffness: self.tangential_stiffness.unwrap_or(DEFAULT_KT_OVER_K * self.stiffness),
             damping: self.tangential_damping.unwrap_or(DEFAULT_ETAT_OVER_ETA * self.damping),
             friction: self.friction,
@@ -158,6 +164,25 @@ impl ContactHistory {
     pub fn energy(&self, stiffness: f64) -> f64 {
         self.xi.iter().map(|x| 0.5 * stiffness * x.length_squared()).sum()
     }
+
+    /// The tangential displacement an affine strain step dgamma (x += dgamma y, AQS) gives each
+    /// stored contact: the tangential part of dgamma r_y e_x, r the pair's separation now
+    /// (`pos` and `id` by slot, as in `State`).
+    pub fn shear(&mut self, id: &[u32], pos: &[DVec3], space: &LeesEdwardsBox, dgamma: f64) {
+        if self.is_empty() {
+            return;
+        }
+        let mut slot = vec![0usize; id.len()];
+        for (k, &i) in id.iter().enumerate() {
+            slot[i as usize] = k;
+        }
+        for (&(a, b), xi) in self.keys.iter().zip(self.xi.iter_mut()) {
+            let d = space.min_image(pos[slot[a as usize]] - pos[slot[b as usize]]);
+            let n = d.normalize();
+            let step = DVec3::new(dgamma * d.y, 0.0, 0.0);
+            *xi += step - n * step.dot(n);
+        }
+    }
 }
 
 /// The mean of a frictional observable over the steady-state window's samples.
@@ -179,43 +204,6 @@ impl WindowMean {
 
     pub fn mean(&self) -> f64 {
         self.sum / self.samples as f64
-    }
-}
-
-/// Forget the rotations and the contact history (after a frictionless relaxation).
-pub fn clear(state: &mut State) {
-    state.omega.clear();
-    state.torque.clear();
-    state.history = ContactHistory::default();
-}
-
-/// The tangential displacement an affine strain step dgamma (x += dgamma y, AQS) gives each
-/// stored contact: the tangential part of dgamma r_y e_x, r the pair's separation now.
-pub fn shear_history(state: &mut State, dgamma: f64) {
-    if state.history.is_empty() {
-        return;
-    }
-    let mut slot = vec![0usize; state.len()];
-    for (k, &id) in state.id.iter().enumerate() {
-        slot[id as usize] = k;
-    }
-    let (pos, space) = (&state.pos, &state.space);
-    for (&(a, b), xi) in state.history.keys.iter().zip(state.history.xi.iter_mut()) {
-        let d = space.min_image(pos[slot[a as usize]] - pos[slot[b as usize]]);
-        let n = d.normalize();
-        let step = DVec3::new(dgamma * d.y, 0.0, 0.0);
-        *xi += step - n * step.dot(n);
-    }
-}
-
-/// Start rotations: zero angular velocities and torques, for a state without them.
-pub fn enable_rotations(state: &mut State) {
-    let n = state.len();
-    if state.omega.len() != n {
-        state.omega = vec![DVec3::ZERO; n];
-    }
-    if state.torque.len() != n {
-        state.torque = vec![DVec3::ZERO; n];
     }
 }
 

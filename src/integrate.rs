@@ -202,9 +202,6 @@ impl ShearIntegrator {
 /// torques of the last evaluation (frictional states only; docs/model.md §2.2). Spheres need
 /// no orientation, so velocity Verlet for omega is these kicks alone.
 fn kick_rotations(state: &mut State, dt: f64, mass: f64, kicks: u32) {
-    if state.omega.is_empty() {
-        return;
-    }
     for ((w, t), &r) in state.omega.iter_mut().zip(&state.torque).zip(&state.radius) {
         let h = 0.5 * dt / crate::friction::inertia(mass, r);
         for _ in 0..kicks {

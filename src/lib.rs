@@ -38,6 +38,7 @@ pub mod integrate;
 pub mod io;
 pub mod isa;
 pub mod ising;
+pub mod memory;
 pub mod minimize;
 pub mod neighbor;
 pub mod observe;

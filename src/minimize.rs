@@ -437,7 +437,7 @@ fn minimise_here(
                 "fire.variant = {v} with contact.friction > 0: not supported ({why}); use fire"
             )));
         }
-        crate::friction::enable_rotations(state);
+        state.enable_rotations();
     }
     let field = ForceField::undamped(*law);
     let mut m = Minimiser { nl, field, per: Scratch::default(), bx, c, params, what };

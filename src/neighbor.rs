@@ -102,6 +102,23 @@ fn default_margin() -> f64 {
 /// neighbor.margin=...`, docs/model.md §3.4).
 pub const DEFAULT_MARGIN: f64 = 0.05;
 
+/// The `[neighbor]` section of a run's config: the list's settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NeighborConfig {
+    /// Verlet skin in d.
+    pub skin: f64,
+    /// Gap margin in d of the inner list that the force loop visits (docs/model.md §3.4);
+    /// 0 visits the whole list. Changes the speed only, never the bits.
+    pub margin: f64,
+}
+
+impl Default for NeighborConfig {
+    fn default() -> Self {
+        Self { skin: DEFAULT_SKIN, margin: DEFAULT_MARGIN }
+    }
+}
+
 /// A half list in CSR form (row i holds entries j > i, the position of an entry is its pair
 /// index) with its incidence list.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -198,7 +215,7 @@ impl NeighborList {
     }
 
     /// [`Self::new`] with the configured skin and inner-list margin.
-    pub fn with(state: &mut State, c: &crate::config::NeighborConfig) -> Result<Self, Error> {
+    pub fn with(state: &mut State, c: &NeighborConfig) -> Result<Self, Error> {
         Self::with_margin(state, c.skin, c.margin)
     }
 

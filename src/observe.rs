@@ -3,6 +3,7 @@
 //! Conventions (docs/model.md §13): sigma = -P_xy, positive for flow along +x increasing with +y;
 //! pressure positive for repulsion. Stresses in k/d, energies in k d^2.
 
+use crate::contact::SpringDashpot;
 use crate::forces::{PairSums, Scratch};
 use crate::state::State;
 use serde::{Deserialize, Serialize};
@@ -86,11 +87,14 @@ pub const RATTLER_BELOW: usize = 4;
 pub const RATTLER_BELOW_FRICTIONAL: usize = 2;
 
 /// Mean contact number without rattlers, z_nr (docs/model.md §6.3, diagnostic): particles with
-/// fewer than [`RATTLER_BELOW`] contacts ([`RATTLER_BELOW_FRICTIONAL`] in a frictional state,
-/// one with rotations) are removed repeatedly until none is left, then z is taken over the
+/// fewer than [`RATTLER_BELOW`] contacts ([`RATTLER_BELOW_FRICTIONAL`] with friction) are removed repeatedly until none is left, then z is taken over the
 /// remaining particles and their remaining contacts. Returns (z_nr, number of rattlers).
-pub fn z_without_rattlers(state: &State, nl: &crate::neighbor::NeighborList) -> (f64, usize) {
-    let fewest = if state.omega.is_empty() { RATTLER_BELOW } else { RATTLER_BELOW_FRICTIONAL };
+pub fn z_without_rattlers(
+    state: &State,
+    nl: &crate::neighbor::NeighborList,
+    law: &SpringDashpot,
+) -> (f64, usize) {
+    let fewest = if law.is_frictional() { RATTLER_BELOW_FRICTIONAL } else { RATTLER_BELOW };
     let shifts = crate::space::ImageShifts::new(&state.space, nl.offset_build, nl.strain_build);
     let n = state.len();
     let mut contacts: Vec<Vec<usize>> = vec![Vec::new(); n];

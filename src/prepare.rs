@@ -1,10 +1,19 @@
-//! Sample preparation: random placement at a target volume fraction (docs/model.md §4.1 step 1) and the
-//! FIRE relaxation to mechanical equilibrium (step 2) done by the protocols.
+//! Sample preparation, the start of every protocol (docs/model.md §4.1): random placement at a
+//! target volume fraction or an init file (step 1), the FIRE relaxation to mechanical
+//! equilibrium (step 2), and the start at rest. `run/` and the Python package call it.
 
+use crate::config::Config;
+use crate::contact::SpringDashpot;
+use crate::error::Error;
+use crate::io::xyz;
+use crate::minimize::{self, FireParams, FireReport, Watch};
+use crate::neighbor::NeighborList;
 use crate::rng::Stream;
 use crate::space::LeesEdwardsBox;
 use crate::state::{box_length, State};
 use glam::DVec3;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
 
 /// N particles placed uniformly at random in the cubic box of the mixture at `phi`,
 /// drawn x, y, z per particle in id order from the seeded stream.
@@ -20,6 +29,79 @@ pub fn random_packing(n: usize, phi: f64, seed: u64) -> State {
         })
         .collect();
     State::new(LeesEdwardsBox::new(l), pos)
+}
+
+/// How the start was prepared.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Preparation {
+    pub source: String,
+    pub n: usize,
+    pub phi: f64,
+    pub l: f64,
+    pub fire: Option<FireReport>,
+    pub wall_s: f64,
+}
+
+/// The initial configuration of `cfg`: a random packing (from `seed`) or the init file.
+pub fn initial_state(cfg: &Config, seed: u64) -> Result<(State, String), Error> {
+    match &cfg.system.init_file {
+        Some(p) => {
+            let s = xyz::read(p)?;
+            Ok((s, p.display().to_string()))
+        }
+        None => Ok((
+            random_packing(cfg.system.n, cfg.system.phi, seed),
+            format!("random packing, seed {seed}"),
+        )),
+    }
+}
+
+/// docs/model.md §4.1 step 2: FIRE at fixed volume and strain with the frictionless law of
+/// `law`, as the paper prepares it (friction enters with the dynamics; docs/model.md §2.2),
+/// watched (progress, a stop flag) when `watch` is given.
+pub fn relax(
+    state: &mut State,
+    nl: &mut NeighborList,
+    law: &SpringDashpot,
+    fire: &FireParams,
+    watch: Option<Watch>,
+) -> Result<FireReport, Error> {
+    let law = law.frictionless();
+    match watch {
+        Some(w) => minimize::fire_watched(state, nl, &law, fire, w),
+        None => minimize::fire(state, nl, &law, fire),
+    }
+}
+
+/// The start at rest: u = 0 and, with friction, no rotation and no contact history either.
+pub fn at_rest(state: &mut State) {
+    for u in state.vel.iter_mut() {
+        *u = DVec3::ZERO;
+    }
+    state.clear_rotations();
+}
+
+/// docs/model.md §4.1 steps 1–2: place (or read) the start of `cfg`, relax it with FIRE at
+/// fixed volume unless `system.relax` is false, and leave it at rest.
+pub fn start(cfg: &Config, watch: Watch) -> Result<(State, NeighborList, Preparation), Error> {
+    let t = Instant::now();
+    let (mut state, source) = initial_state(cfg, cfg.system.seed)?;
+    let mut nl = NeighborList::with(&mut state, &cfg.neighbor)?;
+    let fire = if cfg.system.relax {
+        Some(relax(&mut state, &mut nl, &cfg.contact, &cfg.fire, Some(watch))?)
+    } else {
+        None
+    };
+    at_rest(&mut state);
+    let preparation = Preparation {
+        source,
+        n: state.len(),
+        phi: state.phi(),
+        l: state.space.l,
+        fire,
+        wall_s: t.elapsed().as_secs_f64(),
+    };
+    Ok((state, nl, preparation))
 }
 
 #[cfg(test)]

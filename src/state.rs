@@ -83,6 +83,24 @@ impl State {
         self.pos.len()
     }
 
+    /// Forget the rotations and the contact history (after a frictionless relaxation).
+    pub fn clear_rotations(&mut self) {
+        self.omega.clear();
+        self.torque.clear();
+        self.history = ContactHistory::default();
+    }
+
+    /// Start rotations: zero angular velocities and torques, for a state without them.
+    pub fn enable_rotations(&mut self) {
+        let n = self.len();
+        if self.omega.len() != n {
+            self.omega = vec![DVec3::ZERO; n];
+        }
+        if self.torque.len() != n {
+            self.torque = vec![DVec3::ZERO; n];
+        }
+    }
+
     pub fn is_empty(&self) -> bool {
         self.pos.is_empty()
     }

@@ -674,3 +674,54 @@ fn plot_redraws_a_reproduction_from_its_files() {
     assert_eq!(std::fs::read_to_string(out.join("report.md")).unwrap(), before);
     assert!(out.join("report.html").exists() && out.join("figures/fig3_widom.png").exists());
 }
+
+/// Plan the sweep `text` (a sweep file's contents) into `dir/sweep`.
+fn plan_sweep(dir: &Path, text: &str) -> PathBuf {
+    let file = dir.join("sweep.toml");
+    std::fs::write(&file, text).unwrap();
+    let sweep = dir.join("sweep");
+    let o = bin().args(["sweep", "plan"]).arg(&file).arg("--out").arg(&sweep).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    sweep
+}
+
+#[test]
+fn sweep_run_exits_75_when_interrupted_and_1_when_a_task_fails() {
+    let tmp = tempfile::tempdir().unwrap();
+    // Tasks that relax until a signal: a tolerance FIRE cannot reach.
+    let forever =
+        "[set]\n\"system.n\" = 2000\n\"system.phi\" = 0.7\n\"fire.force_tol\" = 1e-300\n\n\
+                   [grid]\n\"system.seed\" = { from = 1, count = 2 }\n";
+    let sweep = plan_sweep(&tmp.path().join("forever"), forever);
+    let child = bin()
+        .args(["sweep", "run", "--jobs", "1"])
+        .arg(&sweep)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(2000));
+    let kill = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(kill.success());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(75), "{}", stderr(&o));
+    // Tasks whose FIRE gives up after one iteration fail; the sweep says so with exit 1.
+    let failing =
+        "[set]\n\"system.n\" = 64\n\"fire.force_tol\" = 1e-300\n\"fire.max_iter\" = 1\n\n\
+                   [grid]\n\"system.seed\" = { from = 1, count = 2 }\n";
+    let sweep = plan_sweep(&tmp.path().join("failing"), failing);
+    let o = bin().args(["sweep", "run", "--jobs", "1"]).arg(&sweep).output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(said.contains("0/2 tasks done, 2 failed"), "{said}");
+}
+
+#[test]
+fn reproduce_refuses_an_output_that_is_a_file_with_exit_1() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("not_a_dir");
+    std::fs::write(&out, "a file").unwrap();
+    let o = bin().args(["reproduce", "--preset", "tiny", "--out"]).arg(&out).output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    one_line_error(&o);
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "a file", "the file was overwritten");
+}

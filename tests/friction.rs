@@ -226,7 +226,11 @@ fn frictional(n: usize, phi: f64) -> Config {
 #[test]
 fn a_frictional_run_resumes_with_the_same_bits_on_any_thread_count() {
     let tmp = tempfile::tempdir().unwrap();
-    let cfg = frictional(400, 0.66);
+    // At the smallest N that the loop cuts into blocks: below it two threads run one block,
+    // and "any thread count" would hold trivially.
+    let n = softshear::parallel::PARALLEL_MIN_PARTICLES;
+    let mut cfg = frictional(n, 0.66);
+    cfg.run.threads = 1;
     let whole = tmp.path().join("whole");
     common::shear(&cfg, &whole, None);
     // Stopped mid-run on one thread, resumed on two.
@@ -250,7 +254,7 @@ fn a_frictional_run_resumes_with_the_same_bits_on_any_thread_count() {
     assert!(sliding > 0.0 && sliding < 1.0, "sliding fraction {sliding}");
     // The final configuration carries the angular velocities, and reads back with them.
     let fin = softshear::io::xyz::read(&whole.join("final.xyz")).unwrap();
-    assert_eq!(fin.omega.len(), 400);
+    assert_eq!(fin.omega.len(), n);
     assert!(fin.omega.iter().any(|w| w.length() > 0.0));
 }
 
@@ -412,7 +416,36 @@ fn a_triangle_of_touching_spheres_rattles_only_without_friction() {
     let pos = vec![c, c + DVec3::new(0.475, y, 0.0), c + DVec3::new(0.95, 0.0, 0.0)];
     let mut s = State::new(LeesEdwardsBox::new(10.0), pos);
     let nl = softshear::neighbor::NeighborList::new(&mut s, 0.3).unwrap();
-    assert_eq!(z_without_rattlers(&s, &nl).1, 3);
-    softshear::friction::enable_rotations(&mut s);
-    assert_eq!(z_without_rattlers(&s, &nl), (2.0, 0));
+    let mut law = softshear::contact::SpringDashpot::default();
+    assert_eq!(z_without_rattlers(&s, &nl, &law).1, 3);
+    law.friction = 0.5;
+    assert_eq!(z_without_rattlers(&s, &nl, &law), (2.0, 0));
+}
+
+#[test]
+fn an_interrupted_frictional_aqs_run_resumes_with_the_same_bits() {
+    // The contact history (tangential springs sheared by each affine step) is in the
+    // checkpoint: a run stopped after 3 of 8 steps and resumed writes the same files.
+    let mut cfg = common::small_config(128, 0.66, 1e-2, 0.2);
+    cfg.contact.friction = 0.5;
+    cfg.aqs.strain_step = 1e-4;
+    cfg.aqs.strain = 8e-4;
+    cfg.aqs.window = [0.0, 8e-4];
+    let cfg = Config::from_toml(&cfg.to_toml(), &[]).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let go = |dir: &std::path::Path, halt: Option<u64>| {
+        let stop = std::sync::atomic::AtomicBool::new(false);
+        let mut quiet = |_: softshear::run::Progress| {};
+        let mut ctl =
+            softshear::run::Control { stop: &stop, progress: &mut quiet, halt_after_steps: halt };
+        softshear::run::aqs::run_aqs(&cfg, dir, &mut ctl).unwrap()
+    };
+    let (a, b) = (tmp.path().join("whole"), tmp.path().join("split"));
+    assert!(matches!(go(&a, None), softshear::run::Outcome::Completed(_)));
+    assert!(matches!(go(&b, Some(3)), softshear::run::Outcome::Interrupted { .. }));
+    assert!(b.join("checkpoint.json").exists());
+    assert!(matches!(go(&b, None), softshear::run::Outcome::Completed(_)));
+    for f in ["aqs.csv", "final.xyz"] {
+        assert_eq!(std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap(), "{f}");
+    }
 }

@@ -6,13 +6,37 @@ use softshear::minimize::{self, FireParams, PressureTarget};
 use softshear::neighbor::NeighborList;
 use softshear::prepare::random_packing;
 
+/// max_i |F_i| and the elastic pressure (1/3V) sum_pairs k xi r (docs/model.md §6.1) of the
+/// harmonic law (k = 1), by brute force over all pairs with the minimum image: independent
+/// of the neighbour list, the force loop and the minimiser's own report.
+fn brute_force(s: &softshear::state::State) -> (f64, f64) {
+    let n = s.len();
+    let mut force = vec![glam::DVec3::ZERO; n];
+    let mut virial = 0.0;
+    for i in 0..n {
+        for j in i + 1..n {
+            let d = s.space.min_image(s.pos[i] - s.pos[j]);
+            let (r, reach) = (d.length(), s.radius[i] + s.radius[j]);
+            if r < reach {
+                let f = (reach - r) * d / r;
+                force[i] += f;
+                force[j] -= f;
+                virial += f.dot(d);
+            }
+        }
+    }
+    let fmax = force.iter().map(|f| f.length()).fold(0.0, f64::max);
+    (fmax, virial / (3.0 * s.space.volume()))
+}
+
 fn relax(s: &mut softshear::state::State, nl: &mut NeighborList, p_t: f64) -> f64 {
     let target = PressureTarget { pressure: p_t, tolerance: 1e-3, box_scale: 1.0 };
     let params = FireParams { max_iter: 3_000_000, ..Default::default() };
-    let r = minimize::fire_at_pressure(s, nl, &SpringDashpot::default(), &params, &target)
+    minimize::fire_at_pressure(s, nl, &SpringDashpot::default(), &params, &target)
         .unwrap_or_else(|e| panic!("P_t = {p_t}: {e}"));
-    assert!(r.fmax < 1e-9);
-    assert!((r.pressure - p_t).abs() < 1e-3 * p_t, "P = {} for P_t = {p_t}", r.pressure);
+    let (fmax, pressure) = brute_force(s);
+    assert!(fmax < 1e-9, "max|F| = {fmax} for P_t = {p_t}");
+    assert!((pressure - p_t).abs() < 1e-3 * p_t, "P = {pressure} for P_t = {p_t}");
     s.phi()
 }
 
@@ -117,7 +141,8 @@ fn lbfgs_reaches_the_target_pressure_from_random_starts() {
     let r =
         minimize::fire_at_pressure(&mut s, &mut nl, &SpringDashpot::default(), &params, &target)
             .unwrap();
-    assert!(r.fmax < 1e-9 && (r.pressure - 1e-5).abs() < 1e-8, "{r:?}");
+    let (fmax, pressure) = brute_force(&s);
+    assert!(fmax < 1e-9 && (pressure - 1e-5).abs() < 1e-8, "{r:?}: {fmax}, {pressure}");
     assert!((0.62..0.66).contains(&s.phi()), "phi = {}", s.phi());
 }
 
@@ -168,7 +193,11 @@ mod jamming {
             Outcome::Completed(s) => s,
             _ => panic!("not completed"),
         };
-        assert!((0.63..0.66).contains(&s.phi_j.mean), "phi_J = {:?}", s.phi_j);
+        // results/jamming_n256 (the full protocol, 20 samples): phi_J = 0.6433 +- 0.0002, its
+        // samples spread by 0.001 (seeds 1 and 2: 0.6429, 0.6445). Two samples of the
+        // shortened protocol stay within 0.003 of it.
+        let (n256, tol) = (0.6433, 0.003);
+        assert!((s.phi_j.mean - n256).abs() < tol, "phi_J = {:?}", s.phi_j);
         assert!(
             s.phi_j.mean > s.phi_isotropic.mean,
             "sheared {:?} must exceed isotropic {:?}",
@@ -177,7 +206,7 @@ mod jamming {
         );
         for smp in &s.samples {
             // Isostatic contact network without rattlers: z_nr ~ 2d = 6 (docs/model.md §10: 6.0-6.15).
-            assert!((5.9..6.3).contains(&smp.z_nr_final), "z_nr = {}", smp.z_nr_final);
+            assert!((6.0..=6.15).contains(&smp.z_nr_final), "z_nr = {}", smp.z_nr_final);
         }
         let table = std::fs::read_to_string(tmp.path().join("phi_gamma.csv")).unwrap();
         assert_eq!(table.lines().count(), 1 + 2 * 101, "header + 2 samples x 101 states");

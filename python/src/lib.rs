@@ -17,9 +17,9 @@ mod _softshear {
     use softshear::error::Error;
     use softshear::forces::{self, Scratch};
     use softshear::io::xyz;
-    use softshear::minimize;
     use softshear::neighbor::NeighborList;
     use softshear::observe::Observables;
+    use softshear::prepare;
     use softshear::protocol::shear::{Discard, ShearRun, ShearSettings};
     use softshear::run::{self, Control, Outcome, Progress};
     use softshear::state::State;
@@ -255,7 +255,7 @@ mod _softshear {
         #[new]
         fn new(text: &str) -> PyResult<Self> {
             let cfg = config_of(text, Vec::new())?;
-            let (mut state, _) = run::initial_state(&cfg, cfg.system.seed).map_err(runtime)?;
+            let (mut state, _) = prepare::initial_state(&cfg, cfg.system.seed).map_err(runtime)?;
             let nl = NeighborList::with(&mut state, &cfg.neighbor).map_err(runtime)?;
             Ok(Self { cfg, still: Some((state, nl)), shear: None })
         }
@@ -269,16 +269,10 @@ mod _softshear {
             }
             let cfg = &self.cfg;
             let (state, nl) = self.still.as_mut().expect("a still state");
-            // Frictionless, as `run` prepares its start (docs/model.md §2.2).
-            let law = cfg.contact.frictionless();
-            let report = py
-                .detach(|| run::in_pool(cfg, || minimize::fire(state, nl, &law, &cfg.fire)))
-                .map_err(runtime)?;
-            for u in state.vel.iter_mut() {
-                *u = glam::DVec3::ZERO;
-            }
-            // Relaxed without friction (docs/model.md §2.2): shearing starts from rest.
-            softshear::friction::clear(state);
+            // As `run` prepares its start: frictionless FIRE, then at rest.
+            let relax = || prepare::relax(state, nl, &cfg.contact, &cfg.fire, None);
+            let report = py.detach(|| run::in_pool(cfg, relax)).map_err(runtime)?;
+            prepare::at_rest(state);
             let d = PyDict::new(py);
             d.set_item("iterations", report.iterations)?;
             d.set_item("force_evaluations", report.force_evaluations)?;

@@ -86,10 +86,15 @@ def test_ctrl_c_checkpoints_and_the_next_call_resumes(tmp_path):
     assert at["positions"].shape == (512, 3) and at["step"] > 0
     assert ((at["positions"] >= 0) & (at["positions"] < at["box_length"])).all()
     assert len(stopped.timeseries["strain"]) > 1
-    r = softshear.run(softshear.Config.from_file(
+    cfg = softshear.Config.from_file(
         MINIMAL, system__n=512, shear__strain=3.0, shear__window=[1.0, 3.0],
-        shear__max_strain_step=1e-4), out=out)
+        shear__max_strain_step=1e-4)
+    r = softshear.run(cfg, out=out)
     assert r.summary["schedule"]["strain"] == pytest.approx(3.0)
+    # The resumed run has the bits of one that was never stopped.
+    softshear.run(cfg, out=tmp_path / "straight")
+    for f in ["timeseries.csv", "final.xyz"]:
+        assert (out / f).read_bytes() == (tmp_path / "straight" / f).read_bytes(), f
 
 
 @needs_cli

@@ -1,4 +1,4 @@
-"""Issue 17, target 3, second lead: Newton with a sparse direct solve (Levenberg-Marquardt
+"""The minimiser comparison (docs/performance.md §5.4), second lead: Newton with a sparse direct solve (Levenberg-Marquardt
 damping, backtracking on H) for the same enthalpy as newton.py. Counts Newton steps
 (one factorisation each) and gradient evaluations, and times the factorisations."""
 import json, sys, time

@@ -1,4 +1,4 @@
-"""Issue 17, target 3: would a second-order minimiser pay in the jamming protocol?
+"""The minimiser comparison (docs/performance.md §5.4): would a second-order minimiser pay in the jamming protocol?
 
 Prototype of a truncated-Newton (trust-region Krylov) minimisation of the enthalpy
 H = U + P_t V over (positions, ln L), the same objective as softshear's pressure-controlled

@@ -91,6 +91,9 @@ pub fn read_rows_from<T: DeserializeOwned>(
         .map_err(|e| csv_err(path, e))
 }
 
+/// A shear run's time series in its directory (columns: `run::SERIES_COLUMNS`).
+pub const SERIES: &str = "timeseries.csv";
+
 /// One row of a shear run's `timeseries.csv` as read back for figures and P(sigma): the
 /// columns named here (the file has more; see `run::SERIES_COLUMNS`).
 #[derive(Clone, Copy, Debug, serde::Deserialize)]
@@ -104,11 +107,11 @@ pub struct SeriesRow {
 /// gzipped form committed for finished campaign tasks, which may keep only the columns of
 /// [`SeriesRow`]).
 pub fn read_series(dir: &Path) -> Result<Vec<SeriesRow>, Error> {
-    let plain = dir.join(crate::run::SERIES);
+    let plain = dir.join(SERIES);
     if plain.exists() {
         return read_rows(&plain);
     }
-    let gz = dir.join(format!("{}.gz", crate::run::SERIES));
+    let gz = dir.join(format!("{}.gz", SERIES));
     let file = File::open(&gz).map_err(|_| Error::Format {
         path: plain.display().to_string(),
         what: "missing (and no timeseries.csv.gz beside it)".into(),

@@ -157,7 +157,7 @@ fn parse_frame<'a>(lines: &mut impl Iterator<Item = &'a str>) -> Result<Frame, S
     let mut sigma_i = Vec::new();
     let mut z_i = Vec::new();
     // Before any allocation: a header claiming 1e12 particles is refused, not an abort.
-    crate::config::check_size(n).map_err(|e| e.to_string())?;
+    crate::memory::check_size(n).map_err(|e| e.to_string())?;
     let mut space = LeesEdwardsBox::new(l);
     space.strain = strain;
     let mut pos = Vec::with_capacity(n);

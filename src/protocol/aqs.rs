@@ -183,7 +183,8 @@ impl AqsRun {
             for p in self.state.pos.iter_mut() {
                 p.x += s.strain_step * (p.y - y0);
             }
-            crate::friction::shear_history(&mut self.state, s.strain_step);
+            let st = &mut self.state;
+            st.history.shear(&st.id, &st.pos, &st.space, s.strain_step);
             self.state.step += 1;
             self.state.space.strain = strain0 + self.state.step as f64 * s.strain_step;
             self.nl.update(&mut self.state)?;

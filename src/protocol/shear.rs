@@ -75,7 +75,7 @@ impl ShearSettings {
                 damped: true,
                 drag: cfg.drag.coefficient,
                 // Frictional contacts advance their history by dt (docs/model.md §2.2).
-                dt: if cfg.contact.friction > 0.0 { dt } else { 0.0 },
+                dt: if cfg.contact.is_frictional() { dt } else { 0.0 },
             },
             sample_every: cfg.output.sample_every,
             series_interval: steps_for(cfg.output.series_every),
@@ -149,7 +149,7 @@ impl ShearRun {
     ) -> Self {
         state.step = 0;
         if settings.field.law.tangential().is_some() {
-            crate::friction::enable_rotations(&mut state);
+            state.enable_rotations();
         }
         let mut per = Scratch::default();
         let sums = forces::compute::<true>(&mut state, &nl, &settings.field.reading(), &mut per);
@@ -262,7 +262,7 @@ impl ShearRun {
                 }
                 if sample {
                     self.stats.add(&o);
-                    if s.field.law.friction > 0.0 {
+                    if s.field.law.is_frictional() {
                         self.sliding.add(o.sliding);
                     }
                 }

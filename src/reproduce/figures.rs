@@ -2,17 +2,16 @@
 //! caption, chart), built from the finished stages of a reproduction and drawn by one loop; the
 //! report places each figure in its section from the same table.
 
-use super::{report, scorecard, Headline, Plan, PAPER_PHI_J};
+use super::data::Data;
+use super::plan::PAPER_PHI_J;
 use crate::error::Error;
-use crate::fit::{herschel_bulkley_fixed, herschel_bulkley_free, HerschelBulkley};
-use crate::io::{read_json, read_rows, read_series, SeriesRow};
+use crate::io::read_rows;
 use crate::ising;
 use crate::plot::{self, Chart, Series};
-use crate::run::{aqs, jamming, SUMMARY};
+use crate::run::jamming;
 use crate::stats::Estimate;
-use crate::sweep::{self, collect};
+use crate::sweep::collect;
 use serde::Deserialize;
-use std::collections::BTreeSet;
 use std::path::Path;
 
 /// A figure: drawn to `figures/<name>.{png,svg}` and shown in report section `section`.
@@ -23,146 +22,12 @@ pub struct Figure {
     pub chart: Chart,
 }
 
-/// A row of `pdf.csv` (collect).
-#[derive(Clone, Copy, Debug, Deserialize)]
-pub struct PdfRow {
-    pub phi: f64,
-    pub rate: f64,
-    /// 1 for log bins, 0 for linear ones (written as numbers, 1e0).
-    pub log_bins: f64,
-    pub sigma_lo: f64,
-    pub sigma_hi: f64,
-    pub density: f64,
-    pub count: f64,
-}
-
 /// A row of the jamming run's `phi_gamma.csv`.
 #[derive(Clone, Copy, Debug, Deserialize)]
 struct PhiGammaRow {
     sample: f64,
     strain: f64,
     phi: f64,
-}
-
-/// What the figures and the scorecard are computed from.
-pub struct Data {
-    pub plan: Plan,
-    pub col: collect::Collected,
-    pub rates: Vec<f64>,
-    pub phis: Vec<f64>,
-    pub jam: Option<jamming::JammingSummary>,
-    pub aqs: Option<aqs::AqsSummary>,
-    pub pdf: Vec<PdfRow>,
-    /// (rate, phi, first seed's series) of the stress-strain cases: the lowest phi, the
-    /// chi_sigma peak's grid point and the highest phi at each rate.
-    pub curves: Vec<(f64, f64, Vec<SeriesRow>)>,
-    /// The phi of the flow curve (nearest the AQS phi) and its fits.
-    pub flow_phi: f64,
-    pub hb_fixed: Option<HerschelBulkley>,
-    pub hb_free: Option<HerschelBulkley>,
-    /// The steady-state window of the sweep's shear runs.
-    pub window: [f64; 2],
-}
-
-impl Data {
-    /// (rate, <sigma_el>) at `phi`, slowest first.
-    pub fn by_rate_phi(&self, phi: f64) -> Vec<(f64, f64)> {
-        let mut v: Vec<(f64, f64)> = self
-            .col
-            .ensemble
-            .iter()
-            .filter(|r| r.phi == phi)
-            .map(|r| (r.rate, r.sigma_el.mean))
-            .collect();
-        v.sort_by(|a, b| a.0.total_cmp(&b.0));
-        v
-    }
-
-    pub fn plan_window(&self) -> [f64; 2] {
-        self.window
-    }
-
-    pub fn by_rate(&self, rate: f64) -> Vec<&collect::EnsembleRow> {
-        let mut v: Vec<_> = self.col.ensemble.iter().filter(|r| r.rate == rate).collect();
-        v.sort_by(|a, b| a.phi.total_cmp(&b.phi));
-        v
-    }
-
-    pub fn peak(&self, rate: f64, observable: &str) -> Option<&crate::widom::WidomPoint> {
-        self.col
-            .widom
-            .iter()
-            .find(|w| w.rate == rate && w.observable == observable)
-            .map(|w| &w.point)
-    }
-
-    /// Our phi_J where the reproduction has one, else the paper's.
-    pub fn phi_j(&self) -> f64 {
-        self.jam.as_ref().map_or(PAPER_PHI_J, |j| j.phi_j.mean)
-    }
-}
-
-fn sorted(v: impl Iterator<Item = f64>) -> Vec<f64> {
-    let s: BTreeSet<u64> = v.map(f64::to_bits).collect();
-    let mut v: Vec<f64> = s.into_iter().map(f64::from_bits).collect();
-    v.sort_by(|a, b| a.total_cmp(b));
-    v
-}
-
-fn load(out: &Path) -> Result<Data, Error> {
-    let plan: Plan = read_json(&out.join("plan.json"))?;
-    let sdir = out.join("sweep");
-    let col = collect::collect(&sdir)?;
-    if col.ensemble.is_empty() {
-        return Err(Error::Format {
-            path: sdir.display().to_string(),
-            what: "no finished sweep task to draw".into(),
-        });
-    }
-    let jam: Option<jamming::JammingSummary> = read_json(&out.join("jamming").join(SUMMARY)).ok();
-    let aqs: Option<aqs::AqsSummary> = read_json(&out.join("aqs").join(SUMMARY)).ok();
-    let rates = sorted(col.ensemble.iter().map(|r| r.rate));
-    let phis = sorted(col.ensemble.iter().map(|r| r.phi));
-    let pdf = read_rows(&sdir.join(collect::OUT).join("pdf.csv"))?;
-    let table = sweep::load(&sdir)?;
-    let mut curves = Vec::new();
-    for &g in &rates {
-        let peak = col
-            .widom
-            .iter()
-            .find(|w| w.rate == g && w.observable == "chi_sigma")
-            .map(|w| w.point.phi_max);
-        let cases = sorted([Some(phis[0]), peak, phis.last().copied()].into_iter().flatten());
-        for phi in cases {
-            let t = table.tasks.iter().find(|t| {
-                t.config.system.phi == phi
-                    && t.config.shear.rate == g
-                    && sweep::state_of(&sdir, t) == sweep::TaskState::Done
-            });
-            if let Some(t) = t {
-                curves.push((g, phi, read_series(&sweep::task_dir(&sdir, t))?));
-            }
-        }
-    }
-    let flow_phi = phis
-        .iter()
-        .cloned()
-        .min_by(|a, b| (a - plan.aqs.system.phi).abs().total_cmp(&(b - plan.aqs.system.phi).abs()))
-        .unwrap_or(plan.aqs.system.phi);
-    let flow: Vec<&collect::EnsembleRow> = {
-        let mut v: Vec<_> = col.ensemble.iter().filter(|r| r.phi == flow_phi).collect();
-        v.sort_by(|a, b| a.rate.total_cmp(&b.rate));
-        v
-    };
-    let fr: Vec<f64> = flow.iter().map(|r| r.rate).collect();
-    let fs: Vec<f64> = flow.iter().map(|r| r.sigma_el.mean).collect();
-    let fe: Vec<f64> =
-        flow.iter().map(|r| r.sigma_el.se.max(1e-12 * r.sigma_el.mean.abs())).collect();
-    let sigma_y = aqs.as_ref().map(|a| a.sigma_y);
-    let hb_fixed = sigma_y.and_then(|y| herschel_bulkley_fixed(&fr, &fs, &fe, y.mean, y.se));
-    let hb_free = herschel_bulkley_free(&fr, &fs, &fe, sigma_y.map_or(0.5 * fs[0], |y| y.mean));
-    let window = table.tasks.first().map_or([0.0, f64::INFINITY], |t| t.config.shear.window);
-    Ok(Data { plan, col, rates, phis, jam, aqs, pdf, curves, flow_phi, hb_fixed, hb_free, window })
 }
 
 /// The dotted phi_J lines: ours (when the reproduction has it) and the paper's.
@@ -205,7 +70,7 @@ const ENSEMBLE: [(&str, &str, &str, &str, bool, StatOf); 4] = [
     ),
 ];
 
-fn ensemble_figures(d: &Data) -> Vec<Figure> {
+pub(super) fn ensemble_figures(d: &Data) -> Vec<Figure> {
     ENSEMBLE
         .iter()
         .map(|&(name, section, caption, ylabel, ylog, f)| Figure {
@@ -243,7 +108,7 @@ fn ensemble_figures(d: &Data) -> Vec<Figure> {
 /// xi(phi) per rate beside the chi_sigma peaks, where the sweep sampled the velocity
 /// correlations (`output.correlation_every`, docs/model.md §6.6): does xi peak where chi_sigma
 /// does?
-fn xi_figure(d: &Data) -> Option<Figure> {
+pub(super) fn xi_figure(d: &Data) -> Option<Figure> {
     if !d.col.ensemble.iter().any(|r| r.xi.is_some()) {
         return None;
     }
@@ -284,7 +149,7 @@ fn xi_figure(d: &Data) -> Option<Figure> {
     })
 }
 
-fn widom_figure(d: &Data) -> Figure {
+pub(super) fn widom_figure(d: &Data) -> Figure {
     let series = |obs: &str, label: &str| {
         let pts: Vec<&collect::WidomRow> =
             d.col.widom.iter().filter(|w| w.observable == obs).collect();
@@ -309,7 +174,7 @@ fn widom_figure(d: &Data) -> Figure {
 }
 
 /// Fig. 2, A3, A4 at each rate: stress-strain curves (log and linear) and P(sigma).
-fn per_rate_figures(d: &Data) -> Vec<Figure> {
+pub(super) fn per_rate_figures(d: &Data) -> Vec<Figure> {
     let mut v = Vec::new();
     for &g in &d.rates {
         let tag = format!("{g:e}");
@@ -388,7 +253,7 @@ fn per_rate_figures(d: &Data) -> Vec<Figure> {
     v
 }
 
-fn flow_curve_figure(d: &Data) -> Figure {
+pub(super) fn flow_curve_figure(d: &Data) -> Figure {
     let flow: Vec<&collect::EnsembleRow> = {
         let mut v: Vec<_> = d.col.ensemble.iter().filter(|r| r.phi == d.flow_phi).collect();
         v.sort_by(|a, b| a.rate.total_cmp(&b.rate));
@@ -435,7 +300,7 @@ fn flow_curve_figure(d: &Data) -> Figure {
     }
 }
 
-fn jamming_figure(d: &Data, out: &Path) -> Result<Option<Figure>, Error> {
+pub(super) fn jamming_figure(d: &Data, out: &Path) -> Result<Option<Figure>, Error> {
     let Some(j) = &d.jam else { return Ok(None) };
     let rows: Vec<PhiGammaRow> = read_rows(&out.join("jamming").join(jamming::TABLE))?;
     let series = (0..j.samples.len())
@@ -464,7 +329,7 @@ fn jamming_figure(d: &Data, out: &Path) -> Result<Option<Figure>, Error> {
     }))
 }
 
-fn ising_figures() -> Vec<Figure> {
+pub(super) fn ising_figures() -> Vec<Figure> {
     let betas: Vec<f64> = (0..=700).map(|k| 0.05 + 0.0005 * k as f64).collect();
     let bc = vec![(1.0 / (ising::J * ising::Z_C), "beta_c = 1/6".to_string())];
     let curves = |f: fn(f64, f64) -> f64| {
@@ -507,45 +372,6 @@ fn ising_figures() -> Vec<Figure> {
         },
     })
     .collect()
-}
-
-/// Build every figure and the report from the finished stages in `out` (no simulation).
-pub fn figures_and_report(out: &Path) -> Result<Headline, Error> {
-    let d = load(out)?;
-    let mut figs = ensemble_figures(&d);
-    figs.push(widom_figure(&d));
-    figs.extend(per_rate_figures(&d));
-    figs.push(flow_curve_figure(&d));
-    figs.extend(jamming_figure(&d, out)?);
-    figs.extend(ising_figures());
-    figs.extend(xi_figure(&d));
-    let dir = out.join("figures");
-    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
-    for f in &figs {
-        plot::render(&f.chart, &dir.join(&f.name))?;
-    }
-    let low = d.phis[0];
-    let low_phi_scaling: Vec<(f64, f64, f64)> = d
-        .col
-        .ensemble
-        .iter()
-        .filter(|r| r.phi == low)
-        .map(|r| (r.rate, r.sigma_el.mean / r.rate, r.sigma_el.mean / (r.rate * r.rate)))
-        .collect();
-    let h = Headline {
-        phi_j: d.jam.as_ref().map(|j| j.phi_j),
-        phi_j_isotropic: d.jam.as_ref().map(|j| j.phi_isotropic),
-        sigma_y: d.aqs.as_ref().map(|a| a.sigma_y),
-        hb_fixed: d.hb_fixed.clone(),
-        hb_free: d.hb_free.clone(),
-        peaks: d.col.widom.clone(),
-        low_phi_scaling,
-        scorecard: scorecard::score(&d),
-        refinements: super::refine::suggest(&d),
-    };
-    crate::io::write_json(&out.join("headline.json"), &h)?;
-    report::write(out, &d, &h, &figs)?;
-    Ok(h)
 }
 
 /// (Estimate for `report`.)

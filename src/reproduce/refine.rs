@@ -3,7 +3,7 @@
 //! position known to better than the grid spacing). The answer is a list of phi values per rate
 //! and the `[[extra]]` blocks of a sweep file that add them (the sweep keeps finished tasks).
 
-use super::figures::Data;
+use super::data::Data;
 use crate::widom::WidomPoint;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;

@@ -1,8 +1,10 @@
 //! The report: `report.md`, and `report.html`, the same Markdown rendered by pulldown-cmark into
 //! one self-contained page (every figure inline in its section as a data URI).
 
-use super::figures::{est, Data, Figure};
-use super::{Headline, PAPER_HB_N, PAPER_PHI_J};
+use super::data::Data;
+use super::figures::{est, Figure};
+use super::headline::Headline;
+use super::plan::{PAPER_HB_N, PAPER_PHI_J};
 use crate::error::Error;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -101,7 +103,7 @@ fn refinement_table(md: &mut String, h: &Headline) {
     }
     let extra = super::refine::extra_toml(&h.refinements);
     if !extra.is_empty() {
-        let _ = writeln!(md, "\nSaved as `{}` in this directory, these blocks would add the points to the sweep at the next `reproduce` run with the same preset (finished tasks are kept):\n\n```toml\n{}```", super::REFINE, extra);
+        let _ = writeln!(md, "\nSaved as `{}` in this directory, these blocks would add the points to the sweep at the next `reproduce` run with the same preset (finished tasks are kept):\n\n```toml\n{}```", super::plan::REFINE, extra);
     }
 }
 

@@ -3,8 +3,9 @@
 //! computed from the data. Peak claims use the fitted peaks and their bootstrap intervals
 //! ([`crate::widom`]): a difference counts only when the 90 % intervals are disjoint.
 
-use super::figures::Data;
-use super::{PAPER_HB_N, PAPER_HB_N_TOL, PAPER_PHI_J};
+use super::data::Data;
+use super::plan::{PAPER_HB_N, PAPER_HB_N_TOL, PAPER_PHI_J};
+use crate::stats::Estimate;
 use crate::widom::WidomPoint;
 use serde::{Deserialize, Serialize};
 
@@ -117,14 +118,22 @@ fn low_phi_rate_law(d: &Data) -> Claim {
         use_rows.len(),
         ratios.join("; ")
     );
-    let (v, why) = if (b - 1.0).abs() <= 0.15 {
+    let (v, why) = rate_law_verdict(b);
+    claim(c, crit, measured, v, why)
+}
+
+/// Slope tolerance of the low-phi rate law: 1 (Newtonian) or 2 (Bagnold) within it.
+const SLOPE_TOL: f64 = 0.15;
+
+/// The low-phi rate law from the log-log slope of sigma against the rate.
+fn rate_law_verdict(slope: f64) -> (Verdict, &'static str) {
+    if (slope - 1.0).abs() <= SLOPE_TOL {
         (Verdict::Reproduced, "Newtonian")
-    } else if (b - 2.0).abs() <= 0.15 {
+    } else if (slope - 2.0).abs() <= SLOPE_TOL {
         (Verdict::NotReproduced, "Bagnold: sigma/rate² is the constant one")
     } else {
         (Verdict::Inconclusive, "slope neither 1 nor 2 within 0.15")
-    };
-    claim(c, crit, measured, v, why)
+    }
 }
 
 fn peaks_interior(d: &Data) -> Claim {
@@ -143,14 +152,23 @@ fn peaks_interior(d: &Data) -> Claim {
         .map(|(g, p)| format!("{g:e}: P = {:.2}", p.p_interior))
         .collect::<Vec<_>>()
         .join("; ");
-    let (v, why) = if pts.iter().all(|(_, p)| p.interior()) {
+    let ps: Vec<(bool, f64)> = pts.iter().map(|(_, p)| (p.interior(), p.p_interior)).collect();
+    let (v, why) = interior_verdict(&ps);
+    claim(c, crit, measured, v, why)
+}
+
+/// Bootstrap probability of an interior maximum at or below which it sits on the edge.
+const EDGE_PROBABILITY: f64 = 0.1;
+
+/// Peaks at every rate from (interior, P(interior)) per rate.
+fn interior_verdict(ps: &[(bool, f64)]) -> (Verdict, &'static str) {
+    if ps.iter().all(|p| p.0) {
         (Verdict::Reproduced, "")
-    } else if pts.iter().any(|(_, p)| p.p_interior <= 0.1) {
+    } else if ps.iter().any(|p| p.1 <= EDGE_PROBABILITY) {
         (Verdict::NotReproduced, "a maximum sits on the grid edge")
     } else {
         (Verdict::Inconclusive, "the bootstrap puts some maxima on the edge too often")
-    };
-    claim(c, crit, measured, v, why)
+    }
 }
 
 fn no_peak_fast(d: &Data) -> Claim {
@@ -163,13 +181,7 @@ fn no_peak_fast(d: &Data) -> Claim {
     };
     let measured =
         format!("P(interior) = {:.2}, grid maximum at phi = {}", p.p_interior, p.phi_max);
-    let v = if p.p_interior <= 0.1 {
-        Verdict::Reproduced
-    } else if p.p_interior >= 0.9 {
-        Verdict::NotReproduced
-    } else {
-        Verdict::Inconclusive
-    };
+    let v = no_peak_verdict(p.p_interior);
     claim(
         c,
         crit,
@@ -177,6 +189,17 @@ fn no_peak_fast(d: &Data) -> Claim {
         v,
         if v == Verdict::Inconclusive { "decided by noise at these samples" } else { "" },
     )
+}
+
+/// No peak at the fastest rate, from the bootstrap probability of an interior maximum.
+fn no_peak_verdict(p_interior: f64) -> Verdict {
+    if p_interior <= EDGE_PROBABILITY {
+        Verdict::Reproduced
+    } else if p_interior >= crate::widom::INTERIOR_PROBABILITY {
+        Verdict::NotReproduced
+    } else {
+        Verdict::Inconclusive
+    }
 }
 
 /// The interior peaks of `obs`, slowest rate first.
@@ -201,11 +224,18 @@ fn peak_moves(d: &Data, obs: &str, name: &str) -> Claim {
         );
     }
     let measured = pts.iter().map(|(g, p)| show_peak(*g, p)).collect::<Vec<_>>().join("; ");
-    // pts are slowest first: a falling rate is going from pts[k+1] to pts[k].
-    let reversed = pts.windows(2).any(|w| order(w[0].1.phi_union, w[1].1.phi_union) < 0);
-    let ends = order(pts[0].1.phi_union, pts[pts.len() - 1].1.phi_union);
-    let below = pts.iter().all(|(_, p)| p.phi_union[1] < d.phi_j());
-    let (v, why) = if reversed || ends < 0 {
+    let unions: Vec<[f64; 2]> = pts.iter().map(|(_, p)| p.phi_union).collect();
+    let (v, why) = moves_verdict(&unions, d.phi_j());
+    claim(&c, crit, measured, v, why)
+}
+
+/// The peak's move with the rate from its position intervals, slowest rate first (a falling
+/// rate goes from `unions[k + 1]` to `unions[k]`), all of them below `phi_j`.
+fn moves_verdict(unions: &[[f64; 2]], phi_j: f64) -> (Verdict, &'static str) {
+    let reversed = unions.windows(2).any(|w| order(w[0], w[1]) < 0);
+    let ends = order(unions[0], unions[unions.len() - 1]);
+    let below = unions.iter().all(|u| u[1] < phi_j);
+    if reversed || ends < 0 {
         (Verdict::NotReproduced, "the peak moves down as the rate falls")
     } else if !below {
         (Verdict::NotReproduced, "a peak reaches phi_J")
@@ -213,8 +243,7 @@ fn peak_moves(d: &Data, obs: &str, name: &str) -> Claim {
         (Verdict::Reproduced, "")
     } else {
         (Verdict::Inconclusive, "the intervals of the slowest and fastest peaks overlap")
-    };
-    claim(&c, crit, measured, v, why)
+    }
 }
 
 fn peak_grows(d: &Data) -> Claim {
@@ -231,15 +260,8 @@ fn peak_grows(d: &Data) -> Claim {
         );
     }
     let measured = pts.iter().map(|(g, p)| show_height(*g, p)).collect::<Vec<_>>().join("; ");
-    let reversed = pts.windows(2).any(|w| order(w[0].1.chi_union, w[1].1.chi_union) < 0);
-    let ends = order(pts[0].1.chi_union, pts[pts.len() - 1].1.chi_union);
-    let v = if reversed || ends < 0 {
-        Verdict::NotReproduced
-    } else if ends > 0 {
-        Verdict::Reproduced
-    } else {
-        Verdict::Inconclusive
-    };
+    let unions: Vec<[f64; 2]> = pts.iter().map(|(_, p)| p.chi_union).collect();
+    let v = grows_verdict(&unions);
     claim(
         c,
         crit,
@@ -249,45 +271,67 @@ fn peak_grows(d: &Data) -> Claim {
     )
 }
 
-/// Saturation below 1e-6 (chi_sigma) or its absence (chi_z), judged on the step from 1e-5 to
-/// 1e-6 since 1e-7 is not run: `saturates` says which the paper claims.
+/// The peak's growth as the rate falls from its height intervals, slowest rate first.
+fn grows_verdict(unions: &[[f64; 2]]) -> Verdict {
+    let reversed = unions.windows(2).any(|w| order(w[0], w[1]) < 0);
+    match order(unions[0], unions[unions.len() - 1]) {
+        _ if reversed => Verdict::NotReproduced,
+        e if e < 0 => Verdict::NotReproduced,
+        e if e > 0 => Verdict::Reproduced,
+        _ => Verdict::Inconclusive,
+    }
+}
+
+/// Saturation below 1e-6 (chi_sigma) or its absence (chi_z): `saturates` says which the paper
+/// claims. The claim is about rates <= 1e-6, so 1e-7 against 1e-6 decides it; without 1e-7 the
+/// step from 1e-5 to 1e-6 is shown but not judged (not tested, rather than a verdict on a
+/// proxy).
 fn slow_step(d: &Data, obs: &str, saturates: bool) -> Claim {
     let (c, crit) = if saturates {
-        ("chi_sigma peak position and height almost constant for rates <= 1e-6", "proxy without 1e-7: between 1e-5 and 1e-6 the 90 % intervals of position and height overlap")
+        ("chi_sigma peak position and height almost constant for rates <= 1e-6", "between 1e-6 and 1e-7 the 90 % intervals of position and height overlap (without 1e-7: not tested)")
     } else {
         (
             "chi_z peak still moves below 1e-6",
-            "proxy without 1e-7: between 1e-5 and 1e-6 the 90 % position intervals are disjoint",
+            "between 1e-6 and 1e-7 the 90 % position intervals are disjoint (without 1e-7: not tested)",
         )
     };
     let near = |t: f64| rate_near(d, t).filter(|g| gridded(d).contains(g));
-    let (Some(a), Some(b)) = (near(1e-6), near(1e-5)) else {
-        return claim(c, crit, "rates 1e-6 and 1e-5 not both run".into(), Verdict::NotRun, "");
+    let (a, b, decisive) = match (near(1e-7), near(1e-6), near(1e-5)) {
+        (Some(a), Some(b), _) => (a, b, true),
+        (None, Some(a), Some(b)) => (a, b, false),
+        _ => return claim(c, crit, "rates 1e-6 and 1e-5 not both run".into(), Verdict::NotRun, ""),
     };
-    let (Some(p6), Some(p5)) = (d.peak(a, obs), d.peak(b, obs)) else {
+    let (Some(slow), Some(fast)) = (d.peak(a, obs), d.peak(b, obs)) else {
         return claim(c, crit, "no peak".into(), Verdict::Inconclusive, "");
     };
-    let moved = order(p6.phi_union, p5.phi_union) != 0;
-    let grew = order(p6.chi_union, p5.chi_union) != 0;
+    let moved = order(slow.phi_union, fast.phi_union) != 0;
+    let grew = order(slow.chi_union, fast.chi_union) != 0;
     let measured = format!(
         "{}; {}; {}; {}",
-        show_peak(a, p6),
-        show_peak(b, p5),
-        show_height(a, p6),
-        show_height(b, p5)
+        show_peak(a, slow),
+        show_peak(b, fast),
+        show_height(a, slow),
+        show_height(b, fast)
     );
-    let v = match (saturates, moved || (saturates && grew)) {
+    if !decisive {
+        let shown = if moved || grew { "moves" } else { "stays" };
+        let why = format!("1e-7 not run; between 1e-5 and 1e-6 the peak {shown}");
+        return claim(c, crit, measured, Verdict::NotRun, &why);
+    }
+    let v = slow_step_verdict(saturates, moved, grew);
+    let why = if v == Verdict::Inconclusive { "no resolved move" } else { "" };
+    claim(c, crit, measured, v, why)
+}
+
+/// Between the two slowest rates: the peak `moved` (disjoint position intervals) or `grew`
+/// (disjoint heights); `saturates`: the claim is that neither happens (else that it moves).
+fn slow_step_verdict(saturates: bool, moved: bool, grew: bool) -> Verdict {
+    match (saturates, moved || (saturates && grew)) {
         (true, false) => Verdict::Reproduced,
         (true, true) => Verdict::NotReproduced,
         (false, true) => Verdict::Reproduced,
         (false, false) => Verdict::Inconclusive,
-    };
-    let why = if v == Verdict::Inconclusive {
-        "no resolved move at 4 samples"
-    } else {
-        "a two-rate proxy; 1e-7 would decide it"
-    };
-    claim(c, crit, measured, v, why)
+    }
 }
 
 fn widom_distinct(d: &Data) -> Claim {
@@ -313,8 +357,17 @@ fn widom_distinct(d: &Data) -> Claim {
         .collect::<Vec<_>>()
         .join("; ");
     let distinct = both.iter().filter(|(_, s, z)| order(s.phi_union, z.phi_union) != 0).count();
-    let v = if distinct > 0 { Verdict::Reproduced } else { Verdict::Inconclusive };
+    let v = distinct_verdict(distinct);
     claim(c, crit, format!("{measured} ({distinct} of {} rates distinct)", both.len()), v, "")
+}
+
+/// The two Widom lines part where `distinct` rates have disjoint position intervals.
+fn distinct_verdict(distinct: usize) -> Verdict {
+    if distinct > 0 {
+        Verdict::Reproduced
+    } else {
+        Verdict::Inconclusive
+    }
 }
 
 fn aqs_limit(d: &Data) -> Claim {
@@ -345,8 +398,19 @@ fn aqs_limit(d: &Data) -> Claim {
         a.sigma_y.se,
         100.0 * rel
     );
-    let v = if rel.abs() <= 0.1 { Verdict::Reproduced } else { Verdict::NotReproduced };
-    claim(c, crit, measured, v, "")
+    claim(c, crit, measured, aqs_verdict(rel), "")
+}
+
+/// How close ⟨sigma⟩ at the slowest rate must come to sigma_Y (docs/model.md §10).
+const AQS_TOL: f64 = 0.1;
+
+/// The AQS limit from the relative difference (⟨sigma⟩ - sigma_Y) / sigma_Y.
+fn aqs_verdict(rel: f64) -> Verdict {
+    if rel.abs() <= AQS_TOL {
+        Verdict::Reproduced
+    } else {
+        Verdict::NotReproduced
+    }
 }
 
 fn hb_exponent(d: &Data) -> Claim {
@@ -358,15 +422,50 @@ fn hb_exponent(d: &Data) -> Claim {
     let Some(h) = &d.hb_fixed else {
         return claim(c, crit, "no fit (needs AQS and two rates)".into(), Verdict::NotRun, "");
     };
-    let off = (h.n - PAPER_HB_N).abs();
-    let v = if off <= PAPER_HB_N_TOL {
+    let v = hb_verdict(h.n, h.n_err);
+    claim(c, crit, format!("n = {:.3} ± {:.3} over {} rates", h.n, h.n_err, h.rates.len()), v, "")
+}
+
+/// The Herschel-Bulkley exponent n ± n_err against the paper's.
+fn hb_verdict(n: f64, n_err: f64) -> Verdict {
+    let off = (n - PAPER_HB_N).abs();
+    if off <= PAPER_HB_N_TOL {
         Verdict::Reproduced
-    } else if off > PAPER_HB_N_TOL + 2.0 * h.n_err {
+    } else if off > PAPER_HB_N_TOL + 2.0 * n_err {
         Verdict::NotReproduced
     } else {
         Verdict::Inconclusive
-    };
-    claim(c, crit, format!("n = {:.3} ± {:.3} over {} rates", h.n, h.n_err, h.rates.len()), v, "")
+    }
+}
+
+/// The documented tolerance of phi_J (docs/model.md §10).
+const PHI_J_TOL: f64 = 0.001;
+/// The isostatic range of z without rattlers at phi_J (docs/model.md §10).
+const Z_ISOSTATIC: std::ops::RangeInclusive<f64> = 6.0..=6.15;
+
+fn phi_j_verdict(dphi: f64) -> Verdict {
+    if dphi.abs() <= PHI_J_TOL {
+        Verdict::Reproduced
+    } else {
+        Verdict::NotReproduced
+    }
+}
+
+/// The isotropic jamming point below the sheared one, each with two standard errors.
+fn isotropic_verdict(iso: Estimate, sheared: Estimate) -> Verdict {
+    if iso.mean + 2.0 * iso.se < sheared.mean - 2.0 * sheared.se {
+        Verdict::Reproduced
+    } else {
+        Verdict::Inconclusive
+    }
+}
+
+fn isostatic_verdict(z_nr: f64) -> Verdict {
+    if Z_ISOSTATIC.contains(&z_nr) {
+        Verdict::Reproduced
+    } else {
+        Verdict::NotReproduced
+    }
 }
 
 fn jamming_claims(d: &Data) -> Vec<Claim> {
@@ -380,29 +479,21 @@ fn jamming_claims(d: &Data) -> Vec<Claim> {
             "phi_J ≈ 0.6461 (pressure-controlled AQS)",
             "within ± 0.001 (docs/model.md §10; small N jams lower)",
             format!("{} at N = {n} ({:+.5})", j.phi_j.show(5), dphi),
-            if dphi.abs() <= 0.001 { Verdict::Reproduced } else { Verdict::NotReproduced },
+            phi_j_verdict(dphi),
             "",
         ),
         claim(
             "The isotropic (unsheared) jamming point lies below the sheared one",
             "phi_iso + 2 se < phi_J - 2 se",
             format!("{} vs {}", j.phi_isotropic.show(5), j.phi_j.show(5)),
-            if j.phi_isotropic.mean + 2.0 * j.phi_isotropic.se < j.phi_j.mean - 2.0 * j.phi_j.se {
-                Verdict::Reproduced
-            } else {
-                Verdict::Inconclusive
-            },
+            isotropic_verdict(j.phi_isotropic, j.phi_j),
             "",
         ),
         claim(
             "Isostatic contact network at phi_J",
             "z without rattlers in 6.0–6.15",
             j.z_nr_final.show(3),
-            if (6.0..=6.15).contains(&j.z_nr_final.mean) {
-                Verdict::Reproduced
-            } else {
-                Verdict::NotReproduced
-            },
+            isostatic_verdict(j.z_nr_final.mean),
             "",
         ),
     ]
@@ -443,14 +534,24 @@ fn pdf_broad(d: &Data) -> Claim {
         "rate {g:e}, phi {phi}: {r:.1}{}",
         fast.map_or(String::new(), |(p, f)| format!("; rate 1e-4, phi {p}: {f:.1}"))
     );
-    let v = if r >= 10.0 && fast.is_none_or(|(_, f)| f < r) {
+    claim(c, crit, measured, broad_verdict(r, fast.map(|f| f.1)), "")
+}
+
+/// A ratio (95th / 5th percentile, max / median) of at least this is broad or spiky ...
+const BROAD: f64 = 10.0;
+/// ... and below this narrow or smooth.
+const NARROW: f64 = 3.0;
+
+/// A broad P(sigma) at the slowest rate, `slow` its percentile ratio, broader than at 1e-4
+/// (`fast`, when run).
+fn broad_verdict(slow: f64, fast: Option<f64>) -> Verdict {
+    if slow >= BROAD && fast.is_none_or(|f| f < slow) {
         Verdict::Reproduced
-    } else if r < 3.0 {
+    } else if slow < NARROW {
         Verdict::NotReproduced
     } else {
         Verdict::Inconclusive
-    };
-    claim(c, crit, measured, v, "")
+    }
 }
 
 fn spikes(d: &Data) -> Claim {
@@ -479,15 +580,21 @@ fn spikes(d: &Data) -> Claim {
         return claim(c, crit, "no series".into(), Verdict::Inconclusive, "");
     };
     let measured = rs.iter().map(|(r, x)| format!("{r:e}: {x:.1}")).collect::<Vec<_>>().join("; ");
-    let decreasing = rs.windows(2).all(|w| w[0].1 >= w[1].1);
-    let v = if slow >= 10.0 && decreasing {
+    let ratios: Vec<f64> = rs.iter().map(|x| x.1).collect();
+    claim(c, crit, measured, spikes_verdict(slow, &ratios), "one sample per rate")
+}
+
+/// Spikes at the slowest rate (`slow`, its max / median) that fall off with the rate
+/// (`ratios`, slowest first).
+fn spikes_verdict(slow: f64, ratios: &[f64]) -> Verdict {
+    let decreasing = ratios.windows(2).all(|w| w[0] >= w[1]);
+    if slow >= BROAD && decreasing {
         Verdict::Reproduced
-    } else if slow < 3.0 {
+    } else if slow < NARROW {
         Verdict::NotReproduced
     } else {
         Verdict::Inconclusive
-    };
-    claim(c, crit, measured, v, "one sample per rate")
+    }
 }
 
 fn z_high_phi(d: &Data) -> Claim {
@@ -513,14 +620,18 @@ fn z_high_phi(d: &Data) -> Claim {
         z.iter().map(|(g, v)| format!("{g:e}: {v:.3}")).collect::<Vec<_>>().join("; "),
         100.0 * spread
     );
-    let v = if spread < 0.05 {
+    claim(c, crit, measured, z_spread_verdict(spread), "")
+}
+
+/// ⟨z⟩ independent of the rate from its relative spread (max - min) / mean.
+fn z_spread_verdict(spread: f64) -> Verdict {
+    if spread < 0.05 {
         Verdict::Reproduced
     } else if spread > 0.15 {
         Verdict::NotReproduced
     } else {
         Verdict::Inconclusive
-    };
-    claim(c, crit, measured, v, "")
+    }
 }
 
 /// Every claim, in the order of docs/model.md §9.
@@ -557,5 +668,109 @@ mod tests {
         assert_eq!(order([0.64, 0.645], [0.63, 0.635]), 1);
         assert_eq!(order([0.63, 0.635], [0.64, 0.645]), -1);
         assert_eq!(order([0.63, 0.641], [0.64, 0.645]), 0);
+    }
+
+    // Each verdict on both sides of its criterion (and at its boundary where the criterion
+    // says which side the boundary is on), so that a flipped or shifted comparison fails.
+    use Verdict::{Inconclusive, NotReproduced, Reproduced};
+
+    #[test]
+    fn rate_law_is_newtonian_near_one_and_bagnold_near_two() {
+        assert_eq!(rate_law_verdict(1.0).0, Reproduced);
+        assert_eq!(rate_law_verdict(1.15).0, Reproduced);
+        assert_eq!(rate_law_verdict(0.84).0, Inconclusive);
+        assert_eq!(rate_law_verdict(1.2).0, Inconclusive);
+        assert_eq!(rate_law_verdict(1.9).0, NotReproduced);
+        assert_eq!(rate_law_verdict(2.16).0, Inconclusive);
+    }
+
+    #[test]
+    fn interior_peaks_need_every_rate_and_an_edge_refutes() {
+        assert_eq!(interior_verdict(&[(true, 0.95), (true, 0.9)]).0, Reproduced);
+        assert_eq!(interior_verdict(&[(true, 0.95), (false, 0.5)]).0, Inconclusive);
+        assert_eq!(interior_verdict(&[(true, 0.95), (false, 0.1)]).0, NotReproduced);
+        assert_eq!(interior_verdict(&[(false, 0.11)]).0, Inconclusive);
+        assert_eq!(no_peak_verdict(0.05), Reproduced);
+        assert_eq!(no_peak_verdict(0.1), Reproduced);
+        assert_eq!(no_peak_verdict(0.5), Inconclusive);
+        assert_eq!(no_peak_verdict(0.9), NotReproduced);
+    }
+
+    #[test]
+    fn a_peak_moves_up_as_the_rate_falls_only_with_disjoint_ends_below_phi_j() {
+        // Slowest first.
+        let up = [[0.643, 0.645], [0.640, 0.642], [0.636, 0.638]];
+        assert_eq!(moves_verdict(&up, 0.6461).0, Reproduced);
+        // The slowest interval reaching phi_J.
+        assert_eq!(moves_verdict(&up, 0.6449).0, NotReproduced);
+        let down: Vec<[f64; 2]> = up.iter().rev().copied().collect();
+        assert_eq!(moves_verdict(&down, 0.6461).0, NotReproduced);
+        let overlap = [[0.640, 0.643], [0.639, 0.641]];
+        assert_eq!(moves_verdict(&overlap, 0.6461).0, Inconclusive);
+        // A reversal in the middle refutes even with the ends in order.
+        let reversal = [[0.643, 0.645], [0.636, 0.637], [0.639, 0.640], [0.630, 0.631]];
+        assert_eq!(moves_verdict(&reversal, 0.6461).0, NotReproduced);
+    }
+
+    #[test]
+    fn a_peak_grows_as_the_rate_falls_only_with_disjoint_heights() {
+        assert_eq!(grows_verdict(&[[90.0, 100.0], [40.0, 50.0]]), Reproduced);
+        assert_eq!(grows_verdict(&[[40.0, 50.0], [90.0, 100.0]]), NotReproduced);
+        assert_eq!(grows_verdict(&[[45.0, 60.0], [40.0, 50.0]]), Inconclusive);
+        let reversal = [[90.0, 100.0], [20.0, 30.0], [40.0, 50.0], [10.0, 15.0]];
+        assert_eq!(grows_verdict(&reversal), NotReproduced);
+    }
+
+    #[test]
+    fn saturation_and_its_absence_between_the_two_slowest_rates() {
+        assert_eq!(slow_step_verdict(true, false, false), Reproduced);
+        assert_eq!(slow_step_verdict(true, true, false), NotReproduced);
+        assert_eq!(slow_step_verdict(true, false, true), NotReproduced);
+        assert_eq!(slow_step_verdict(false, true, false), Reproduced);
+        // chi_z's claim is about its place: a height change alone does not decide it.
+        assert_eq!(slow_step_verdict(false, false, true), Inconclusive);
+        assert_eq!(distinct_verdict(1), Reproduced);
+        assert_eq!(distinct_verdict(0), Inconclusive);
+    }
+
+    #[test]
+    fn aqs_limit_hb_exponent_and_jamming_tolerances() {
+        assert_eq!(aqs_verdict(0.099), Reproduced);
+        assert_eq!(aqs_verdict(-0.099), Reproduced);
+        assert_eq!(aqs_verdict(0.147), NotReproduced);
+        assert_eq!(aqs_verdict(-0.11), NotReproduced);
+        assert_eq!(hb_verdict(PAPER_HB_N + 0.079, 0.01), Reproduced);
+        assert_eq!(hb_verdict(PAPER_HB_N - 0.079, 0.01), Reproduced);
+        assert_eq!(hb_verdict(PAPER_HB_N + 0.09, 0.01), Inconclusive);
+        assert_eq!(hb_verdict(PAPER_HB_N + 0.11, 0.01), NotReproduced);
+        assert_eq!(hb_verdict(PAPER_HB_N - 0.11, 0.01), NotReproduced);
+        assert_eq!(phi_j_verdict(0.0009), Reproduced);
+        assert_eq!(phi_j_verdict(-0.0009), Reproduced);
+        assert_eq!(phi_j_verdict(0.0011), NotReproduced);
+        assert_eq!(phi_j_verdict(-0.0011), NotReproduced);
+        let e = |mean, se| Estimate { mean, se };
+        assert_eq!(isotropic_verdict(e(0.640, 0.001), e(0.646, 0.001)), Reproduced);
+        assert_eq!(isotropic_verdict(e(0.643, 0.001), e(0.646, 0.001)), Inconclusive);
+        assert_eq!(isotropic_verdict(e(0.650, 0.001), e(0.646, 0.001)), Inconclusive);
+        assert_eq!(isostatic_verdict(6.05), Reproduced);
+        assert_eq!(isostatic_verdict(6.15), Reproduced);
+        assert_eq!(isostatic_verdict(5.99), NotReproduced);
+        assert_eq!(isostatic_verdict(6.2), NotReproduced);
+    }
+
+    #[test]
+    fn broad_distributions_spikes_and_a_flat_z() {
+        assert_eq!(broad_verdict(12.0, Some(4.0)), Reproduced);
+        assert_eq!(broad_verdict(12.0, None), Reproduced);
+        assert_eq!(broad_verdict(12.0, Some(15.0)), Inconclusive);
+        assert_eq!(broad_verdict(5.0, Some(2.0)), Inconclusive);
+        assert_eq!(broad_verdict(2.0, None), NotReproduced);
+        assert_eq!(spikes_verdict(50.0, &[50.0, 20.0, 3.0]), Reproduced);
+        assert_eq!(spikes_verdict(50.0, &[50.0, 60.0]), Inconclusive);
+        assert_eq!(spikes_verdict(5.0, &[5.0, 2.0]), Inconclusive);
+        assert_eq!(spikes_verdict(2.0, &[2.0, 1.5]), NotReproduced);
+        assert_eq!(z_spread_verdict(0.04), Reproduced);
+        assert_eq!(z_spread_verdict(0.10), Inconclusive);
+        assert_eq!(z_spread_verdict(0.16), NotReproduced);
     }
 }

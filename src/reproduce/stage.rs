@@ -2,7 +2,7 @@
 //! from a short measured benchmark, and the Slurm staging (the sweep planned, the AQS and
 //! jamming stages written as config files, and the commands that run each stage).
 
-use super::Plan;
+use super::plan::{write_sweep_input, Plan};
 use crate::bench;
 use crate::config::Config;
 use crate::error::Error;
@@ -115,7 +115,7 @@ pub fn estimate_cost(plan: &Plan, out: &Path) -> Result<CostEstimate, Error> {
     };
     let (fast, slow) = (speed(BENCH_RATES[0])?, speed(BENCH_RATES[1])?);
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
-    let sweep_file = super::write_sweep_input(plan, out)?;
+    let sweep_file = write_sweep_input(plan, out)?;
     let table = sweep::plan(&sweep_file)?;
     let cost = |x: &sweep::Task| {
         ShearSettings::from_config(&x.config, 0.0).total_steps as f64 * x.config.system.n as f64
@@ -144,7 +144,7 @@ pub fn estimate_cost(plan: &Plan, out: &Path) -> Result<CostEstimate, Error> {
 pub fn stage_slurm(plan: &Plan, out: &Path) -> Result<Vec<String>, Error> {
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     crate::io::write_json(&out.join("plan.json"), plan)?;
-    let sweep_file = super::write_sweep_input(plan, out)?;
+    let sweep_file = write_sweep_input(plan, out)?;
     let sdir = out.join("sweep");
     let table = sweep::create(&sweep_file, &sdir)?;
     let (aqs_toml, jam_toml) = (out.join("aqs.toml"), out.join("jamming.toml"));

@@ -262,7 +262,8 @@ impl Job for SampleCheckpoint {
         let (k, seed, average_from) = self.id;
         let rows = &self.rows;
         let late: Vec<&AqsRow> = rows.iter().filter(|r| r.strain >= average_from - 1e-12).collect();
-        let (z_nr, rattlers) = z_without_rattlers(&self.run.state, &self.run.nl);
+        let (z_nr, rattlers) =
+            z_without_rattlers(&self.run.state, &self.run.nl, &self.run.settings.law);
         let mut table = Table::open(sample_file(dir, k, "csv"), &AqsRow::COLUMNS, true, 0)?;
         for r in rows {
             table.row(&r.values())?;

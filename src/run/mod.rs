@@ -18,14 +18,16 @@ pub mod jamming;
 pub mod shear;
 
 pub use crate::io::read_json;
-pub use shear::{run_shear, Performance, Schedule, Summary, SERIES, SERIES_COLUMNS};
+pub use crate::io::SERIES;
+pub use shear::{run_shear, Performance, Schedule, Summary, SERIES_COLUMNS};
 
 use crate::config::Config;
 use crate::error::Error;
-use crate::io::{self, xyz};
-use crate::minimize::{self, FireReport};
+use crate::io;
+use crate::minimize;
 use crate::neighbor::NeighborList;
-use crate::prepare::random_packing;
+use crate::prepare;
+pub use crate::prepare::{initial_state, Preparation};
 use crate::protocol::At;
 use crate::state::State;
 use serde::de::DeserializeOwned;
@@ -571,33 +573,8 @@ fn physics_of(protocol: Protocol, c: &Config) -> Config {
     norm(c)
 }
 
-/// How the start was prepared.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Preparation {
-    pub source: String,
-    pub n: usize,
-    pub phi: f64,
-    pub l: f64,
-    pub fire: Option<FireReport>,
-    pub wall_s: f64,
-}
-
-/// The initial configuration of `cfg`: a random packing (from `seed`) or the init file.
-pub fn initial_state(cfg: &Config, seed: u64) -> Result<(State, String), Error> {
-    match &cfg.system.init_file {
-        Some(p) => {
-            let s = xyz::read(p)?;
-            Ok((s, p.display().to_string()))
-        }
-        None => Ok((
-            random_packing(cfg.system.n, cfg.system.phi, seed),
-            format!("random packing, seed {seed}"),
-        )),
-    }
-}
-
-/// docs/model.md §4.1 steps 1–2: place (or read) the start and relax it with FIRE at fixed
-/// volume, leaving u = 0.
+/// docs/model.md §4.1 steps 1–2 ([`prepare::start`]), reporting FIRE's progress as the
+/// run's relaxation phase and stopping at the run's signal.
 pub fn relaxed_start(
     cfg: &Config,
     ctl: &mut Control,
@@ -610,30 +587,6 @@ pub fn relaxed_start(
         fmax,
     };
     (ctl.progress)(relax(0, f64::NAN));
-    let t = Instant::now();
-    let (mut state, source) = initial_state(cfg, cfg.system.seed)?;
-    let mut nl = NeighborList::with(&mut state, &cfg.neighbor)?;
-    let fire = if cfg.system.relax {
-        let mut report = |k: u64, fmax: f64| (ctl.progress)(relax(k, fmax));
-        let watch = minimize::Watch { stop: ctl.stop, report: &mut report };
-        // Frictionless, as the paper prepares it; friction enters with the dynamics.
-        let law = cfg.contact.frictionless();
-        Some(minimize::fire_watched(&mut state, &mut nl, &law, &cfg.fire, watch)?)
-    } else {
-        None
-    };
-    for u in state.vel.iter_mut() {
-        *u = glam::DVec3::ZERO;
-    }
-    // The start is at rest: with friction, no rotation and no contact history either.
-    crate::friction::clear(&mut state);
-    let preparation = Preparation {
-        source,
-        n: state.len(),
-        phi: state.phi(),
-        l: state.space.l,
-        fire,
-        wall_s: t.elapsed().as_secs_f64(),
-    };
-    Ok((state, nl, preparation))
+    let mut report = |k: u64, fmax: f64| (ctl.progress)(relax(k, fmax));
+    prepare::start(cfg, minimize::Watch { stop: ctl.stop, report: &mut report })
 }

@@ -6,7 +6,7 @@ use super::{execute_in_dir, in_pool, relaxed_start, Control, Job, Outcome, Phase
 use super::{Protocol, CHECKPOINT_FORMAT, FINAL, TRAJECTORY, TRAJECTORY_GSD};
 use crate::config::{Config, TrajectoryFormat};
 use crate::error::Error;
-use crate::io::{self, xyz, Table};
+use crate::io::{self, xyz, Table, SERIES};
 use crate::observe::Observables;
 use crate::protocol::shear::{ShearObserver, ShearRun, ShearSettings, StageTimers};
 use crate::protocol::At;
@@ -18,7 +18,6 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
-pub const SERIES: &str = "timeseries.csv";
 /// The velocity correlation functions, when sampled (docs/model.md §6.6).
 pub const CORRELATION: &str = "velocity_correlation.csv";
 const CORRELATION_COLUMNS: [&str; 5] =
@@ -241,7 +240,7 @@ impl RunFiles {
         traj_len: u64,
         cfg: &Config,
     ) -> Result<Self, Error> {
-        let friction = cfg.contact.friction > 0.0;
+        let friction = cfg.contact.is_frictional();
         let mut columns = SERIES_COLUMNS.to_vec();
         if friction {
             columns.push("sliding");

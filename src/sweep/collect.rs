@@ -174,6 +174,81 @@ fn values_of(keys: &[String], params: &[(String, String)]) -> Vec<String> {
         .collect()
 }
 
+/// The ensemble row of one point from its finished samples: bootstrap statistics over the
+/// samples (drawn from `rng` in a fixed order) and chi of the pooled windows.
+fn ensemble_row(point: &str, members: &[(&Task, Summary)], rng: &mut Stream) -> EnsembleRow {
+    let cfg = &members[0].1.config;
+    let n = members[0].1.preparation.n;
+    let col = |f: fn(&Summary) -> f64| members.iter().map(|(_, s)| f(s)).collect::<Vec<f64>>();
+    let mut pooled = Block::default();
+    for (_, s) in members {
+        pooled.absorb(&s.window_totals);
+    }
+    let (cs, cz) = pooled.chis(n);
+    EnsembleRow {
+        point: point.to_string(),
+        n,
+        phi: cfg.system.phi,
+        rate: cfg.shear.rate,
+        samples: members.len(),
+        sigma_el: stat(&col(|s| s.steady_state.sigma_el.mean), rng),
+        z: stat(&col(|s| s.steady_state.z.mean), rng),
+        chi_sigma: stat(&col(|s| s.steady_state.chi_sigma.mean), rng),
+        chi_z: stat(&col(|s| s.steady_state.chi_z.mean), rng),
+        chi_sigma_pooled: cs,
+        chi_z_pooled: cz,
+        chi_sigma_samples: col(|s| s.steady_state.chi_sigma.mean),
+        chi_z_samples: col(|s| s.steady_state.chi_z.mean),
+        xi: {
+            let xi: Vec<f64> = members
+                .iter()
+                .filter_map(|(_, s)| s.velocity_correlation.map(|c| c.xi))
+                .filter(|x| x.is_finite())
+                .collect();
+            (!xi.is_empty()).then(|| stat(&xi, rng))
+        },
+        params: point_params(members[0].0, &["system.seed"]),
+        phi_measured: col(|s| s.preparation.phi).iter().sum::<f64>() / members.len() as f64,
+    }
+}
+
+/// The Widom points (docs/model.md §6.5): one curve per everything-but-phi, a peak per
+/// susceptibility with its own bootstrap stream.
+fn widom_rows(
+    rows: &[EnsembleRow],
+    groups: &BTreeMap<String, Vec<(&Task, Summary)>>,
+) -> Vec<WidomRow> {
+    let mut curves: BTreeMap<String, Vec<&EnsembleRow>> = BTreeMap::new();
+    for (r, (_, members)) in rows.iter().zip(groups) {
+        curves.entry(point_key(members[0].0, &["system.seed", "system.phi"])).or_default().push(r);
+    }
+    let mut widom = Vec::new();
+    let mut rng = Stream::new(BOOTSTRAP_SEED);
+    for (curve, pts) in &curves {
+        let phi: Vec<f64> = pts.iter().map(|r| r.phi).collect();
+        for (name, chi) in [
+            ("chi_sigma", pts.iter().map(|r| r.chi_sigma_samples.clone()).collect::<Vec<_>>()),
+            ("chi_z", pts.iter().map(|r| r.chi_z_samples.clone()).collect::<Vec<_>>()),
+        ] {
+            if let Some(point) = widom_bootstrap(&phi, &chi, &mut rng) {
+                widom.push(WidomRow {
+                    curve: curve.clone(),
+                    params: pts[0]
+                        .params
+                        .iter()
+                        .filter(|(k, _)| k != "system.phi")
+                        .cloned()
+                        .collect(),
+                    rate: pts[0].rate,
+                    observable: name.into(),
+                    point,
+                });
+            }
+        }
+    }
+    widom
+}
+
 /// Analyse the finished tasks of the sweep in `dir` and write the tables into `dir/collect`.
 pub fn collect(dir: &Path) -> Result<Collected, Error> {
     let table = load(dir)?;
@@ -208,38 +283,7 @@ pub fn collect(dir: &Path) -> Result<Collected, Error> {
         .map_err(|e| csv_err(&out, e))?;
     for (point, members) in &groups {
         let cfg = &members[0].1.config;
-        let n = members[0].1.preparation.n;
-        let col = |f: fn(&Summary) -> f64| members.iter().map(|(_, s)| f(s)).collect::<Vec<f64>>();
-        let mut pooled = Block::default();
-        for (_, s) in members {
-            pooled.absorb(&s.window_totals);
-        }
-        let (cs, cz) = pooled.chis(n);
-        rows.push(EnsembleRow {
-            point: point.clone(),
-            n,
-            phi: cfg.system.phi,
-            rate: cfg.shear.rate,
-            samples: members.len(),
-            sigma_el: stat(&col(|s| s.steady_state.sigma_el.mean), &mut rng),
-            z: stat(&col(|s| s.steady_state.z.mean), &mut rng),
-            chi_sigma: stat(&col(|s| s.steady_state.chi_sigma.mean), &mut rng),
-            chi_z: stat(&col(|s| s.steady_state.chi_z.mean), &mut rng),
-            chi_sigma_pooled: cs,
-            chi_z_pooled: cz,
-            chi_sigma_samples: col(|s| s.steady_state.chi_sigma.mean),
-            chi_z_samples: col(|s| s.steady_state.chi_z.mean),
-            xi: {
-                let xi: Vec<f64> = members
-                    .iter()
-                    .filter_map(|(_, s)| s.velocity_correlation.map(|c| c.xi))
-                    .filter(|x| x.is_finite())
-                    .collect();
-                (!xi.is_empty()).then(|| stat(&xi, &mut rng))
-            },
-            params: point_params(members[0].0, &["system.seed"]),
-            phi_measured: col(|s| s.preparation.phi).iter().sum::<f64>() / members.len() as f64,
-        });
+        rows.push(ensemble_row(point, members, &mut rng));
         // Steady-state sigma_el series of all samples of this point.
         let mut sig = Vec::new();
         for (t, s) in members {
@@ -263,35 +307,7 @@ pub fn collect(dir: &Path) -> Result<Collected, Error> {
         }
     }
     pdf.flush().map_err(|e| Error::io(&pdf_path, e))?;
-    // Widom lines: one curve per everything-but-phi.
-    let mut curves: BTreeMap<String, Vec<&EnsembleRow>> = BTreeMap::new();
-    for (r, (_, members)) in rows.iter().zip(&groups) {
-        curves.entry(point_key(members[0].0, &["system.seed", "system.phi"])).or_default().push(r);
-    }
-    let mut widom = Vec::new();
-    let mut rng = Stream::new(BOOTSTRAP_SEED);
-    for (curve, pts) in &curves {
-        let phi: Vec<f64> = pts.iter().map(|r| r.phi).collect();
-        for (name, chi) in [
-            ("chi_sigma", pts.iter().map(|r| r.chi_sigma_samples.clone()).collect::<Vec<_>>()),
-            ("chi_z", pts.iter().map(|r| r.chi_z_samples.clone()).collect::<Vec<_>>()),
-        ] {
-            if let Some(point) = widom_bootstrap(&phi, &chi, &mut rng) {
-                widom.push(WidomRow {
-                    curve: curve.clone(),
-                    params: pts[0]
-                        .params
-                        .iter()
-                        .filter(|(k, _)| k != "system.phi")
-                        .cloned()
-                        .collect(),
-                    rate: pts[0].rate,
-                    observable: name.into(),
-                    point,
-                });
-            }
-        }
-    }
+    let widom = widom_rows(&rows, &groups);
     write_tables(&out, &keys, &rows, &widom)?;
     let c = Collected {
         tasks_done: done,
@@ -371,6 +387,11 @@ fn write_tables(
         w.write_record(&rec).map_err(|e| csv_err(out, e))?;
     }
     w.flush().map_err(|e| Error::io(out, e))?;
+    write_widom(out, keys, widom)
+}
+
+/// `widom.csv`: the peaks and their estimators, then the curve's swept keys (without phi).
+fn write_widom(out: &Path, keys: &[String], widom: &[WidomRow]) -> Result<(), Error> {
     let mut w = csv::Writer::from_path(out.join("widom.csv")).map_err(|e| csv_err(out, e))?;
     let curve_keys: Vec<String> = keys.iter().filter(|k| *k != "system.phi").cloned().collect();
     let fixed = [

@@ -1,7 +1,7 @@
 //! The command line: every subcommand and option (clap derive). Nothing here computes.
 
 use clap::{Args, Parser, Subcommand};
-use softshear::reproduce::Preset;
+use softshear::{bench, reproduce::Preset};
 use std::path::PathBuf;
 
 #[derive(Parser)]
@@ -58,7 +58,7 @@ pub enum Cmd {
         /// about 30 core-hours) or paper (the full grid, about 350 core-hours); long presets
         /// print their measured estimate first.
         #[arg(long, value_enum, default_value = "quick")]
-        preset: Preset,
+        preset: PresetArg,
         #[arg(long, default_value = "out/reproduce")]
         out: PathBuf,
         /// Concurrent tasks (0 = all cores).
@@ -78,7 +78,7 @@ pub enum Cmd {
     },
     /// Throughput of the shear loop in particle-steps per second (median of repeats), and
     /// beside it LAMMPS on the same model when `lmp` is on PATH.
-    Bench(softshear::bench::Options),
+    Bench(BenchArgs),
 }
 
 #[derive(Subcommand)]
@@ -182,4 +182,100 @@ fn parse_samples(s: &str) -> Result<std::ops::Range<usize>, String> {
         return Err(format!("`{s}`: the last sample is before the first"));
     }
     Ok(a..b + 1)
+}
+
+/// `softshear bench`'s options ([`bench::Options`], whose defaults these are).
+#[derive(Clone, Debug, Args)]
+pub struct BenchArgs {
+    /// Sections to run: `single` (one-core table against LAMMPS), `ensemble` (independent runs
+    /// on all cores), `threads` (one large run on all cores, bits checked), `fire` (FIRE
+    /// relaxation against LAMMPS `min_style fire`); not by default: `jamming` (force
+    /// evaluations and time per AQS step and per sample of the jamming-point protocol, N =
+    /// 1000, its steps by the configured minimiser and by L-BFGS: about two minutes).
+    #[arg(long, value_delimiter = ',', default_values_t = bench::Options::default().sections)]
+    pub sections: Vec<String>,
+    /// Particle numbers of the single-core table (with --phi and --rate: their grid instead of
+    /// the standard cases N = 1000 and 8000 at phi 0.64, phi 0.62 and 0.65, and rate 1e-6).
+    #[arg(long, value_delimiter = ',')]
+    pub n: Vec<usize>,
+    /// Volume fractions of the single-core grid (default 0.64).
+    #[arg(long, value_delimiter = ',')]
+    pub phi: Vec<f64>,
+    /// Shear rates of the single-core grid (1/t0; default 1e-4).
+    #[arg(long, value_delimiter = ',')]
+    pub rate: Vec<f64>,
+    /// Time step (t0).
+    #[arg(long, default_value_t = bench::Options::default().dt)]
+    pub dt: f64,
+    /// Timed steps per repeat (0: 2e7 / N, i.e. the same work at every N).
+    #[arg(long, default_value_t = bench::Options::default().steps)]
+    pub steps: u64,
+    /// Timed repeats (the median is reported).
+    #[arg(long, default_value_t = bench::Options::default().repeats)]
+    pub repeats: usize,
+    /// Observe every this many steps, as in production.
+    #[arg(long, default_value_t = bench::Options::default().sample_every)]
+    pub sample_every: u64,
+    /// Threads of the single-core table (0 = all cores).
+    #[arg(long, default_value_t = bench::Options::default().threads)]
+    pub threads: usize,
+    /// N of the thread-scaling section.
+    #[arg(long, default_value_t = bench::Options::default().large_n)]
+    pub large_n: usize,
+    /// Override a config key of the benchmarked model (contact, neighbour, FIRE settings),
+    /// e.g. --set fire.dt_max=0.3 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Skip LAMMPS even if `lmp` is on PATH.
+    #[arg(long)]
+    pub no_lammps: bool,
+    /// LAMMPS input for the comparison.
+    #[arg(long, default_value_os_t = bench::Options::default().lammps_input)]
+    pub lammps_input: PathBuf,
+    /// Write the results as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+impl From<BenchArgs> for bench::Options {
+    fn from(a: BenchArgs) -> Self {
+        Self {
+            sections: a.sections,
+            n: a.n,
+            phi: a.phi,
+            rate: a.rate,
+            dt: a.dt,
+            steps: a.steps,
+            repeats: a.repeats,
+            sample_every: a.sample_every,
+            threads: a.threads,
+            large_n: a.large_n,
+            set: a.set,
+            no_lammps: a.no_lammps,
+            lammps_input: a.lammps_input,
+            json: a.json,
+        }
+    }
+}
+
+/// `reproduce --preset` ([`Preset`]; clap's names for it stay in the binary).
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum PresetArg {
+    Quick,
+    Lowrate,
+    Paper,
+    /// Seconds: for tests of the whole chain.
+    #[value(hide = true)]
+    Tiny,
+}
+
+impl From<PresetArg> for Preset {
+    fn from(p: PresetArg) -> Self {
+        match p {
+            PresetArg::Quick => Preset::Quick,
+            PresetArg::Lowrate => Preset::Lowrate,
+            PresetArg::Paper => Preset::Paper,
+            PresetArg::Tiny => Preset::Tiny,
+        }
+    }
 }

@@ -55,10 +55,12 @@ fn main() {
         Cmd::FlowCurve(a) => {
             with_run(a, |c, o, ctl| Ok(finish(o, run::flow_curve::run_flow_curve(c, o, ctl)?)))
         }
-        Cmd::Bench(a) => bench::run(&a, &mut |l| println!("{l}")).map(|_| 0).map_err(Into::into),
+        Cmd::Bench(a) => {
+            bench::run(&a.into(), &mut |l| println!("{l}")).map(|_| 0).map_err(Into::into)
+        }
         Cmd::Sweep(c) => cmd_sweep(c),
         Cmd::Reproduce { preset, out, jobs, slurm, collect } => {
-            cmd_reproduce(preset, &out, jobs, slurm, collect)
+            cmd_reproduce(preset.into(), &out, jobs, slurm, collect)
         }
         Cmd::Plot { dir } => reproduce::figures_and_report(&dir)
             .map(|h| print_headline(&dir, &h))
