@@ -11,6 +11,7 @@
    sweep, reproduce or bench.
 3. io imports neither run nor config.
 4. The library does not use clap; only src/bin does.
+5. No function in src/ (tests aside) is longer than MAX_FN_LINES lines.
 
 Exit status 1 with one line per broken rule; 0 and a one-line summary otherwise.
 """
@@ -33,6 +34,34 @@ LAYERS = [
 ]
 ENGINE = LAYERS[0][1]
 ABOVE_ENGINE = [m for _, ms in LAYERS[1:] for m in ms]
+
+
+MAX_FN_LINES = 120
+FN = re.compile(r'\s*(pub(\([^)]*\))?\s+)?(const\s+)?(unsafe\s+)?fn\s+(\w+)')
+
+
+def long_functions():
+    """(file, line, name, lines) of every function of src/ longer than MAX_FN_LINES, from its
+    `fn` line to the closing brace at its indentation (rustfmt's layout), tests aside."""
+    found = []
+    for dp, _, files in os.walk(ROOT):
+        for f in sorted(files):
+            if not f.endswith(".rs"):
+                continue
+            path = os.path.join(dp, f)
+            lines = open(path, encoding="utf-8").read().split("\n")
+            cut = next((k for k, l in enumerate(lines) if l.startswith("#[cfg(test)]")), len(lines))
+            for i, line in enumerate(lines[:cut]):
+                m = FN.match(line)
+                if not m or line.rstrip().endswith(";"):
+                    continue
+                indent = len(line) - len(line.lstrip())
+                end = next((j for j in range(i, cut) if lines[j].startswith(" " * indent + "}")
+                            and len(lines[j]) - len(lines[j].lstrip()) == indent), i)
+                if end - i + 1 > MAX_FN_LINES:
+                    found.append((os.path.relpath(path, os.path.dirname(ROOT)), i + 1,
+                                  m.group(5), end - i + 1))
+    return found
 
 
 def modules():
@@ -155,12 +184,14 @@ def main():
     for m, src in mods.items():
         if re.search(r"\bclap::", src):
             broken.append("the library uses clap in %s" % m)
+    for path, line, name, n in long_functions():
+        broken.append("%s:%d: fn %s has %d lines (at most %d)" % (path, line, name, n, MAX_FN_LINES))
     for b in broken:
         print("layers: " + b, file=sys.stderr)
     if broken:
         return 1
-    print("layers: %d modules in %d layers, no circle, engine below config, io below run, no clap"
-          % (len(mods), len(LAYERS)))
+    print("layers: %d modules in %d layers, no circle, engine below config, io below run, no clap,"
+          " no function over %d lines" % (len(mods), len(LAYERS), MAX_FN_LINES))
     return 0
 
 

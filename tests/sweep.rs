@@ -65,6 +65,43 @@ fn read(dir: &Path, f: &str) -> Vec<u8> {
     std::fs::read(dir.join("collect").join(f)).unwrap()
 }
 
+/// Every ensemble row of `c` recomputed here from its tasks' `summary.json`: the mean and the
+/// standard error over seeds (variance with n - 1, over n) of sigma_el, z, chi_sigma and
+/// chi_z, the measured phi, and a bootstrap interval that holds the mean.
+fn recompute_ensemble(dir: &Path, c: &collect::Collected) {
+    let table = sweep::load(dir).unwrap();
+    for row in &c.ensemble {
+        let members: Vec<serde_json::Value> = table
+            .tasks
+            .iter()
+            .filter(|t| t.config.system.phi == row.phi && t.config.shear.rate == row.rate)
+            .map(|t| {
+                let f = sweep::task_dir(dir, t).join("summary.json");
+                serde_json::from_slice(&std::fs::read(f).unwrap()).unwrap()
+            })
+            .collect();
+        assert_eq!(members.len(), row.samples, "{}", row.point);
+        let n = members.len() as f64;
+        let stats = [
+            ("sigma_el", row.sigma_el),
+            ("z", row.z),
+            ("chi_sigma", row.chi_sigma),
+            ("chi_z", row.chi_z),
+        ];
+        for (key, got) in stats {
+            let x: Vec<f64> =
+                members.iter().map(|m| m["steady_state"][key]["mean"].as_f64().unwrap()).collect();
+            let mean = x.iter().sum::<f64>() / n;
+            let se = (x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt();
+            assert!((got.mean - mean).abs() <= 1e-12 * mean.abs(), "{key}: {got:?} vs {mean}");
+            assert!((got.se - se).abs() <= 1e-9 * se, "{key}: {got:?} vs se {se}");
+            assert!(got.ci_lo <= got.mean && got.mean <= got.ci_hi, "{key}: {got:?}");
+        }
+        let phi = members.iter().map(|m| m["preparation"]["phi"].as_f64().unwrap()).sum::<f64>();
+        assert!((row.phi_measured - phi / n).abs() < 1e-12, "{}", row.phi_measured);
+    }
+}
+
 #[test]
 fn local_sweep_killed_and_resumed_collects_identical_tables() {
     let tmp = tempfile::tempdir().unwrap();
@@ -91,6 +128,7 @@ fn local_sweep_killed_and_resumed_collects_identical_tables() {
     for f in ["ensemble.csv", "pdf.csv", "widom.csv", "ensemble.json"] {
         assert_eq!(read(&whole, f), read(&parts, f), "{f}");
     }
+    recompute_ensemble(&whole, &a);
     // 2 phi x 2 rates, 2 samples each; a Widom point per rate and observable.
     assert_eq!(a.ensemble.len(), 4);
     assert!(a.ensemble.iter().all(|r| r.samples == 2));

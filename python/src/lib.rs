@@ -55,7 +55,7 @@ mod _softshear {
     /// shear series (and its committed .gz form), then the AQS, flow-curve and jamming tables.
     #[pyfunction]
     fn series_tables() -> Vec<String> {
-        let s = run::shear::SERIES;
+        let s = softshear::io::SERIES;
         vec![
             s.to_string(),
             format!("{s}.gz"),
