@@ -677,6 +677,7 @@ fn plot_redraws_a_reproduction_from_its_files() {
 
 /// Plan the sweep `text` (a sweep file's contents) into `dir/sweep`.
 fn plan_sweep(dir: &Path, text: &str) -> PathBuf {
+    std::fs::create_dir_all(dir).unwrap();
     let file = dir.join("sweep.toml");
     std::fs::write(&file, text).unwrap();
     let sweep = dir.join("sweep");
