@@ -5,7 +5,7 @@
 //! Validation happens here, before anything is written: each error is one line naming the
 //! field, its value and the allowed range.
 
-use crate::contact::{SpringDashpot, DEFAULT_MASS};
+use crate::contact::{Law, SpringDashpot, DEFAULT_MASS};
 use crate::error::Error;
 use crate::integrate::{Dynamics, DEFAULT_MAX_DT, DEFAULT_MAX_STRAIN_STEP};
 use crate::minimize::FireParams;
@@ -292,7 +292,12 @@ impl Config {
             return Err(Error::Config(format!("contact.restitution = {e}: must be in [0, 1)")));
         }
         let c = &mut self.contact;
-        let eta = crate::contact::damping_for_restitution(e, c.stiffness, self.system.mass);
+        let eta = match c.law {
+            Law::Hooke => crate::contact::damping_for_restitution(e, c.stiffness, self.system.mass),
+            Law::Hertz => {
+                crate::contact::hertz_damping_for_restitution(e, c.stiffness, self.system.mass)
+            }
+        };
         if damping_given && (c.damping - eta).abs() > 1e-12 * eta {
             return Err(Error::Config(format!(
                 "contact.damping = {} and contact.restitution = {e} both given: give one \
@@ -572,16 +577,23 @@ impl Config {
         let sh = &self.shear;
         let (dt, _) = sh.schedule();
         let (m, c) = (self.system.mass, &self.contact);
-        let mut modes = vec![("contact", c.stiffness, c.damping, m / 2.0)];
+        // A Hertzian contact's spring and dashpot stiffen with the overlap, as (3/2) k xi^(1/2)
+        // and eta xi^(1/4): bounded here at an overlap of one diameter, which no packing
+        // reaches (docs/model.md §2.4).
+        let stiffening = match c.law {
+            Law::Hooke => 1.0,
+            Law::Hertz => 1.5,
+        };
+        let mut modes = vec![("contact", c.stiffness, stiffening, c.damping, m / 2.0)];
         if let Some(t) = c.tangential() {
             let mt = m * crate::friction::TANGENTIAL_REDUCED_MASS;
-            modes.push(("contact.tangential", t.stiffness, t.damping, mt));
+            modes.push(("contact.tangential", t.stiffness, 1.0, t.damping, mt));
         }
-        for (law, k, eta, mu) in modes {
-            let rate = crate::contact::fastest_rate(k, eta, mu);
+        for (law, k, stiffening, eta, mu) in modes {
+            let rate = crate::contact::fastest_rate(stiffening * k, eta, mu);
             if !(rate * dt < crate::contact::EXPLICIT_STABILITY) {
                 // Name what sets the fast mode: the dashpot when overdamped, else the spring.
-                let overdamped = eta * eta > 4.0 * k * mu;
+                let overdamped = eta * eta > 4.0 * stiffening * k * mu;
                 let (key, v) = if overdamped { ("damping", eta) } else { ("stiffness", k) };
                 let field = if law == "contact" {
                     format!("contact.{key}")

@@ -122,6 +122,129 @@ pub trait ContactLaw: Copy + Send + Sync {
     ) -> Option<Contact<Self::History>>;
 }
 
+/// The normal part of a contact law: the elastic and dissipative force magnitudes along n
+/// and the elastic energy as functions of the overlap (docs/model.md §2, §2.4). The harmonic
+/// spring-dashpot and the Hertzian law implement it; the central (frictionless) and the
+/// frictional contact laws are written once over it.
+pub trait NormalLaw: Copy + Send + Sync {
+    /// The parameters (stiffness, damping, the dashpot's variants).
+    fn params(&self) -> &SpringDashpot;
+    /// The elastic force magnitude at overlap `xi` (repulsive positive).
+    fn elastic(&self, xi: f64) -> f64;
+    /// Elastic and dissipative magnitudes along n for overlap `xi` and normal relative
+    /// velocity `wn = w . n` (positive when separating).
+    fn normal_force(&self, xi: f64, wn: f64) -> (f64, f64);
+    /// The elastic energy of one contact at overlap `xi`.
+    fn energy(&self, xi: f64) -> f64;
+}
+
+impl NormalLaw for SpringDashpot {
+    #[inline(always)]
+    fn params(&self) -> &SpringDashpot {
+        self
+    }
+    #[inline(always)]
+    fn elastic(&self, xi: f64) -> f64 {
+        self.stiffness * xi
+    }
+    #[inline(always)]
+    fn normal_force(&self, xi: f64, wn: f64) -> (f64, f64) {
+        SpringDashpot::normal_force(self, xi, wn)
+    }
+    #[inline(always)]
+    fn energy(&self, xi: f64) -> f64 {
+        SpringDashpot::energy(self, xi)
+    }
+}
+
+/// The Hertzian normal law (docs/model.md §2.4): f_el = k xi^(3/2), energy (2/5) k xi^(5/2),
+/// and the dashpot of Tsuji et al., Powder Technol. 71, 239 (1992), f_dis = -eta xi^(1/4)
+/// (w . n), whose restitution does not depend on the impact speed
+/// ([`hertz_restitution`]). `contact.law = "hertz"`; the parameters are the spring-dashpot's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hertz(pub SpringDashpot);
+
+impl NormalLaw for Hertz {
+    #[inline(always)]
+    fn params(&self) -> &SpringDashpot {
+        &self.0
+    }
+    #[inline(always)]
+    fn elastic(&self, xi: f64) -> f64 {
+        self.0.stiffness * xi * xi.sqrt()
+    }
+    #[inline(always)]
+    fn normal_force(&self, xi: f64, wn: f64) -> (f64, f64) {
+        let root = xi.sqrt();
+        let f_el = self.0.stiffness * xi * root;
+        let mut f_dis = -self.0.damping * root.sqrt() * wn;
+        if self.0.clip_attractive && f_el + f_dis < 0.0 {
+            f_dis = -f_el;
+        }
+        (f_el, f_dis)
+    }
+    #[inline(always)]
+    fn energy(&self, xi: f64) -> f64 {
+        0.4 * self.0.stiffness * xi * xi * xi.sqrt()
+    }
+}
+
+/// Which normal law the contacts follow (`contact.law`, docs/model.md §2.4).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Law {
+    /// The paper's harmonic spring-dashpot (docs/model.md §2).
+    #[default]
+    Hooke,
+    /// Hertzian contacts with the Tsuji dashpot.
+    Hertz,
+}
+
+impl Law {
+    pub fn is_hooke(&self) -> bool {
+        *self == Law::Hooke
+    }
+}
+
+/// The central force of a frictionless contact of normal law `n`: no torque, no history.
+#[inline(always)]
+fn central<N: NormalLaw>(n: &N, g: &Geometry, m: &Motion, drive: &Drive) -> Option<Contact<()>> {
+    let r = g.r2.sqrt();
+    let inv = 1.0 / r;
+    let nrm = g.d * inv;
+    let xi = g.reach - r;
+    let (f_el, f_dis) = if drive.damped {
+        let mut w = m.du;
+        w.x += if n.params().dashpot_affine { drive.shear_rate } else { 0.0 } * g.d.y;
+        n.normal_force(xi, w.dot(nrm))
+    } else {
+        (n.elastic(xi), 0.0)
+    };
+    let ry_over_r = g.d.y * inv;
+    let terms = Terms {
+        fxry_el: f_el * g.d.x * ry_over_r,
+        fxry_dis: f_dis * g.d.x * ry_over_r,
+        virial_el: f_el * r,
+        virial_dis: f_dis * r,
+        energy: n.energy(xi),
+        xi,
+    };
+    let force = nrm * (f_el + f_dis);
+    Some(Contact { force, arm: DVec3::ZERO, terms, history: (), sliding: false })
+}
+
+/// The frictionless Hertzian law: a central force, no history.
+impl ContactLaw for Hertz {
+    type History = ();
+    const ROTATES: bool = false;
+    const PAIR_ORDER_SUMS: bool = false;
+
+    #[inline(always)]
+    fn contact(&self, g: &Geometry, m: &Motion, _: (), drive: &Drive) -> Option<Contact<()>> {
+        central(self, g, m, drive)
+    }
+}
+
 /// The frictionless spring-dashpot (docs/model.md §2): a central force, no history.
 impl ContactLaw for SpringDashpot {
     type History = ();
@@ -130,28 +253,7 @@ impl ContactLaw for SpringDashpot {
 
     #[inline(always)]
     fn contact(&self, g: &Geometry, m: &Motion, _: (), drive: &Drive) -> Option<Contact<()>> {
-        let r = g.r2.sqrt();
-        let inv = 1.0 / r;
-        let nrm = g.d * inv;
-        let xi = g.reach - r;
-        let (f_el, f_dis) = if drive.damped {
-            let mut w = m.du;
-            w.x += if self.dashpot_affine { drive.shear_rate } else { 0.0 } * g.d.y;
-            self.normal_force(xi, w.dot(nrm))
-        } else {
-            (self.stiffness * xi, 0.0)
-        };
-        let ry_over_r = g.d.y * inv;
-        let terms = Terms {
-            fxry_el: f_el * g.d.x * ry_over_r,
-            fxry_dis: f_dis * g.d.x * ry_over_r,
-            virial_el: f_el * r,
-            virial_dis: f_dis * r,
-            energy: self.energy(xi),
-            xi,
-        };
-        let force = nrm * (f_el + f_dis);
-        Some(Contact { force, arm: DVec3::ZERO, terms, history: (), sliding: false })
+        central(self, g, m, drive)
     }
 }
 
@@ -191,6 +293,10 @@ pub struct SpringDashpot {
     /// eta_t; with friction, eta / 2 unless given.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tangential_damping: Option<f64>,
+    /// The normal law (docs/model.md §2.4); the harmonic one, the default, is not written, so
+    /// configs and run identities of harmonic runs stay as they were.
+    #[serde(skip_serializing_if = "Law::is_hooke")]
+    pub law: Law,
 }
 
 fn is_zero(v: &f64) -> bool {
@@ -223,6 +329,68 @@ pub fn damping_for_restitution(e: f64, stiffness: f64, mass: f64) -> f64 {
     (2.0 * mass * stiffness / (1.0 + q)).sqrt()
 }
 
+/// The Tsuji dashpot's dimensionless coefficient alpha = eta / sqrt(mu k) (mu the reduced
+/// mass) at and above which a head-on Hertzian collision does not rebound: sqrt(6). Late in a
+/// collision the pair is, in the scaled units of [`hertz_restitution`], a linear oscillator
+/// of stiffness (3/2) s^(1/2) and damping alpha s^(1/4), whose damping ratio
+/// alpha / (2 sqrt(3/2)) does not depend on s (docs/model.md §2.4). Below it the rebound
+/// fades fast: e = 1.9e-3 at alpha = 2 and 3e-8 at 2.2, so e = 0 maps to sqrt(6).
+pub const HERTZ_CRITICAL_ALPHA: f64 = 2.449_489_742_783_178;
+
+/// Time step and horizon of the scaled collision [`hertz_restitution`] integrates (a
+/// collision below the critical alpha ends by s = 13 at alpha = 2).
+const HERTZ_STEP: f64 = 1e-3;
+const HERTZ_HORIZON: f64 = 1e3;
+
+/// Restitution of a head-on collision under the Hertz-Tsuji law with alpha = eta / sqrt(mu k).
+/// With xi = X s, t = (X / v0) tau and X = (mu v0^2 / k)^(2/5) the overlap obeys
+/// s'' = -s^(3/2) - alpha s^(1/4) s' from s = 0, s' = 1: the impact speed and k drop out, so e
+/// does not depend on the speed (Tsuji et al. 1992). e = -s' when s returns to 0 (RK4), 0 at
+/// or above [`HERTZ_CRITICAL_ALPHA`].
+pub fn hertz_restitution(alpha: f64) -> f64 {
+    if alpha >= HERTZ_CRITICAL_ALPHA {
+        return 0.0;
+    }
+    let acc = |s: f64, v: f64| {
+        let s = s.max(0.0);
+        -s * s.sqrt() - alpha * s.sqrt().sqrt() * v
+    };
+    let (mut s, mut v, h) = (0.0f64, 1.0f64, HERTZ_STEP);
+    let mut t = 0.0;
+    while t < HERTZ_HORIZON {
+        let (k1s, k1v) = (v, acc(s, v));
+        let (k2s, k2v) = (v + 0.5 * h * k1v, acc(s + 0.5 * h * k1s, v + 0.5 * h * k1v));
+        let (k3s, k3v) = (v + 0.5 * h * k2v, acc(s + 0.5 * h * k2s, v + 0.5 * h * k2v));
+        let (k4s, k4v) = (v + h * k3v, acc(s + h * k3s, v + h * k3v));
+        s += h / 6.0 * (k1s + 2.0 * k2s + 2.0 * k3s + k4s);
+        v += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+        t += h;
+        if s <= 0.0 {
+            return -v;
+        }
+    }
+    0.0
+}
+
+/// The Tsuji dashpot eta that gives restitution `e` in [0, 1) to a head-on collision of two
+/// particles of mass m under the Hertzian law of stiffness k: alpha(e) sqrt(mu k), mu = m/2,
+/// alpha by bisection on [`hertz_restitution`] (which falls from 1 at alpha = 0 to 0 at
+/// [`HERTZ_CRITICAL_ALPHA`]); e = 0 is the critical alpha itself.
+pub fn hertz_damping_for_restitution(e: f64, stiffness: f64, mass: f64) -> f64 {
+    let (mut lo, mut hi) = (0.0, HERTZ_CRITICAL_ALPHA);
+    if e > 0.0 {
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if hertz_restitution(mid) > e {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+    }
+    hi * (0.5 * mass * stiffness).sqrt()
+}
+
 impl Default for SpringDashpot {
     fn default() -> Self {
         Self {
@@ -234,6 +402,7 @@ impl Default for SpringDashpot {
             friction: 0.0,
             tangential_stiffness: None,
             tangential_damping: None,
+            law: Law::Hooke,
         }
     }
 }
@@ -307,5 +476,43 @@ mod tests {
         assert_eq!(fe + fd, 0.0);
         let (fe, fd) = c.normal_force(0.01, -0.1);
         assert!((fe + fd - 0.11).abs() < 1e-15);
+    }
+
+    #[test]
+    fn hertz_restitution_falls_from_one_to_zero_at_the_critical_alpha() {
+        // Undamped: the scaled collision conserves energy, so it rebounds at its speed.
+        assert!((hertz_restitution(0.0) - 1.0).abs() < 1e-6);
+        let es: Vec<f64> =
+            [0.1, 0.5, 1.0, 1.5, 2.0].iter().map(|&a| hertz_restitution(a)).collect();
+        assert!(es.windows(2).all(|w| w[0] > w[1]), "{es:?}");
+        // The rebound fades long before the critical alpha (e(2) = 1.9e-3, e(2.2) = 3e-8 in
+        // the scaled integration of docs/model.md §2.4), and above it none is left.
+        assert!(es[4] > 1e-3 && es[4] < 3e-3, "{es:?}");
+        assert!(hertz_restitution(0.99 * HERTZ_CRITICAL_ALPHA) < 1e-6);
+        assert_eq!(hertz_restitution(1.01 * HERTZ_CRITICAL_ALPHA), 0.0);
+        assert!((HERTZ_CRITICAL_ALPHA - 6f64.sqrt()).abs() < 1e-15);
+    }
+
+    #[test]
+    fn hertz_damping_and_restitution_are_inverse() {
+        let (k, m) = (2.0, 0.8);
+        for e in [0.05, 0.3, 0.7, 0.95] {
+            let eta = hertz_damping_for_restitution(e, k, m);
+            let alpha = eta / (0.5 * m * k).sqrt();
+            assert!((hertz_restitution(alpha) - e).abs() < 1e-9, "e = {e}");
+        }
+        let critical = hertz_damping_for_restitution(0.0, k, m);
+        assert!((critical / (0.5 * m * k).sqrt() - HERTZ_CRITICAL_ALPHA).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_harmonic_law_is_not_written_into_a_config() {
+        // Configs and run identities of harmonic runs stay as they were.
+        let text = toml::to_string(&SpringDashpot::default()).unwrap();
+        assert!(!text.contains("law"), "{text}");
+        let hertz = SpringDashpot { law: Law::Hertz, ..Default::default() };
+        let text = toml::to_string(&hertz).unwrap();
+        assert!(text.contains("law = \"hertz\""), "{text}");
+        assert_eq!(toml::from_str::<SpringDashpot>(&text).unwrap(), hertz);
     }
 }

@@ -19,7 +19,7 @@
 //! which are summed after the blocks, so its sums keep the serial loop's order.
 
 use crate::contact::{
-    Contact, ContactLaw, Drive, Geometry, Motion, Oriented, SpringDashpot, Terms,
+    Contact, ContactLaw, Drive, Geometry, Hertz, Law, Motion, Oriented, SpringDashpot, Terms,
 };
 use crate::friction::{ContactHistory, Frictional, Lookup};
 use crate::neighbor::{unpack, CrossPairs, NeighborList, PairTable};
@@ -197,13 +197,23 @@ fn evaluate<const LEVEL: u8>(
     blocks: usize,
 ) -> PairSums {
     let drive = Drive { shear_rate: field.shear_rate, dt: field.dt, damped: field.damped };
-    let sums = match field.law.tangential() {
-        Some(tangential) => {
+    let sums = match (field.law.law, field.law.tangential()) {
+        (Law::Hooke, None) => {
+            evaluate_law::<LEVEL, _>(state, nl, field.law, &drive, scratch, blocks)
+        }
+        (Law::Hertz, None) => {
+            evaluate_law::<LEVEL, _>(state, nl, Hertz(field.law), &drive, scratch, blocks)
+        }
+        (Law::Hooke, Some(tangential)) => {
             state.enable_rotations();
             let law = Frictional { normal: field.law, tangential };
             evaluate_law::<LEVEL, _>(state, nl, law, &drive, scratch, blocks)
         }
-        None => evaluate_law::<LEVEL, _>(state, nl, field.law, &drive, scratch, blocks),
+        (Law::Hertz, Some(tangential)) => {
+            state.enable_rotations();
+            let law = Frictional { normal: Hertz(field.law), tangential };
+            evaluate_law::<LEVEL, _>(state, nl, law, &drive, scratch, blocks)
+        }
     };
     apply_drag(state, field);
     sums

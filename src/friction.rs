@@ -25,7 +25,9 @@
 //! The law ([`Frictional`]) is one [`ContactLaw`] of the one pair loop (`forces.rs`), which
 //! runs it in blocks on threads like the frictionless one; its history is stored here.
 
-use crate::contact::{Contact, ContactLaw, Drive, Geometry, Motion, SpringDashpot, Terms};
+use crate::contact::{
+    Contact, ContactLaw, Drive, Geometry, Motion, NormalLaw, SpringDashpot, Terms,
+};
 use crate::space::LeesEdwardsBox;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -207,16 +209,17 @@ impl WindowMean {
     }
 }
 
-/// The frictional contact law (docs/model.md §2.2): the normal spring-dashpot and the
-/// Cundall-Strack tangential spring-dashpot with its Coulomb slider, the tangential
-/// displacement xi_t its history (stored as the lower id's contact point against the other's).
+/// The frictional contact law (docs/model.md §2.2): a normal law (the spring-dashpot, or
+/// Hertz's, §2.4) and the Cundall-Strack tangential spring-dashpot with its Coulomb slider,
+/// the tangential displacement xi_t its history (stored as the lower id's contact point
+/// against the other's).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Frictional {
-    pub normal: SpringDashpot,
+pub struct Frictional<N = SpringDashpot> {
+    pub normal: N,
     pub tangential: Tangential,
 }
 
-impl ContactLaw for Frictional {
+impl<N: NormalLaw> ContactLaw for Frictional<N> {
     type History = DVec3;
     const ROTATES: bool = true;
     const PAIR_ORDER_SUMS: bool = true;
@@ -243,10 +246,10 @@ impl ContactLaw for Frictional {
         let mut w = m.du;
         let (f_el, f_dis) = if drive.damped {
             let mut wn = w;
-            wn.x += if law.dashpot_affine { drive.shear_rate } else { 0.0 } * d.y;
+            wn.x += if law.params().dashpot_affine { drive.shear_rate } else { 0.0 } * d.y;
             law.normal_force(overlap, wn.dot(nrm))
         } else {
-            (law.stiffness * overlap, 0.0)
+            (law.elastic(overlap), 0.0)
         };
         // The true relative velocity of the contact points (the affine flow included).
         w.x += drive.shear_rate * d.y;

@@ -156,3 +156,57 @@ fn production_dashpot_under_affine_motion_damps_the_overlap_rate() {
     forces::compute::<false>(&mut s, &nl, &field, &mut Scratch::default());
     assert!((s.force[0] - n * law.stiffness * xi0).length() < 1e-14, "{}", s.force[0]);
 }
+
+/// The restitution of a head-on collision at approach speed `v0` under `law` (the relative
+/// velocity after the pair has separated, over v0) and the contact's duration (velocity
+/// Verlet at dt = 0.001 t0: a few thousand steps per contact at these speeds).
+fn collision(law: SpringDashpot, v0: f64) -> (f64, f64) {
+    let mut s = pair(v0);
+    let mut nl = NeighborList::new(&mut s, 0.3).unwrap();
+    let field = ForceField { law, shear_rate: 0.0, damped: true, drag: 0.0, dt: 0.0 };
+    let dt = 0.001;
+    let integ = ShearIntegrator { dt, rate: 0.0, mass: 0.5, dynamics: Dynamics::Paper };
+    let mut per = Scratch::default();
+    forces::compute::<false>(&mut s, &nl, &field, &mut per);
+    let (mut touched, mut steps) = (false, 0);
+    for _ in 0..200_000 {
+        integ.first_half(&mut s, &mut nl, 0.0);
+        nl.update(&mut s).unwrap();
+        forces::compute::<false>(&mut s, &nl, &field, &mut per);
+        integ.second_half(&mut s);
+        let xi = overlap(&s);
+        touched |= xi > 0.0;
+        steps += touched as u32;
+        if touched && xi < 0.0 {
+            return (-(s.vel[0] - s.vel[1]).x / v0, steps as f64 * dt);
+        }
+    }
+    panic!("the pair never separated at v0 = {v0}");
+}
+
+#[test]
+fn a_hertzian_collision_has_the_configured_restitution_at_every_speed() {
+    use softshear::contact::{hertz_damping_for_restitution, Law};
+    // docs/model.md §2.4: with the Tsuji dashpot, e does not depend on the impact speed. Over
+    // two decades of speed the measured e is the configured one within 1 %.
+    for e in [0.3, 0.7] {
+        let law = SpringDashpot {
+            law: Law::Hertz,
+            damping: hertz_damping_for_restitution(e, 1.0, 0.5),
+            ..Default::default()
+        };
+        let mut durations = Vec::new();
+        for v0 in [1e-3, 1e-2, 1e-1] {
+            let (got, duration) = collision(law, v0);
+            assert!((got / e - 1.0).abs() < 0.01, "e = {e}, v0 = {v0}: measured {got}");
+            durations.push(duration);
+        }
+        // Hertz's contact time scales as v0^(-1/5) (the harmonic one not at all): 100^(1/5)
+        // between the slowest and the fastest collision.
+        let ratio = durations[0] / durations[2];
+        assert!((ratio / 100f64.powf(0.2) - 1.0).abs() < 0.02, "{durations:?}");
+    }
+    let (_, a) = collision(SpringDashpot { damping: 0.3, ..Default::default() }, 1e-3);
+    let (_, b) = collision(SpringDashpot { damping: 0.3, ..Default::default() }, 1e-1);
+    assert!((a / b - 1.0).abs() < 0.01, "harmonic durations {a}, {b}");
+}
