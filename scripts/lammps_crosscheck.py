@@ -7,11 +7,16 @@ virial) and z, with standard errors over samples. Needs `lmp` on PATH and a rele
 
 usage: scripts/lammps_crosscheck.py [--phi 0.60,0.66] [--seeds 4] [--n 1000] [--rate 1e-3]
                                     [--strain 3] [--lo 1] [--friction MU]
-                                    [--out target/crosscheck]
+                                    [--law hooke|hertz] [--cor E] [--out target/crosscheck]
 
 With --friction MU > 0 both codes shear frictional spheres (softshear `contact.friction`, its
 default k_t = 2/7 k and eta_t = eta/2; LAMMPS `tangential linear_history` with the same
 values and `fix nve/sphere`), from frictionless FIRE-relaxed starts.
+
+With --law hertz both codes shear Hertzian spheres (docs/model.md §2.4): LAMMPS `hertz` with
+one k_ij per type pair and `damping tsuji` at restitution --cor; softshear `contact.law =
+"hertz"` with the restitution a LAMMPS head-on collision (bench/in.collision.lmp) measures for
+that --cor, so both run the same Tsuji dashpot whatever LAMMPS's fit of its coefficient.
 """
 import argparse, json, math, os, subprocess, sys
 
@@ -26,6 +31,8 @@ ap.add_argument("--strain", type=float, default=3.0)
 ap.add_argument("--lo", type=float, default=1.0)
 ap.add_argument("--dt", type=float, default=0.1)
 ap.add_argument("--friction", type=float, default=0.0)
+ap.add_argument("--law", default="hooke", choices=["hooke", "hertz"])
+ap.add_argument("--cor", type=float, default=0.0)
 ap.add_argument("--out", default="target/crosscheck")
 a = ap.parse_args()
 root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -35,13 +42,31 @@ os.makedirs(a.out, exist_ok=True)
 nsteps = round(a.strain / (a.rate * a.dt))
 
 
+def lammps_restitution():
+    """The restitution of LAMMPS's law: a head-on collision at v0 = 1e-2."""
+    log = os.path.join(os.path.abspath(a.out), "collision.log")
+    subprocess.run(["lmp", "-in", os.path.join(root, "bench", "in.collision.lmp"), "-screen",
+                    "none", "-log", log, "-var", "law", a.law, "-var", "cor", str(a.cor)],
+                   check=True)
+    line = [l for l in open(log) if l.startswith("RESTITUTION")][0]
+    return float(line.split("=")[1])
+
+
+law_set = []
+if a.law == "hertz":
+    restitution = lammps_restitution()
+    law_set = ["--set", "contact.law=hertz", "--set", f"contact.restitution={restitution}"]
+    print(f"LAMMPS hertz/tsuji cor = {a.cor}: measured restitution {restitution:.6f}", flush=True)
+
+
 def lammps(phi, seed):
     tag = os.path.join(os.path.abspath(a.out), f"lmp_{phi}_{seed}")
     subprocess.run(["lmp", "-in", lmp_in, "-screen", "none", "-log", tag + ".log",
                     "-var", "N", str(a.n), "-var", "phi", str(phi), "-var", "rate", str(a.rate),
                     "-var", "nsteps", str(nsteps), "-var", "dtfac", str(a.dt),
                     "-var", "seed", str(1000 + seed), "-var", "tag", tag,
-                    "-var", "mu", str(a.friction)], check=True)
+                    "-var", "mu", str(a.friction), "-var", "law", a.law, "-var", "cor", str(a.cor)],
+                   check=True)
     sig, z = [], []
     for line in open(tag + ".stress.dat"):
         if line.startswith("#"):
@@ -68,7 +93,7 @@ def softshear(phi, seed):
                     "--set", f"shear.strain={a.strain}", "--set", f"shear.window=[{a.lo},{a.strain}]",
                     "--set", f"shear.max_strain_step={a.rate * a.dt}", "--set", f"shear.max_dt={a.dt}",
                     "--set", f"contact.friction={a.friction}",
-                    "--threads", "1"], check=True, stdout=subprocess.DEVNULL)
+                    "--threads", "1"] + law_set, check=True, stdout=subprocess.DEVNULL)
     s = json.load(open(os.path.join(d, "summary.json")))["steady_state"]
     return s["sigma_el"]["mean"] + s["sigma_dis"]["mean"], s["z"]["mean"]
 
@@ -88,4 +113,5 @@ for phi in [float(p) for p in a.phi.split(",")]:
     print(f"phi={phi}: sigma_el+dis LAMMPS {ls[0]:.4e} ± {ls[1]:.1e} | softshear {ss[0]:.4e} ± {ss[1]:.1e}"
           f" | z LAMMPS {lz[0]:.4f} ± {lz[1]:.4f} | softshear {sz[0]:.4f} ± {sz[1]:.4f}"
           f" | agree within 2 se: sigma {r['sigma_agree_2se']}, z {r['z_agree_2se']}", flush=True)
-json.dump({"args": vars(a), "rows": rows}, open(os.path.join(a.out, "crosscheck.json"), "w"), indent=1)
+json.dump({"args": vars(a), "rows": rows,
+           "restitution": restitution if a.law == "hertz" else None}, open(os.path.join(a.out, "crosscheck.json"), "w"), indent=1)

@@ -286,7 +286,12 @@ impl Config {
     /// `contact.restitution` given: set the dashpot that gives it. Given with a
     /// `contact.damping` of another value (a config.toml written by a run holds both, agreeing),
     /// it is an error.
+    /// A Hertzian law given neither takes the paper's e = 0 (docs/model.md §2.4): the
+    /// harmonic default dashpot would leave it a small rebound (e = 1.9e-3).
     fn resolve_restitution(&mut self, damping_given: bool) -> Result<(), Error> {
+        if self.contact.law == Law::Hertz && !damping_given && self.contact.restitution.is_none() {
+            self.contact.restitution = Some(0.0);
+        }
         let Some(e) = self.contact.restitution else { return Ok(()) };
         if !(0.0..1.0).contains(&e) {
             return Err(Error::Config(format!("contact.restitution = {e}: must be in [0, 1)")));

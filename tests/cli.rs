@@ -60,6 +60,7 @@ const BAD: &[(&str, &str)] = &[
     ("bad/force_tol_inf.toml", "fire.force_tol = inf: must be finite and > 0"),
     ("bad/window_without_samples.toml", "output.sample_every = 100"),
     ("bad/aqs_window_without_steps.toml", "aqs.window = [0, 0.000000001]"),
+    ("bad/unknown_law.toml", "contact.law: unknown variant `hooker`, expected `hooke` or `hertz`"),
 ];
 
 #[test]

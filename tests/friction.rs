@@ -229,23 +229,8 @@ fn a_frictional_run_resumes_with_the_same_bits_on_any_thread_count() {
     // At the smallest N that the loop cuts into blocks: below it two threads run one block,
     // and "any thread count" would hold trivially.
     let n = softshear::parallel::PARALLEL_MIN_PARTICLES;
-    let mut cfg = frictional(n, 0.66);
-    cfg.run.threads = 1;
-    let whole = tmp.path().join("whole");
-    common::shear(&cfg, &whole, None);
     // Stopped mid-run on one thread, resumed on two.
-    let split = tmp.path().join("split");
-    assert!(matches!(
-        common::shear(&cfg, &split, Some(120)),
-        softshear::run::Outcome::Interrupted { .. }
-    ));
-    let mut two = cfg.clone();
-    two.run.threads = 2;
-    common::shear(&two, &split, None);
-    for f in ["timeseries.csv", "final.xyz"] {
-        let a = std::fs::read(whole.join(f)).unwrap();
-        assert_eq!(a, std::fs::read(split.join(f)).unwrap(), "{f}");
-    }
+    let whole = common::whole_equals_resumed_on_two_threads(&frictional(n, 0.66), tmp.path());
     let series = std::fs::read_to_string(whole.join("timeseries.csv")).unwrap();
     assert!(series.lines().next().unwrap().ends_with(",max_overlap,sliding"));
     let summary: serde_json::Value =

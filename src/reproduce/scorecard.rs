@@ -231,9 +231,16 @@ fn peak_moves(d: &Data, obs: &str, name: &str) -> Claim {
 
 /// The peak's move with the rate from its position intervals, slowest rate first (a falling
 /// rate goes from `unions[k + 1]` to `unions[k]`), all of them below `phi_j`.
-fn moves_verdict(unions: &[[f64; 2]], phi_j: f64) -> (Verdict, &'static str) {
+/// How intervals ordered from the slowest rate to the fastest move: whether any neighbouring
+/// pair is disjoint the wrong way (the slower below), and the [`order`] of the two ends
+/// (1: the slowest above the fastest).
+fn trend(unions: &[[f64; 2]]) -> (bool, i32) {
     let reversed = unions.windows(2).any(|w| order(w[0], w[1]) < 0);
-    let ends = order(unions[0], unions[unions.len() - 1]);
+    (reversed, order(unions[0], unions[unions.len() - 1]))
+}
+
+fn moves_verdict(unions: &[[f64; 2]], phi_j: f64) -> (Verdict, &'static str) {
+    let (reversed, ends) = trend(unions);
     let below = unions.iter().all(|u| u[1] < phi_j);
     if reversed || ends < 0 {
         (Verdict::NotReproduced, "the peak moves down as the rate falls")
@@ -273,8 +280,8 @@ fn peak_grows(d: &Data) -> Claim {
 
 /// The peak's growth as the rate falls from its height intervals, slowest rate first.
 fn grows_verdict(unions: &[[f64; 2]]) -> Verdict {
-    let reversed = unions.windows(2).any(|w| order(w[0], w[1]) < 0);
-    match order(unions[0], unions[unions.len() - 1]) {
+    let (reversed, ends) = trend(unions);
+    match ends {
         _ if reversed => Verdict::NotReproduced,
         e if e < 0 => Verdict::NotReproduced,
         e if e > 0 => Verdict::Reproduced,

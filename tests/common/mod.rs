@@ -63,6 +63,26 @@ pub fn shear(cfg: &Config, dir: &Path, halt: Option<u64>) -> Outcome {
     run::run_shear(cfg, dir, &mut ctl).unwrap()
 }
 
+/// Run `cfg` whole on one thread, and again stopped after 120 steps and resumed on two; assert
+/// that both give the same time series and final configuration, and return the whole run's
+/// directory (under `tmp`).
+pub fn whole_equals_resumed_on_two_threads(cfg: &Config, tmp: &Path) -> std::path::PathBuf {
+    let mut one = cfg.clone();
+    one.run.threads = 1;
+    let whole = tmp.join("whole");
+    shear(&one, &whole, None);
+    let split = tmp.join("split");
+    assert!(matches!(shear(&one, &split, Some(120)), Outcome::Interrupted { .. }));
+    let mut two = cfg.clone();
+    two.run.threads = 2;
+    shear(&two, &split, None);
+    for f in ["timeseries.csv", "final.xyz"] {
+        let a = std::fs::read(whole.join(f)).unwrap();
+        assert_eq!(a, std::fs::read(split.join(f)).unwrap(), "{f}");
+    }
+    whole
+}
+
 /// Keys of `[run]` that bound the work a config may ask for: added after the golden hashes
 /// were written, recorded in every config, and without effect on any other bit.
 const RUN_LIMITS: [&str; 2] = ["max_steps", "max_output_gib"];
