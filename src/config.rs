@@ -227,12 +227,31 @@ pub struct ShearConfig {
     pub max_strain_step: f64,
     /// "paper" (m du/dt = F) or "sllod" (docs/model.md §3.2, A6).
     pub dynamics: Dynamics,
+    /// Target pressure P_t (k / d) of shear at constant pressure (docs/model.md §4.4); absent,
+    /// the default, shears at constant volume (the paper).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pressure: Option<f64>,
+    /// The piston's mass in units of the particles' total mass (docs/model.md §4.4).
+    #[serde(skip_serializing_if = "is_default_barostat_mass")]
+    pub barostat_mass: f64,
+}
+
+fn is_default_barostat_mass(v: &f64) -> bool {
+    *v == crate::barostat::DEFAULT_BAROSTAT_MASS
 }
 
 impl ShearConfig {
     /// (Delta t, Delta gamma) of the step schedule ([`crate::integrate::step_schedule`]).
     pub fn schedule(&self) -> (f64, f64) {
         crate::integrate::step_schedule(self.rate, self.max_dt, self.max_strain_step)
+    }
+
+    /// The piston of shear at constant pressure, when `pressure` is set.
+    pub fn piston(&self) -> Option<crate::barostat::PistonSettings> {
+        self.pressure.map(|pressure| crate::barostat::PistonSettings {
+            pressure,
+            mass_ratio: self.barostat_mass,
+        })
     }
 }
 
@@ -245,6 +264,8 @@ impl Default for ShearConfig {
             max_dt: DEFAULT_MAX_DT,
             max_strain_step: DEFAULT_MAX_STRAIN_STEP,
             dynamics: Dynamics::Paper,
+            pressure: None,
+            barostat_mass: crate::barostat::DEFAULT_BAROSTAT_MASS,
         }
     }
 }
@@ -419,6 +440,7 @@ impl Config {
         self.validate_size()?;
         self.validate_windows()?;
         self.validate_stability()?;
+        self.validate_barostat()?;
         self.validate_work()
     }
 
@@ -745,6 +767,45 @@ impl Config {
                     rate * dt
                 )));
             }
+        }
+        Ok(())
+    }
+
+    /// Shear at constant pressure: P_t > 0, and a piston whose estimated box period
+    /// (docs/model.md Eq. 4.4d) lies between the contact time and 1/gammadot, so that the box
+    /// follows the flow but not each collision.
+    fn validate_barostat(&self) -> Result<(), Error> {
+        let sh = &self.shear;
+        let w = sh.barostat_mass;
+        if !(w > 0.0 && w.is_finite()) {
+            return bad("shear.barostat_mass", show(w), "> 0 (units of the total particle mass)");
+        }
+        let Some(p) = sh.pressure else { return Ok(()) };
+        if !(p > 0.0 && p.is_finite()) {
+            return bad("shear.pressure", show(p), "> 0 (k / d), or absent for constant volume");
+        }
+        let s = &self.system;
+        let c = &self.contact;
+        let sizes = s.size_distribution();
+        let d = sizes.packing_diameters(s.n, s.seed);
+        let l = sizes.box_length(&d, s.phi);
+        let k_bulk = crate::barostat::bulk_modulus_estimate(c.law, c.stiffness, p);
+        // Per unit of W / (N m): the period scales as sqrt(W).
+        let unit = crate::barostat::period(s.n as f64 * s.mass, l, k_bulk);
+        let stiffening = if c.law.is_hooke() { 1.0 } else { 1.5 * (p / c.stiffness).cbrt() };
+        let t_contact = std::f64::consts::PI * (0.5 * s.mass / (stiffening * c.stiffness)).sqrt();
+        let t_flow = 1.0 / sh.rate;
+        let (lo, hi) = ((t_contact / unit).powi(2), (t_flow / unit).powi(2));
+        if !(w > lo && w < hi) {
+            return Err(Error::Config(format!(
+                "shear.barostat_mass = {}: the box period would be {:.3} t0, which must lie \
+                 between the contact time {:.3} t0 and 1/shear.rate = {} t0; allowed range \
+                 ({lo:.3e}, {hi:.3e})",
+                show(w),
+                unit * w.sqrt(),
+                t_contact,
+                show(t_flow)
+            )));
         }
         Ok(())
     }

@@ -36,6 +36,23 @@ pub struct Drive {
     pub shear_rate: f64,
     pub dt: f64,
     pub damped: bool,
+    /// The dilation rate L'/L of a box at constant pressure (docs/model.md Eq. 4.4b); 0 at
+    /// constant volume.
+    pub dilation: f64,
+}
+
+impl Drive {
+    /// The affine relative velocity of a pair at separation `d` that its dashpot sees: the
+    /// shear's gammadot y_ij e_x and the dilation's (L'/L) r_ij (docs/model.md §3.2, Eq. 4.4b),
+    /// both under ambiguity A5's switch. The dilation's branch is never taken at constant
+    /// volume, which keeps those bits.
+    #[inline(always)]
+    pub fn affine(&self, d: DVec3, w: &mut DVec3, affine: bool) {
+        w.x += if affine { self.shear_rate } else { 0.0 } * d.y;
+        if affine && self.dilation != 0.0 {
+            *w += d * self.dilation;
+        }
+    }
 }
 
 /// A contact's observable terms (each entering the sums over i < j once).
@@ -215,7 +232,7 @@ fn central<N: NormalLaw>(n: &N, g: &Geometry, m: &Motion, drive: &Drive) -> Opti
     let xi = g.reach - r;
     let (f_el, f_dis) = if drive.damped {
         let mut w = m.du;
-        w.x += if n.params().dashpot_affine { drive.shear_rate } else { 0.0 } * g.d.y;
+        drive.affine(g.d, &mut w, n.params().dashpot_affine);
         n.normal_force(xi, w.dot(nrm))
     } else {
         (n.elastic(xi), 0.0)

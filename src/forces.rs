@@ -97,12 +97,16 @@ pub struct ForceField {
     /// 0 without friction (and absent from frictionless checkpoints).
     #[serde(default, skip_serializing_if = "crate::contact::is_zero")]
     pub dt: f64,
+    /// The box's dilation rate L'/L under constant pressure, whose affine flow the dashpot
+    /// sees beside the shear's (docs/model.md Eq. 4.4b); 0 at constant volume (and absent).
+    #[serde(default, skip_serializing_if = "crate::contact::is_zero")]
+    pub dilation_rate: f64,
 }
 
 impl ForceField {
     /// The contact law alone, undamped (what minimisation follows).
     pub fn undamped(law: SpringDashpot) -> Self {
-        Self { law, shear_rate: 0.0, damped: false, drag: 0.0, dt: 0.0 }
+        Self { law, shear_rate: 0.0, damped: false, drag: 0.0, dt: 0.0, dilation_rate: 0.0 }
     }
 
     /// The same field for an evaluation that must not advance the frictional history (an
@@ -192,7 +196,12 @@ fn evaluate<const LEVEL: u8>(
     scratch: &mut Scratch,
     blocks: usize,
 ) -> PairSums {
-    let drive = Drive { shear_rate: field.shear_rate, dt: field.dt, damped: field.damped };
+    let drive = Drive {
+        shear_rate: field.shear_rate,
+        dt: field.dt,
+        damped: field.damped,
+        dilation: field.dilation_rate,
+    };
     let sums = match (field.law.law, field.law.tangential()) {
         (Law::Hooke, None) => {
             evaluate_law::<LEVEL, _>(state, nl, field.law, &drive, scratch, blocks)

@@ -246,7 +246,7 @@ impl<N: NormalLaw> ContactLaw for Frictional<N> {
         let mut w = m.du;
         let (f_el, f_dis) = if drive.damped {
             let mut wn = w;
-            wn.x += if law.params().dashpot_affine { drive.shear_rate } else { 0.0 } * d.y;
+            drive.affine(d, &mut wn, law.params().dashpot_affine);
             law.normal_force(overlap, wn.dot(nrm))
         } else {
             (law.elastic(overlap), 0.0)

@@ -26,6 +26,7 @@
 // `!(x > 0.0)` is how range checks here reject NaN along with out-of-range values.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod barostat;
 pub mod bench;
 pub mod config;
 pub mod contact;

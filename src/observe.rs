@@ -36,6 +36,15 @@ pub struct Observables {
     /// §2.2); 0 without friction (and then absent from checkpoints).
     #[serde(default, skip_serializing_if = "crate::contact::is_zero")]
     pub sliding: f64,
+    /// Under constant pressure only (docs/model.md §4.4; 0 otherwise, and then absent from
+    /// checkpoints): the volume fraction, mu = sigma / P of the total stresses and the
+    /// inertial number.
+    #[serde(default, skip_serializing_if = "crate::contact::is_zero")]
+    pub phi: f64,
+    #[serde(default, skip_serializing_if = "crate::contact::is_zero")]
+    pub mu: f64,
+    #[serde(default, skip_serializing_if = "crate::contact::is_zero")]
+    pub inertial_number: f64,
 }
 
 impl Observables {
@@ -76,6 +85,9 @@ impl Observables {
             } else {
                 0.0
             },
+            phi: 0.0,
+            mu: 0.0,
+            inertial_number: 0.0,
         }
     }
 

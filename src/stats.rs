@@ -267,6 +267,77 @@ impl WindowStats {
     }
 }
 
+/// Block sums over the steady-state window of phi, the total shear stress and the total
+/// pressure, from which mu = <sigma> / <P> and I follow with block errors.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PistonWindow {
+    pub lo: f64,
+    pub hi: f64,
+    /// Per block: samples, sum phi, sum sigma, sum P.
+    pub blocks: Vec<(u64, [f64; 3])>,
+}
+
+/// The window's constant-pressure observables (`summary.json`, `constant_pressure`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PistonSummary {
+    pub target_pressure: f64,
+    pub barostat_mass: f64,
+    /// The box period estimated with [`crate::barostat::bulk_modulus_estimate`] (t0).
+    pub period_estimate: f64,
+    pub pressure: Estimate,
+    pub phi: Estimate,
+    pub mu: Estimate,
+    pub inertial_number: Estimate,
+}
+
+impl PistonWindow {
+    pub fn new([lo, hi]: [f64; 2]) -> Self {
+        Self { lo, hi, blocks: vec![(0, [0.0; 3]); BLOCKS] }
+    }
+
+    /// Add an observation (strain measured from the run's start) if it lies in the window.
+    pub fn add(&mut self, o: &Observables) {
+        if !(o.strain > self.lo && o.strain <= self.hi) {
+            return;
+        }
+        let b = (((o.strain - self.lo) / (self.hi - self.lo)) * BLOCKS as f64) as usize;
+        let (n, s) = &mut self.blocks[b.min(BLOCKS - 1)];
+        *n += 1;
+        s[0] += o.phi;
+        s[1] += o.sigma_el + o.sigma_dis + o.sigma_kin;
+        s[2] += crate::barostat::Piston::pressure_of(o);
+    }
+
+    /// Means over the window with the spread of the block values as their error.
+    pub fn summary(
+        &self,
+        piston: &crate::barostat::Piston,
+        rate: f64,
+        l: f64,
+        k_bulk: f64,
+    ) -> PistonSummary {
+        let filled: Vec<&(u64, [f64; 3])> = self.blocks.iter().filter(|b| b.0 > 0).collect();
+        let total = filled.iter().fold((0u64, [0.0; 3]), |(n, a), (m, b)| {
+            (n + m, [a[0] + b[0], a[1] + b[1], a[2] + b[2]])
+        });
+        let of = |f: &dyn Fn(u64, &[f64; 3]) -> f64| {
+            let blocks: Vec<f64> = filled.iter().map(|(n, s)| f(*n, s)).collect();
+            let mut e = Estimate::of_samples(&blocks);
+            e.mean = f(total.0, &total.1);
+            e
+        };
+        PistonSummary {
+            target_pressure: piston.settings.pressure,
+            barostat_mass: piston.mass,
+            period_estimate: crate::barostat::period(piston.mass, l, k_bulk),
+            pressure: of(&|n, s| s[2] / n as f64),
+            phi: of(&|n, s| s[0] / n as f64),
+            mu: of(&|_, s| s[1] / s[2]),
+            inertial_number: of(&|n, s| piston.inertial_number(rate, s[2] / n as f64)),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -71,6 +71,8 @@ const BAD: &[(&str, &str)] = &[
         "system.size_ratio = 1.2: must be left out for sizes = \"uniform\"",
     ),
     ("bad/small_fraction_above_one.toml", "system.small_fraction = 1.5: must be in (0, 1]"),
+    ("bad/negative_pressure.toml", "shear.pressure = -0.001: must be > 0"),
+    ("bad/barostat_too_heavy.toml", "shear.barostat_mass = 1000000: the box period would be"),
 ];
 
 #[test]

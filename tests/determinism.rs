@@ -130,7 +130,8 @@ fn force_loop_gives_the_same_bits_in_any_number_of_blocks() {
     let nl = NeighborList::new(&mut s, 0.3).unwrap();
     let law = SpringDashpot { dashpot_affine: true, ..Default::default() };
     for damped in [false, true] {
-        let field = ForceField { law, shear_rate: 1e-2, damped, drag: 0.0, dt: 0.0 };
+        let field =
+            ForceField { law, shear_rate: 1e-2, damped, drag: 0.0, dt: 0.0, dilation_rate: 0.0 };
         let mut one = s.clone();
         let mut sc1 = Scratch::default();
         let p1 = forces::compute_in_blocks::<true>(&mut one, &nl, &field, &mut sc1, 1);
@@ -175,6 +176,7 @@ fn the_fused_kick_and_step_is_the_two_half_steps_bit_for_bit() {
             damped: true,
             drag: 0.0,
             dt: 0.0,
+            dilation_rate: 0.0,
         };
         forces::compute::<false>(&mut s, &nl, &field, &mut Scratch::default());
         for dynamics in [Dynamics::Paper, Dynamics::Sllod] {

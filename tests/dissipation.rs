@@ -49,8 +49,14 @@ fn a_head_on_collision_rebounds_with_the_requested_restitution() {
         );
         s.vel[0].x = 0.5 * v0;
         s.vel[1].x = -0.5 * v0;
-        let field =
-            ForceField { law: cfg.contact, shear_rate: 0.0, damped: true, drag: 0.0, dt: 0.0 };
+        let field = ForceField {
+            law: cfg.contact,
+            shear_rate: 0.0,
+            damped: true,
+            drag: 0.0,
+            dt: 0.0,
+            dilation_rate: 0.0,
+        };
         // 8 t0: the contact lasts pi / omega <= 2.6 t0 for these e.
         integrate(&mut s, &field, 1e-3, 8000);
         let d = s.space.min_image(s.pos[0] - s.pos[1]).length();
@@ -99,6 +105,7 @@ fn drag_damps_a_free_peculiar_velocity_as_exp_minus_zeta_t_over_m() {
         damped: true,
         drag: zeta,
         dt: 0.0,
+        dilation_rate: 0.0,
     };
     integrate(&mut s, &field, dt, steps);
     let h = dt / (2.0 * m);

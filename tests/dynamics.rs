@@ -28,7 +28,8 @@ fn free_flight(dynamics: Dynamics) -> Vec<(DVec3, DVec3)> {
     s.vel[0] = DVec3::new(0.0, 0.05, 0.0);
     let mut nl = NeighborList::new(&mut s, 0.3).unwrap();
     let law = SpringDashpot::default();
-    let field = ForceField { law, shear_rate: RATE, damped: true, drag: 0.0, dt: 0.0 };
+    let field =
+        ForceField { law, shear_rate: RATE, damped: true, drag: 0.0, dt: 0.0, dilation_rate: 0.0 };
     let integ = ShearIntegrator { dt: DT, rate: RATE, mass: 0.5, dynamics };
     let mut per = Scratch::default();
     // Slots are in cell order (the list sorts them): find particle 0 by its id.

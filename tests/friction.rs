@@ -76,7 +76,8 @@ fn collide(law: SpringDashpot, psi: f64) -> ((f64, f64), (f64, f64), Vec<f64>, S
     s.vel[0] = DVec3::new(0.5 * vn, 0.5 * psi * vn, 0.0);
     s.vel[1] = DVec3::new(-0.5 * vn, -0.5 * psi * vn, 0.0);
     let mut nl = NeighborList::new(&mut s, 0.3).unwrap();
-    let field = ForceField { law, shear_rate: 0.0, damped: true, drag: 0.0, dt };
+    let field =
+        ForceField { law, shear_rate: 0.0, damped: true, drag: 0.0, dt, dilation_rate: 0.0 };
     let integ = ShearIntegrator { dt, rate: 0.0, mass: MASS, dynamics: Dynamics::Paper };
     let mut per = Scratch::default();
     forces::compute::<false>(&mut s, &nl, &field, &mut per);
@@ -177,7 +178,8 @@ fn sheared_pair(y0: f64) -> (Vec<DVec3>, DVec3, u64) {
         ..Default::default()
     };
     let mut nl = NeighborList::new(&mut s, 0.005).unwrap();
-    let field = ForceField { law, shear_rate: rate, damped: true, drag: 0.0, dt };
+    let field =
+        ForceField { law, shear_rate: rate, damped: true, drag: 0.0, dt, dilation_rate: 0.0 };
     let integ = ShearIntegrator { dt, rate, mass: MASS, dynamics: Dynamics::Paper };
     let mut per = Scratch::default();
     forces::compute::<false>(&mut s, &nl, &field, &mut per);

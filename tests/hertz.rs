@@ -41,7 +41,8 @@ fn hertzian_energy_is_conserved_without_damping() {
     }
     let mut nl = NeighborList::new(&mut s, 0.3).unwrap();
     let law = SpringDashpot { damping: 0.0, ..hertz() };
-    let field = ForceField { law, shear_rate: 0.0, damped: true, drag: 0.0, dt: 0.0 };
+    let field =
+        ForceField { law, shear_rate: 0.0, damped: true, drag: 0.0, dt: 0.0, dilation_rate: 0.0 };
     let integ = ShearIntegrator { dt: 0.01, rate: 0.0, mass: 0.5, dynamics: Dynamics::Paper };
     let mut per = Scratch::default();
     forces::compute::<false>(&mut s, &nl, &field, &mut per);

@@ -92,7 +92,8 @@ fn md(
     mut each: impl FnMut(&State, f64),
 ) {
     let mut nl = NeighborList::new(state, 0.3).unwrap();
-    let field = ForceField { law, shear_rate: rate, damped: true, drag: 0.0, dt: 0.0 };
+    let field =
+        ForceField { law, shear_rate: rate, damped: true, drag: 0.0, dt: 0.0, dilation_rate: 0.0 };
     let integ = ShearIntegrator { dt: 0.01, rate, mass: 0.5, dynamics: Dynamics::Paper };
     let mut per = Scratch::default();
     forces::compute::<false>(state, &nl, &field, &mut per);

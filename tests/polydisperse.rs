@@ -121,7 +121,8 @@ fn unequal_masses_collide_with_the_reduced_mass_restitution_and_conserve_momentu
     let eta = 0.2;
     let law = SpringDashpot { damping: eta, ..SpringDashpot::default() };
     let mut nl = NeighborList::new(&mut s, 0.3).unwrap();
-    let field = ForceField { law, shear_rate: 0.0, damped: true, drag: 0.0, dt: 0.0 };
+    let field =
+        ForceField { law, shear_rate: 0.0, damped: true, drag: 0.0, dt: 0.0, dilation_rate: 0.0 };
     // `mass` is ignored for a state with its own masses: a wrong value here would be used
     // by a path that ignored them.
     let integ = ShearIntegrator { dt: 1e-3, rate: 0.0, mass: 123.0, dynamics: Dynamics::Paper };

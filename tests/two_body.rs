@@ -38,6 +38,7 @@ fn critically_damped_collision_matches_analytic_overlap() {
         damped: true,
         drag: 0.0,
         dt: 0.0,
+        dilation_rate: 0.0,
     };
     let integ = ShearIntegrator { dt, rate: 0.0, mass: 0.5, dynamics: Dynamics::Paper };
     let mut per = Scratch::default();
@@ -78,7 +79,8 @@ fn wrong_dashpot_sign_would_rebound() {
     let mut s = pair(v0);
     let mut nl = NeighborList::new(&mut s, 0.3).unwrap();
     let law = SpringDashpot { damping: 0.0, ..Default::default() };
-    let field = ForceField { law, shear_rate: 0.0, damped: true, drag: 0.0, dt: 0.0 };
+    let field =
+        ForceField { law, shear_rate: 0.0, damped: true, drag: 0.0, dt: 0.0, dilation_rate: 0.0 };
     let integ = ShearIntegrator { dt: 0.01, rate: 0.0, mass: 0.5, dynamics: Dynamics::Paper };
     let mut per = Scratch::default();
     for _ in 0..1000 {
@@ -128,7 +130,8 @@ fn production_dashpot_under_affine_motion_damps_the_overlap_rate() {
     let mut s = State::new(space, vec![DVec3::new(5.0, 5.0, 5.0), DVec3::new(5.6, 5.8, 5.1)]);
     let nl = NeighborList::new(&mut s, 0.3).unwrap();
     let law = SpringDashpot::default();
-    let field = ForceField { law, shear_rate: rate, damped: true, drag: 0.0, dt: 0.0 };
+    let field =
+        ForceField { law, shear_rate: rate, damped: true, drag: 0.0, dt: 0.0, dilation_rate: 0.0 };
     forces::compute::<false>(&mut s, &nl, &field, &mut Scratch::default());
     let f0 = s.force[0];
     let d0 = s.space.min_image(s.pos[0] - s.pos[1]);
@@ -163,7 +166,8 @@ fn production_dashpot_under_affine_motion_damps_the_overlap_rate() {
 fn collision(law: SpringDashpot, v0: f64) -> (f64, f64) {
     let mut s = pair(v0);
     let mut nl = NeighborList::new(&mut s, 0.3).unwrap();
-    let field = ForceField { law, shear_rate: 0.0, damped: true, drag: 0.0, dt: 0.0 };
+    let field =
+        ForceField { law, shear_rate: 0.0, damped: true, drag: 0.0, dt: 0.0, dilation_rate: 0.0 };
     let dt = 0.001;
     let integ = ShearIntegrator { dt, rate: 0.0, mass: 0.5, dynamics: Dynamics::Paper };
     let mut per = Scratch::default();

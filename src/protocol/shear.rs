@@ -5,6 +5,7 @@
 //! The whole run is one serialisable value ([`ShearRun`]): checkpointing is serialising it,
 //! and resuming continues with the same bits as an uninterrupted run.
 
+use crate::barostat::{Piston, PistonSettings};
 use crate::config::Config;
 use crate::error::Error;
 use crate::forces::{self, ForceField, Scratch};
@@ -12,7 +13,7 @@ use crate::integrate::ShearIntegrator;
 use crate::neighbor::NeighborList;
 use crate::observe::Observables;
 use crate::state::State;
-use crate::stats::WindowStats;
+use crate::stats::{PistonWindow, WindowStats};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
@@ -55,6 +56,9 @@ pub struct ShearSettings {
     pub total_steps: u64,
     /// Strain of the configuration the run started from; the run's strain is measured from it.
     pub strain0: f64,
+    /// The piston of shear at constant pressure (docs/model.md §4.4); none at constant volume.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub piston: Option<PistonSettings>,
 }
 
 impl ShearSettings {
@@ -76,6 +80,7 @@ impl ShearSettings {
                 drag: cfg.drag.coefficient,
                 // Frictional contacts advance their history by dt (docs/model.md §2.2).
                 dt: if cfg.contact.is_frictional() { dt } else { 0.0 },
+                dilation_rate: 0.0,
             },
             sample_every: cfg.output.sample_every,
             series_interval: steps_for(cfg.output.series_every),
@@ -91,6 +96,7 @@ impl ShearSettings {
             },
             total_steps: steps_for(sh.strain),
             strain0,
+            piston: sh.piston(),
         }
     }
 }
@@ -135,8 +141,45 @@ pub struct ShearRun {
     /// The sliding fraction over the window (frictional runs only).
     #[serde(default, skip_serializing_if = "crate::friction::WindowMean::is_empty")]
     pub sliding: crate::friction::WindowMean,
+    /// The piston and its window, under constant pressure (docs/model.md §4.4).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub constant_pressure: Option<ConstantPressure>,
     #[serde(skip)]
     per: Scratch,
+}
+
+/// The piston of a run at constant pressure and the window statistics of phi, mu and I.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ConstantPressure {
+    pub piston: Piston,
+    pub window: PistonWindow,
+}
+
+impl ConstantPressure {
+    /// The piston's first half kick and the affine dilation after the particles' drift
+    /// (docs/model.md Eq. 4.4a); returns the dilation rate the dashpots see (Eq. 4.4b).
+    fn drift(
+        &mut self,
+        state: &mut State,
+        nl: &mut NeighborList,
+        s: &ShearSettings,
+    ) -> Result<f64, Error> {
+        let dt = s.integrator.dt;
+        self.piston.kick(0.5 * dt);
+        self.piston.drift(state, nl, dt);
+        let l = state.space.l;
+        if !(l > 2.0 * nl.cutoff_max()) {
+            return Err(Error::Blowup {
+                step: state.step,
+                strain: state.space.strain - s.strain0,
+                what: format!(
+                    "the box under constant pressure shrank to L = {l:.4}, below twice the \
+                     neighbour cutoff: start nearer the target (system.phi) or raise system.n"
+                ),
+            });
+        }
+        Ok(self.piston.dilation_rate(state))
+    }
 }
 
 impl ShearRun {
@@ -155,6 +198,12 @@ impl ShearRun {
         let sums = forces::compute::<true>(&mut state, &nl, &settings.field.reading(), &mut per);
         let mut last = Observables::from_sums(&state, &sums, settings.integrator.mass);
         last.strain -= settings.strain0;
+        let constant_pressure = settings.piston.map(|p| {
+            let mut piston = Piston::new(p, &state, settings.integrator.mass);
+            piston.set_force(&state, &last);
+            piston.observe(&state, settings.integrator.rate, &mut last);
+            ConstantPressure { piston, window: PistonWindow::new(window) }
+        });
         let n = state.len();
         Self {
             state,
@@ -165,6 +214,7 @@ impl ShearRun {
             last,
             correlation: Default::default(),
             sliding: Default::default(),
+            constant_pressure,
             per,
         }
     }
@@ -209,12 +259,16 @@ impl ShearRun {
         // The second half kick of an unobserved step is deferred into the next step's first
         // pass (same arithmetic, one sweep over the particles fewer).
         let mut deferred = false;
+        let mut field = s.field;
         while self.state.step < until {
             let t0 = Instant::now();
             if deferred {
                 s.integrator.second_and_first_half(&mut self.state, &mut self.nl, s.strain0);
             } else {
                 s.integrator.first_half(&mut self.state, &mut self.nl, s.strain0);
+            }
+            if let Some(cp) = &mut self.constant_pressure {
+                field.dilation_rate = cp.drift(&mut self.state, &mut self.nl, &s)?;
             }
             let t1 = Instant::now();
             self.nl.update(&mut self.state)?;
@@ -231,10 +285,12 @@ impl ShearRun {
             let correlate = s.correlation_interval > 0
                 && step % s.correlation_interval == 0
                 && self.stats.contains(self.state.space.strain - s.strain0);
-            let sums = if sample || series || frame || correlate {
-                Some(forces::compute::<true>(&mut self.state, &self.nl, &s.field, &mut self.per))
+            // The piston needs the pressure of every step.
+            let piston = self.constant_pressure.is_some();
+            let sums = if sample || series || frame || correlate || piston {
+                Some(forces::compute::<true>(&mut self.state, &self.nl, &field, &mut self.per))
             } else {
-                forces::compute::<false>(&mut self.state, &self.nl, &s.field, &mut self.per);
+                forces::compute::<false>(&mut self.state, &self.nl, &field, &mut self.per);
                 None
             };
             let t3 = Instant::now();
@@ -246,6 +302,14 @@ impl ShearRun {
             if let Some(sums) = sums {
                 let mut o = Observables::from_sums(&self.state, &sums, s.integrator.mass);
                 o.strain -= s.strain0;
+                if let Some(cp) = &mut self.constant_pressure {
+                    cp.piston.set_force(&self.state, &o);
+                    cp.piston.kick(0.5 * s.integrator.dt);
+                    cp.piston.observe(&self.state, s.integrator.rate, &mut o);
+                    if sample {
+                        cp.window.add(&o);
+                    }
+                }
                 if !(o.max_overlap < MAX_OVERLAP && o.sigma_el.is_finite()) {
                     return Err(Error::Blowup {
                         step,

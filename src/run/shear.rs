@@ -84,6 +84,9 @@ pub struct Summary {
     /// ensembles can pool samples (empty in summaries of builds that did not record them).
     #[serde(default)]
     pub window_totals: crate::stats::Block,
+    /// phi, mu and I over the window, under constant pressure (docs/model.md §4.4).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub constant_pressure: Option<crate::stats::PistonSummary>,
     pub performance: Performance,
 }
 
@@ -207,6 +210,12 @@ fn summarize(cfg: &Config, ck: &Checkpoint) -> Summary {
         velocity_correlation: (r.correlation.samples > 0).then(|| r.correlation.summary()),
         sliding_fraction: (r.sliding.samples > 0).then(|| r.sliding.mean()),
         window_totals: r.stats.totals(),
+        constant_pressure: r.constant_pressure.as_ref().map(|cp| {
+            let c = &cfg.contact;
+            let p = cp.piston.settings.pressure;
+            let k_bulk = crate::barostat::bulk_modulus_estimate(c.law, c.stiffness, p);
+            cp.window.summary(&cp.piston, s.integrator.rate, r.state.space.l, k_bulk)
+        }),
         performance: Performance {
             shear_wall_s: ck.shear_wall_s,
             particle_steps_per_s: n as f64 * s.total_steps as f64 / ck.shear_wall_s,
@@ -225,7 +234,12 @@ struct RunFiles {
     traj: Option<Trajectory>,
     /// The series has the frictional column `sliding` after the others.
     friction: bool,
+    /// The series has the constant-pressure columns [`PISTON_COLUMNS`] last.
+    piston: bool,
 }
+
+/// The columns of timeseries.csv under constant pressure, after the others (docs/model.md §4.4).
+pub const PISTON_COLUMNS: [&str; 3] = ["phi", "mu", "inertial_number"];
 
 enum Trajectory {
     Xyz(BufWriter<File>, PathBuf),
@@ -245,6 +259,10 @@ impl RunFiles {
         if friction {
             columns.push("sliding");
         }
+        let piston = cfg.shear.pressure.is_some();
+        if piston {
+            columns.extend(PISTON_COLUMNS);
+        }
         let series = Table::open(dir.join(SERIES), &columns, fresh, series_len)?;
         // The trajectory's length: its bytes (extended XYZ) or its frames (GSD).
         let traj = match (cfg.output.trajectory_every > 0.0, cfg.output.trajectory_format) {
@@ -258,7 +276,7 @@ impl RunFiles {
                 Some(Trajectory::Gsd(Box::new(io::gsd::GsdTrajectory::open(&p, fresh, traj_len)?)))
             }
         };
-        Ok(Self { series, traj, friction })
+        Ok(Self { series, traj, friction, piston })
     }
 
     /// Flush both files and return their lengths.
@@ -282,7 +300,7 @@ impl RunFiles {
 
 impl ShearObserver for RunFiles {
     fn series(&mut self, o: &Observables) -> Result<(), Error> {
-        let row = [
+        let mut row = vec![
             o.strain,
             o.sigma_el,
             o.sigma_dis,
@@ -293,9 +311,14 @@ impl ShearObserver for RunFiles {
             o.energy,
             o.z,
             o.max_overlap,
-            o.sliding,
         ];
-        self.series.row(&row[..if self.friction { row.len() } else { row.len() - 1 }])
+        if self.friction {
+            row.push(o.sliding);
+        }
+        if self.piston {
+            row.extend([o.phi, o.mu, o.inertial_number]);
+        }
+        self.series.row(&row)
     }
 
     fn frame(&mut self, state: &State, sigma_i: &[f64], z_i: &[u32]) -> Result<(), Error> {
@@ -313,6 +336,21 @@ impl ShearObserver for RunFiles {
 impl super::OneLine for Summary {
     fn headline(&self) -> String {
         let ss = &self.steady_state;
+        if let Some(cp) = &self.constant_pressure {
+            return format!(
+                "done: N = {}, P = {:e}, rate = {:e}: mu = {:.4} ± {:.1e}, phi = {:.5} ± {:.1e}, \
+                 I = {:.3e}; {:.3e} particle-steps/s",
+                self.preparation.n,
+                cp.target_pressure,
+                self.schedule.rate,
+                cp.mu.mean,
+                cp.mu.se,
+                cp.phi.mean,
+                cp.phi.se,
+                cp.inertial_number.mean,
+                self.performance.particle_steps_per_s
+            );
+        }
         format!(
             "done: N = {}, phi = {:.4}, rate = {:e}: <sigma_el> = {:.4e} ± {:.1e}, \
              <z> = {:.4} ± {:.1e}, chi_sigma = {:.3} ± {:.2}, chi_z = {:.3} ± {:.2}; \
