@@ -71,9 +71,39 @@ fn the_last_frame_is_the_final_state_in_the_sheared_box() {
 
 #[test]
 fn frames_past_the_checkpoint_are_dropped_on_resume() {
+    resumes_to_the_uninterrupted_frames(&config(), 12);
+}
+
+#[test]
+fn frictional_volume_mass_frames_keep_omega_and_mass_on_resume() {
+    // Friction logs omega and volume masses write particles/mass: the copy on resume must
+    // carry both (it once dropped them, and the resumed file lost two chunks per frame).
+    let mut c = config();
+    c.contact.friction = 0.5;
+    // The tangential law as `Config::from_toml` resolves it (config.toml records it so).
+    let t = c.contact.tangential().unwrap();
+    (c.contact.tangential_stiffness, c.contact.tangential_damping) =
+        (Some(t.stiffness), Some(t.damping));
+    c.system.masses = softshear::sizes::Masses::Volume;
+    resumes_to_the_uninterrupted_frames(&c, 14);
+    let tmp = tempfile::tempdir().unwrap();
+    go(&c, tmp.path(), None);
+    let f = GsdFile::open(tmp.path().join(run::TRAJECTORY_GSD), Mode::Read).unwrap();
+    let mass: Vec<f32> = f.iter_scalars::<f32>(0, "particles/mass").unwrap().collect();
+    let d: Vec<f32> = f.iter_scalars::<f32>(0, "particles/diameter").unwrap().collect();
+    // m ∝ d^3 with the mean mass system.mass: the large/small ratio 1.4^3.
+    let (lo, hi) = mass.iter().fold((f32::MAX, f32::MIN), |(a, b), &m| (a.min(m), b.max(m)));
+    assert!((hi / lo - 1.4f32.powi(3)).abs() < 1e-4, "{lo} {hi}");
+    let mean = mass.iter().map(|&m| m as f64).sum::<f64>() / mass.len() as f64;
+    assert!((mean - c.system.mass).abs() < 1e-6, "mean mass {mean}");
+    let density = mass[0] / d[0].powi(3);
+    assert!(mass.iter().zip(&d).all(|(m, di)| (m / di.powi(3) - density).abs() < 1e-5));
+}
+
+fn resumes_to_the_uninterrupted_frames(c: &Config, chunks: usize) {
     let tmp = tempfile::tempdir().unwrap();
     let (whole, part) = (tmp.path().join("whole"), tmp.path().join("part"));
-    let c = config();
+    let c = c.clone();
     go(&c, &whole, None);
     assert!(matches!(go(&c, &part, Some(100)), Outcome::Interrupted { .. }));
     // As if killed after writing a frame the checkpoint does not count.
@@ -89,7 +119,8 @@ fn frames_past_the_checkpoint_are_dropped_on_resume() {
     // The same frames with the same chunks: the copy on resume keeps every chunk written.
     let (resumed, uninterrupted) = (frames(&path), frames(&whole.join(run::TRAJECTORY_GSD)));
     assert_eq!(resumed, uninterrupted);
-    assert_eq!(resumed[0].2.len(), 12, "{:?}", resumed[0].2);
+    assert_eq!(resumed[0].2.len(), chunks, "{:?}", resumed[0].2);
+    assert!(resumed.iter().all(|f| f.2.len() == chunks), "a frame lost chunks");
     // Fewer frames than counted is refused.
     assert!(GsdTrajectory::open(&path, false, 12).is_err());
 }

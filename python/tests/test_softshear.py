@@ -209,3 +209,53 @@ def test_gsd_frames_open_in_gsd_and_freud_computes_an_rdf(tmp_path):
     assert g[centers < 0.8].max() == 0
     assert 0.9 < centers[np.argmax(g)] < 1.5
     assert 0.8 < g[centers > 0.75 * r_max].mean() < 1.2
+
+
+AQS = {"aqs__strain_step": 1e-3, "aqs__strain": 0.01, "aqs__window": [0.0, 0.01]}
+
+
+@needs_cli
+def test_aqs_has_the_bits_of_the_cli(tmp_path):
+    cli("aqs", MINIMAL, "--out", tmp_path / "cli", sets=AQS)
+    a = softshear.aqs(softshear.Config.from_file(MINIMAL, **AQS), tmp_path / "py")
+    for f in ("aqs.csv", "drops.csv"):
+        assert (tmp_path / "cli" / f).read_bytes() == (tmp_path / "py" / f).read_bytes(), f
+    # The table the helper hands back is aqs.csv: one row per step (and the relaxed start).
+    strain = np.asarray(a.timeseries["strain"])
+    assert len(strain) == 11 and np.allclose(np.diff(strain), 1e-3)
+    assert np.all(np.asarray(a.timeseries["fmax"]) < 1e-8)
+    assert a.summary["sigma_y"] == softshear.load(tmp_path / "cli").summary["sigma_y"]
+
+
+@needs_cli
+def test_velocity_correlation_reads_the_clis_table(tmp_path):
+    sets = {"output__correlation_every": 0.02}
+    cli("run", MINIMAL, "--out", tmp_path / "cli", sets=sets)
+    r = softshear.run(softshear.Config.from_file(MINIMAL, **sets), tmp_path / "py")
+    assert (tmp_path / "cli" / "velocity_correlation.csv").read_bytes() == \
+        (tmp_path / "py" / "velocity_correlation.csv").read_bytes()
+    c = r.velocity_correlation
+    rows = (tmp_path / "cli" / "velocity_correlation.csv").read_text().splitlines()
+    assert len(c["r"]) == len(rows) - 1
+    # Column by column the numbers of the file (NaN where a bin has no pairs).
+    last = rows[-1].split(",")
+    assert float(last[0]) == c["r"][len(c["r"]) - 1]
+    full = np.asarray(c["c_full"])
+    filled = np.asarray(c["pairs_full"]) > 0
+    assert filled.any() and np.all(np.isnan(full[~filled])) and np.all(np.abs(full[filled]) <= 1.0 + 1e-12)
+    assert r.summary["velocity_correlation"]["samples"] > 0
+    # A run that did not sample has none.
+    assert softshear.run(softshear.Config.from_file(MINIMAL), tmp_path / "none").velocity_correlation is None
+
+
+@needs_cli
+def test_a_constant_pressure_run_has_the_bits_of_the_cli(tmp_path):
+    sets = {"shear__pressure": 1e-2, "system__phi": 0.64}
+    cli("run", MINIMAL, "--out", tmp_path / "cli", sets=sets)
+    r = softshear.run(softshear.Config.from_file(MINIMAL, **sets), tmp_path / "py")
+    assert (tmp_path / "cli" / "timeseries.csv").read_bytes() == \
+        (tmp_path / "py" / "timeseries.csv").read_bytes()
+    phi = np.asarray(r.timeseries["phi"])
+    assert phi[0] == pytest.approx(0.64) and np.ptp(phi) > 1e-4
+    cp = r.summary["constant_pressure"]
+    assert cp["target_pressure"] == 1e-2 and cp["mu"]["mean"] > 0

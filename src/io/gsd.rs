@@ -113,6 +113,11 @@ impl GsdTrajectory {
         f.write_arrays("particles/velocity", velocity).map_err(e)?;
         f.write_scalars("log/particles/sigma_i", order.iter().map(|&k| sigma_i[k])).map_err(e)?;
         f.write_scalars("log/particles/z_i", order.iter().map(|&k| z_i[k])).map_err(e)?;
+        if !state.mass.is_empty() {
+            // HOOMD's particles/mass (default 1) for unequal masses (docs/model.md §1.1).
+            let mass = order.iter().map(|&k| state.mass[k] as f32);
+            f.write_scalars("particles/mass", mass).map_err(e)?;
+        }
         if !state.omega.is_empty() {
             // Spheres carry no orientation, so not HOOMD's quaternion angmom: omega as logged.
             let omega = order.iter().map(|&k| state.omega[k].to_array());
@@ -160,6 +165,13 @@ fn copy_frame(from: &GsdFile, to: &mut GsdFile, f: u64) -> Result<(), String> {
     arrays::<f32, 3>(from, to, f, "particles/velocity")?;
     scalars::<f64>(from, to, f, "log/particles/sigma_i")?;
     scalars::<u32>(from, to, f, "log/particles/z_i")?;
+    // The chunks only some runs write: unequal masses and frictional rotations.
+    if from.find_chunk(f, "particles/mass").is_some() {
+        scalars::<f32>(from, to, f, "particles/mass")?;
+    }
+    if from.find_chunk(f, "log/particles/omega").is_some() {
+        arrays::<f64, 3>(from, to, f, "log/particles/omega")?;
+    }
     scalars::<f64>(from, to, f, "log/softshear/strain")?;
     to.end_frame().map_err(|e| e.to_string())
 }
