@@ -371,7 +371,7 @@ impl Config {
 
     /// With friction, record the tangential law's defaults (k_t = 2/7 k, eta_t = eta / 2) in
     /// the config, so that every output names the law it ran.
-    fn resolve_friction(&mut self) {
+    pub(crate) fn resolve_friction(&mut self) {
         if let Some(t) = self.contact.tangential() {
             self.contact.tangential_stiffness = Some(t.stiffness);
             self.contact.tangential_damping = Some(t.damping);

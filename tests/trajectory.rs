@@ -80,10 +80,8 @@ fn frictional_volume_mass_frames_keep_omega_and_mass_on_resume() {
     // carry both (it once dropped them, and the resumed file lost two chunks per frame).
     let mut c = config();
     c.contact.friction = 0.5;
-    // The tangential law as `Config::from_toml` resolves it (config.toml records it so).
-    let t = c.contact.tangential().unwrap();
-    (c.contact.tangential_stiffness, c.contact.tangential_damping) =
-        (Some(t.stiffness), Some(t.damping));
+    // Built in code, the tangential law's defaults are unresolved (config.toml records them
+    // resolved): the resume must see the same law (it once refused, "a different config").
     c.system.masses = softshear::sizes::Masses::Volume;
     resumes_to_the_uninterrupted_frames(&c, 14);
     let tmp = tempfile::tempdir().unwrap();

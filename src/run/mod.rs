@@ -558,6 +558,9 @@ fn physics_of(protocol: Protocol, c: &Config) -> Config {
         c.neighbor.margin = crate::config::NeighborConfig::default().margin;
         // The dashpot it resolved into carries the physics.
         c.contact.restitution = None;
+        // A config built in code (not read from TOML) may leave the tangential law's defaults
+        // unresolved; config.toml records them resolved, and they are the same law.
+        c.resolve_friction();
         c.flow_curve = Default::default();
         if protocol != Protocol::Aqs {
             c.aqs = Default::default();
