@@ -26,16 +26,20 @@ pub const DEFAULT_BAROSTAT_MASS: f64 = 0.1;
 /// validation and the record, never in the dynamics.
 pub const HARMONIC_BULK_MODULUS: f64 = 0.3;
 
-/// The bulk modulus K used for the period estimate: [`HARMONIC_BULK_MODULUS`] times k for
-/// the harmonic law; for Hertz the contact stiffness (3/2) k xi^(1/2) at the overlap
-/// xi ~ (P / k)^(2/3) of a packing at pressure P.
-pub fn bulk_modulus_estimate(law: crate::contact::Law, stiffness: f64, pressure: f64) -> f64 {
+/// The stiffness of one contact of a packing at pressure P: k for the harmonic law; for
+/// Hertz (3/2) k xi^(1/2) at the overlap xi ~ (P / k)^(2/3). Sets both ends of the piston's
+/// window (docs/model.md Eq. 4.4d): the contact time and, through K, the box period.
+pub fn contact_stiffness(law: crate::contact::Law, stiffness: f64, pressure: f64) -> f64 {
     match law {
-        crate::contact::Law::Hooke => HARMONIC_BULK_MODULUS * stiffness,
-        crate::contact::Law::Hertz => {
-            HARMONIC_BULK_MODULUS * 1.5 * stiffness * (pressure / stiffness).cbrt()
-        }
+        crate::contact::Law::Hooke => stiffness,
+        crate::contact::Law::Hertz => 1.5 * stiffness * (pressure / stiffness).cbrt(),
     }
+}
+
+/// The bulk modulus K used for the period estimate: [`HARMONIC_BULK_MODULUS`] times the
+/// contact stiffness of [`contact_stiffness`].
+pub fn bulk_modulus_estimate(law: crate::contact::Law, stiffness: f64, pressure: f64) -> f64 {
+    HARMONIC_BULK_MODULUS * contact_stiffness(law, stiffness, pressure)
 }
 
 /// What a constant-pressure run is asked for (`shear.pressure`, `shear.barostat_mass`).

@@ -792,8 +792,8 @@ impl Config {
         let k_bulk = crate::barostat::bulk_modulus_estimate(c.law, c.stiffness, p);
         // Per unit of W / (N m): the period scales as sqrt(W).
         let unit = crate::barostat::period(s.n as f64 * s.mass, l, k_bulk);
-        let stiffening = if c.law.is_hooke() { 1.0 } else { 1.5 * (p / c.stiffness).cbrt() };
-        let t_contact = std::f64::consts::PI * (0.5 * s.mass / (stiffening * c.stiffness)).sqrt();
+        let k_contact = crate::barostat::contact_stiffness(c.law, c.stiffness, p);
+        let t_contact = std::f64::consts::PI * (0.5 * s.mass / k_contact).sqrt();
         let t_flow = 1.0 / sh.rate;
         let (lo, hi) = ((t_contact / unit).powi(2), (t_flow / unit).powi(2));
         if !(w > lo && w < hi) {
