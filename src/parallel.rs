@@ -3,6 +3,7 @@
 //! keep a threaded step's workers awake. The force loop, the list build and the integrator
 //! all cut their work this way; see [`crate::forces`] for why the cuts never change the bits.
 
+use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Rows per reduction chunk; fixed so that sums do not depend on the thread count. Blocks
@@ -31,6 +32,10 @@ impl Balance {
     /// The bounds for `blocks` blocks of `n` particles (even ones for a new layout).
     pub(crate) fn bounds(&mut self, n: usize, blocks: usize) -> Vec<usize> {
         let even = block_bounds(n, blocks);
+        // One block (a serial stretch) keeps what the threaded cuts have learnt.
+        if blocks < 2 {
+            return even;
+        }
         if self.bounds.len() != even.len() || self.bounds.last() != even.last() {
             self.seconds = vec![0.0; even.len() - 1];
             self.evaluations = 0;
@@ -79,13 +84,147 @@ impl Balance {
     }
 }
 
+thread_local! {
+    /// Set while [`serially`] runs on this thread: its loops take one block.
+    static SERIAL: Cell<bool> = const { Cell::new(false) };
+}
+
 /// How many blocks per-particle work is cut into: one per thread from
-/// [`PARALLEL_MIN_PARTICLES`] on, else one.
+/// [`PARALLEL_MIN_PARTICLES`] on (outside [`serially`]), else one.
 pub fn parallel_blocks(n: usize) -> usize {
-    if n >= PARALLEL_MIN_PARTICLES {
+    if n >= PARALLEL_MIN_PARTICLES && !SERIAL.with(Cell::get) {
         rayon::current_num_threads()
     } else {
         1
+    }
+}
+
+/// Run `f` with every loop it cuts into blocks on this thread in one block, on this thread.
+/// The bits are those of any other cut (see [`crate::forces`]); only the time differs.
+pub fn serially<R>(f: impl FnOnce() -> R) -> R {
+    /// Restores the caller's setting however `f` ends.
+    struct Restore(bool);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            SERIAL.with(|s| s.set(self.0));
+        }
+    }
+    let _restore = Restore(SERIAL.with(|s| s.replace(true)));
+    f()
+}
+
+/// Steps of each probe: the threaded way, then the serial one, back to back.
+const PROBE_STEPS: u64 = 48;
+/// Steps run the chosen way after a probe that changed the choice; each probe that confirms
+/// it doubles the stretch, up to [`MAX_RUN_STEPS`], so that a steady machine pays little for
+/// the probes (a threaded probe beside a busy core costs about its own length again).
+const RUN_STEPS: u64 = 2048;
+const MAX_RUN_STEPS: u64 = 32 * RUN_STEPS;
+
+/// Whether a long loop of steps runs its blocks on the thread pool or all on the calling
+/// thread, chosen from the machine's timing: between stretches of the chosen way it runs
+/// [`PROBE_STEPS`] steps each way and keeps the way whose mean step was faster. On a free
+/// machine that is the pool; beside another process that holds a core, the pool's barriers
+/// (three regions a step) wait for a worker the OS has descheduled for a time slice, and one
+/// thread is faster (measured in docs/performance.md §3). The mean, not the median: a
+/// descheduled worker makes the threaded step times bimodal, and throughput is the mean.
+/// Steps that rebuilt the neighbour list are left out of it (they fall unevenly into
+/// the two probes). The cut does not change the bits, so neither does the choice. The
+/// threaded probe comes first, so a short run (tests, a bench of a few steps) is threaded as
+/// before.
+#[derive(Clone, Debug)]
+pub struct Governor {
+    stage: Stage,
+    /// Steps left in the stage.
+    left: u64,
+    /// The way chosen by the last probe.
+    threaded: bool,
+    /// Steps of the next stretch the chosen way.
+    run_steps: u64,
+    /// Sum and count of the current probe's counted step times (seconds).
+    sum: f64,
+    count: u32,
+    /// The threaded probe's mean step time.
+    threaded_mean: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Stage {
+    ProbeThreaded,
+    ProbeSerial,
+    Run,
+}
+
+impl Default for Governor {
+    fn default() -> Self {
+        Self {
+            stage: Stage::ProbeThreaded,
+            left: PROBE_STEPS,
+            threaded: true,
+            run_steps: RUN_STEPS,
+            sum: 0.0,
+            count: 0,
+            threaded_mean: 0.0,
+        }
+    }
+}
+
+impl Governor {
+    /// How the next steps run (threaded or not), and how many of them at most.
+    pub fn next(&self) -> (bool, u64) {
+        let threaded = match self.stage {
+            Stage::ProbeThreaded => true,
+            Stage::ProbeSerial => false,
+            Stage::Run => self.threaded,
+        };
+        (threaded, self.left)
+    }
+
+    /// One step run the way [`Governor::next`] said: its wall time, and whether it rebuilt
+    /// the neighbour list.
+    pub fn step(&mut self, seconds: f64, rebuilt: bool) {
+        if self.stage != Stage::Run && !rebuilt {
+            self.sum += seconds;
+            self.count += 1;
+        }
+        self.left = self.left.saturating_sub(1);
+        if self.left > 0 {
+            return;
+        }
+        // A probe with no counted step (every step rebuilt) says nothing: keep the choice.
+        let mean = if self.count > 0 { self.sum / self.count as f64 } else { f64::NAN };
+        (self.sum, self.count) = (0.0, 0);
+        (self.stage, self.left) = match self.stage {
+            Stage::ProbeThreaded => {
+                self.threaded_mean = mean;
+                (Stage::ProbeSerial, PROBE_STEPS)
+            }
+            Stage::ProbeSerial => {
+                let threaded = if mean.is_nan() || self.threaded_mean.is_nan() {
+                    self.threaded
+                } else {
+                    !(mean < self.threaded_mean)
+                };
+                self.run_steps = if threaded == self.threaded {
+                    (2 * self.run_steps).min(MAX_RUN_STEPS)
+                } else {
+                    RUN_STEPS
+                };
+                self.threaded = threaded;
+                (Stage::Run, self.run_steps)
+            }
+            Stage::Run => (Stage::ProbeThreaded, PROBE_STEPS),
+        };
+    }
+}
+
+/// Run `f` (work on `n` particles) threaded, with the pool's workers kept awake, or serially:
+/// the two ways a [`Governor`] chooses between.
+pub fn run_threaded<R: Send>(threaded: bool, n: usize, f: impl FnOnce() -> R + Send) -> R {
+    if threaded {
+        with_workers_awake(n, f)
+    } else {
+        serially(f)
     }
 }
 
@@ -199,6 +338,9 @@ mod tests {
             bounds = b.bounds(n, 2);
         }
         assert_eq!(bounds[1], 48 * CHUNK, "{bounds:?}");
+        // A serial stretch (one block) in between keeps the learnt cut.
+        assert_eq!(b.bounds(n, 1), vec![0, n]);
+        assert_eq!(b.bounds(n, 2)[1], 48 * CHUNK);
         // A block that starts late counts as slow: its worker was descheduled.
         let mut b = Balance::default();
         let mut bounds = b.bounds(n, 2);
@@ -217,5 +359,60 @@ mod tests {
         }
         assert!(bounds.windows(2).all(|w| w[1] - w[0] >= CHUNK), "{bounds:?}");
         assert_eq!(bounds[4] - bounds[3], CHUNK, "{bounds:?}");
+    }
+
+    /// The ways the governor runs `steps` steps when a threaded step takes `threaded(k)`
+    /// seconds and a serial one `serial(k)` (k counts the steps); every 10th step rebuilds.
+    fn ways(
+        g: &mut Governor,
+        steps: u64,
+        threaded: impl Fn(u64) -> f64,
+        serial: impl Fn(u64) -> f64,
+    ) -> Vec<bool> {
+        (0..steps)
+            .map(|k| {
+                let (t, left) = g.next();
+                assert!(left >= 1);
+                let rebuilt = k % 10 == 9;
+                let rebuild = if rebuilt { 100.0 } else { 0.0 };
+                g.step(rebuild + if t { threaded(k) } else { serial(k) }, rebuilt);
+                t
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_governor_keeps_the_faster_way_and_follows_the_load() {
+        let p = PROBE_STEPS as usize;
+        let first = 2 * PROBE_STEPS + RUN_STEPS;
+        let mut g = Governor::default();
+        // A busy core: half the threaded steps wait for a descheduled worker, so their
+        // median is fast and their mean slow; one thread is faster on the mean.
+        let busy = |k: u64| if k % 2 == 0 { 0.5 } else { 2.5 };
+        let w = ways(&mut g, first, busy, |_| 1.0);
+        assert!(w[..p].iter().all(|&t| t) && w[p..].iter().all(|&t| !t), "{w:?}");
+        // A probe that confirms the choice doubles the next stretch.
+        let w = ways(&mut g, 2 * PROBE_STEPS + 2 * RUN_STEPS, busy, |_| 1.0);
+        assert!(w[2 * p..].iter().all(|&t| !t));
+        assert!(g.next() == (true, PROBE_STEPS), "the stretch did not double: {:?}", g.next());
+        // The load goes: the next probe hands the steps back to the pool, for RUN_STEPS.
+        let w = ways(&mut g, first, |_| 0.6, |_| 1.0);
+        assert!(w[..p].iter().all(|&t| t) && w[p..2 * p].iter().all(|&t| !t));
+        assert!(w[2 * p..].iter().all(|&t| t));
+        assert_eq!(g.next(), (true, PROBE_STEPS));
+    }
+
+    #[test]
+    fn serially_cuts_one_block_and_restores_the_cut() {
+        let n = PARALLEL_MIN_PARTICLES;
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        pool.install(|| {
+            assert_eq!(parallel_blocks(n), 2);
+            assert_eq!(serially(|| parallel_blocks(n)), 1);
+            assert_eq!(parallel_blocks(n), 2);
+            let r = std::panic::catch_unwind(|| serially(|| panic!("inside")));
+            assert!(r.is_err());
+            assert_eq!(parallel_blocks(n), 2, "a panic left the thread serial");
+        });
     }
 }

@@ -146,6 +146,9 @@ pub struct ShearRun {
     pub constant_pressure: Option<ConstantPressure>,
     #[serde(skip)]
     per: Scratch,
+    /// Threaded or serial stretches, from the machine's timing (not part of the state).
+    #[serde(skip)]
+    governor: crate::parallel::Governor,
 }
 
 /// The piston of a run at constant pressure and the window statistics of phi, mu and I.
@@ -216,6 +219,7 @@ impl ShearRun {
             sliding: Default::default(),
             constant_pressure,
             per,
+            governor: Default::default(),
         }
     }
 
@@ -250,7 +254,17 @@ impl ShearRun {
         obs: &mut (impl ShearObserver + Send),
     ) -> Result<(), Error> {
         let n = self.state.len();
-        crate::parallel::with_workers_awake(n, || self.steps(until, obs))
+        let until = until.min(self.settings.total_steps);
+        if crate::parallel::parallel_blocks(n) < 2 {
+            return self.steps(until, obs);
+        }
+        // Stretches of the governor's choosing, threaded or serial (same bits either way).
+        while self.state.step < until {
+            let (threaded, left) = self.governor.next();
+            let end = until.min(self.state.step + left);
+            crate::parallel::run_threaded(threaded, n, || self.steps(end, obs))?;
+        }
+        Ok(())
     }
 
     fn steps(&mut self, until: u64, obs: &mut impl ShearObserver) -> Result<(), Error> {
@@ -262,6 +276,7 @@ impl ShearRun {
         let mut field = s.field;
         while self.state.step < until {
             let t0 = Instant::now();
+            let builds = self.nl.builds;
             if deferred {
                 s.integrator.second_and_first_half(&mut self.state, &mut self.nl, s.strain0);
             } else {
@@ -350,6 +365,7 @@ impl ShearRun {
             self.timers.neighbor += (t2 - t1).as_secs_f64();
             self.timers.force += (t3 - t2).as_secs_f64();
             self.timers.observe += (t5 - t4).as_secs_f64();
+            self.governor.step((t5 - t0).as_secs_f64(), self.nl.builds != builds);
         }
         if deferred {
             let t = Instant::now();
