@@ -59,6 +59,10 @@ pub fn median(v: &[f64]) -> f64 {
 /// 2.8e7 particle-steps/s at rate 1e-6, where 2e4 steps measure 3.2e7.
 pub const TIMED_PARTICLE_STEPS: f64 = 2e7;
 
+/// The Coulomb coefficient of the standard frictional rows (the one-pair-loop goals are set at
+/// it; docs/model.md §2.2 for the law), unless `--set contact.friction` gives another.
+pub const FRICTIONAL_MU: f64 = 0.5;
+
 /// Timed steps per repeat at `n` particles ([`TIMED_PARTICLE_STEPS`]).
 pub fn timed_steps(n: usize) -> u64 {
     (TIMED_PARTICLE_STEPS / n as f64).ceil() as u64
@@ -242,6 +246,8 @@ fn prepared(case: &Case, base: &Config) -> Result<ShearRun, Error> {
     let mut cfg = base.clone();
     cfg.system.n = case.n;
     cfg.system.phi = case.phi;
+    // The tangential law follows from it (k_t and eta_t resolve from k and eta when unset).
+    cfg.contact.friction = case.mu;
     cfg.shear.rate = case.rate;
     cfg.shear.max_dt = case.dt;
     cfg.shear.max_strain_step = case.rate * case.dt;
@@ -475,6 +481,16 @@ pub fn run(a: &Options, say: &mut dyn FnMut(String)) -> Result<serde_json::Value
 
 impl Bench<'_> {
     fn case(&self, n: usize, phi: f64, rate: f64) -> Case {
+        self.case_mu(n, phi, rate, self.base.contact.friction)
+    }
+
+    /// A frictional case: the configured coefficient, or [`FRICTIONAL_MU`] if none.
+    fn frictional(&self, n: usize, phi: f64, rate: f64) -> Case {
+        let mu = self.base.contact.friction;
+        self.case_mu(n, phi, rate, if mu > 0.0 { mu } else { FRICTIONAL_MU })
+    }
+
+    fn case_mu(&self, n: usize, phi: f64, rate: f64, mu: f64) -> Case {
         let a = self.a;
         Case {
             n,
@@ -484,11 +500,14 @@ impl Bench<'_> {
             steps: if a.steps > 0 { a.steps } else { timed_steps(n) },
             repeats: a.repeats,
             sample_every: a.sample_every,
-            mu: self.base.contact.friction,
+            mu,
         }
     }
 
-    /// The cases of the single-core table: the standard five, or the grid of --n/--phi/--rate.
+    /// The cases of the single-core table: the standard seven, or the grid of --n/--phi/--rate.
+    /// Beside the five of the paper's regime (strain steps of 1e-5 and 1e-7 at dt = 0.1), a
+    /// strain step of 1e-4 (`examples/quick.toml`'s, where list builds are frequent) and a
+    /// frictional row.
     fn cases(&self) -> Vec<Case> {
         let a = self.a;
         if a.n.is_empty() && a.phi.is_empty() && a.rate.is_empty() {
@@ -498,6 +517,8 @@ impl Bench<'_> {
                 self.case(1000, 0.62, 1e-4),
                 self.case(1000, 0.65, 1e-4),
                 self.case(1000, 0.64, 1e-6),
+                self.case(1000, 0.64, 1e-3),
+                self.frictional(1000, 0.64, 1e-4),
             ];
         }
         let or = |v: &[f64], d: f64| if v.is_empty() { vec![d] } else { v.to_vec() };
@@ -521,8 +542,8 @@ impl Bench<'_> {
             .build()
             .map_err(|e| Error::Config(format!("--threads {}: {e}", a.threads)))?;
         say(format!(
-            "{:>7} {:>6} {:>8} {:>5} {:>14} {:>14} {:>7} {:>6}",
-            "N", "phi", "rate", "dt", "softshear", "LAMMPS", "ratio", "nbrs"
+            "{:>7} {:>6} {:>8} {:>5} {:>4} {:>14} {:>14} {:>7} {:>6}",
+            "N", "phi", "rate", "dt", "mu", "softshear", "LAMMPS", "ratio", "nbrs"
         ));
         let mut rows = Vec::new();
         for c in &self.cases() {
@@ -533,11 +554,12 @@ impl Bench<'_> {
             };
             let lmp_med = lmp.as_ref().map(|v| median(v));
             say(format!(
-                "{:>7} {:>6} {:>8.1e} {:>5} {:>14.4e} {:>14} {:>7} {:>6.2} {:>6.2}",
+                "{:>7} {:>6} {:>8.1e} {:>5} {:>4} {:>14.4e} {:>14} {:>7} {:>6.2} {:>6.2}",
                 c.n,
                 c.phi,
                 c.rate,
                 c.dt,
+                c.mu,
                 t.median,
                 lmp_med.map_or("-".into(), |v| format!("{v:.4e}")),
                 lmp_med.map_or("-".into(), |v| format!("{:.2}x", t.median / v)),
@@ -569,20 +591,36 @@ impl Bench<'_> {
         threads: bool,
     ) -> Result<serde_json::Value, Error> {
         let cores = crate::parallel::usable_cores();
-        let (what, s) = if threads {
-            let c = self.case(self.a.large_n, 0.64, 1e-4);
-            ("threads (one run on all cores)", thread_scaling(&c, &self.base, cores)?)
-        } else {
-            let c = self.case(1000, 0.64, 1e-4);
-            (
-                "ensemble (independent runs, one thread each)",
-                ensemble_scaling(&c, &self.base, cores)?,
-            )
-        };
+        if threads {
+            // One large run, frictionless (or as configured) and frictional.
+            let mut out = Vec::new();
+            let mut cases = vec![self.case(self.a.large_n, 0.64, 1e-4)];
+            if self.base.contact.friction == 0.0 {
+                cases.push(self.frictional(self.a.large_n, 0.64, 1e-4));
+            }
+            for c in cases {
+                let s = thread_scaling(&c, &self.base, cores)?;
+                out.push(self.say_scaling(say, "threads (one run on all cores)", s));
+            }
+            return Ok(out.into());
+        }
+        let c = self.case(1000, 0.64, 1e-4);
+        let s = ensemble_scaling(&c, &self.base, cores)?;
+        Ok(self.say_scaling(say, "ensemble (independent runs, one thread each)", s))
+    }
+
+    /// Tell `say` a scaling result; returns it as JSON.
+    fn say_scaling(
+        &self,
+        say: &mut dyn FnMut(String),
+        what: &str,
+        s: Scaling,
+    ) -> serde_json::Value {
         say(format!(
-            "{what}: N = {}, {} workers: {:.4e} alone, {:.4e} together, speedup {:.2}x, \
-             identical bits: {}",
+            "{what}: N = {}, mu = {}, {} workers: {:.4e} alone, {:.4e} together, speedup \
+             {:.2}x, identical bits: {}",
             s.case.n,
+            s.case.mu,
             s.workers,
             median(&s.alone),
             median(&s.together),
@@ -604,7 +642,7 @@ impl Bench<'_> {
                 b.observe
             ));
         }
-        Ok(serde_json::to_value(&s).expect("serialisable"))
+        serde_json::to_value(&s).expect("serialisable")
     }
 
     /// docs/model.md §4.1: a random phi = 0.65, N = 1000 packing to max|F| < 1e-9, against
@@ -695,4 +733,32 @@ impl Bench<'_> {
 fn which(cmd: &str) -> bool {
     std::env::var_os("PATH")
         .is_some_and(|p| std::env::split_paths(&p).any(|d| d.join(cmd).is_file()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_case_runs_the_friction_it_names() {
+        // The frictional row must time the frictional law on a frictionless base config (and
+        // the frictionless rows the frictionless one), rotations and all.
+        let base = Config::from_toml("", &[]).unwrap();
+        let case = |mu| Case {
+            n: 200,
+            phi: 0.64,
+            rate: 1e-4,
+            dt: 0.1,
+            steps: 3,
+            repeats: 1,
+            sample_every: 5,
+            mu,
+        };
+        let run = prepared(&case(FRICTIONAL_MU), &base).unwrap();
+        assert!(run.settings.field.law.is_frictional());
+        assert_eq!(run.settings.field.law.friction, FRICTIONAL_MU);
+        assert_eq!(run.state.omega.len(), 200, "no rotations");
+        let run = prepared(&case(0.0), &base).unwrap();
+        assert!(!run.settings.field.law.is_frictional());
+    }
 }
