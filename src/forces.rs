@@ -285,20 +285,21 @@ fn evaluate_law<const LEVEL: u8, L: ContactLaw>(
     sums
 }
 
-/// One stored contact: (lower id, higher id), the row it was met in, its history.
-type Stored<H> = ((u32, u32), u32, H);
-
 /// A pair in contact: j, the law's answer, the history key and the sign that orients it.
 type Met<H> = (usize, Contact<H>, (u32, u32), f64);
 
-/// The blocks' stored contacts, in block (= row) order, as the history table.
-fn history_of<H: Oriented>(parts: Vec<Vec<Stored<H>>>, builds: u64) -> ContactHistory {
-    let mut h = ContactHistory { list_builds: builds, ..Default::default() };
-    for (key, row, xi) in parts.into_iter().flatten() {
-        h.keys.push(key);
-        h.rows.push(row);
-        h.xi.push(xi.stored());
+/// The blocks' stored contacts, in block (= row) order, as the history table: the first
+/// block's columns taken whole (the only block below the parallel threshold), the others'
+/// appended.
+fn history_of(parts: Vec<ContactHistory>, builds: u64) -> ContactHistory {
+    let mut parts = parts.into_iter();
+    let mut h = parts.next().unwrap_or_default();
+    for p in parts {
+        h.keys.extend(p.keys);
+        h.rows.extend(p.rows);
+        h.xi.extend(p.xi);
     }
+    h.list_builds = builds;
     h
 }
 
@@ -336,18 +337,18 @@ type BlockOut<'a> = (((&'a mut [DVec3], &'a mut [f64]), &'a mut [u32]), &'a mut 
 
 /// What a block returns besides its outputs: per chunk of CHUNK rows the pair sums and then
 /// the particle sums (interleaved); for laws summed in pair order, the first block's sums
-/// (`head`) or a later block's contact terms (`terms`); the contacts it stored, and how many
-/// slide.
-struct BlockSums<H> {
+/// (`head`) or a later block's contact terms (`terms`); the contacts it stored (in the
+/// history table's columns, the lower id's orientation), and how many slide.
+struct BlockSums {
     chunks: Vec<PairSums>,
     /// The first block's sums in pair order (laws summed so).
     head: PairSums,
     terms: Vec<Terms>,
-    stored: Vec<Stored<H>>,
+    stored: ContactHistory,
     sliding: u64,
 }
 
-impl<H> BlockSums<H> {
+impl BlockSums {
     /// One contact's terms of a law summed in pair order: the first block sums them at once;
     /// later ones keep them for the sum to go on through them after the blocks. (Only the
     /// virial below the observing level, as the serial loop summed.)
@@ -458,7 +459,7 @@ impl<L: ContactLaw> Pairs<'_, L> {
         force: &mut [DVec3],
         torque: &mut [DVec3],
         scratch: &mut Scratch,
-    ) -> (PairSums, Option<Vec<Vec<Stored<L::History>>>>) {
+    ) -> (PairSums, Option<Vec<ContactHistory>>) {
         let cuts = || bounds.iter().copied();
         let s_parts = split_at(&mut scratch.s, cuts());
         let z_parts = split_at(&mut scratch.z, cuts());
@@ -470,13 +471,13 @@ impl<L: ContactLaw> Pairs<'_, L> {
         let work = split_at(force, cuts()).into_iter().zip(s_parts).zip(z_parts).zip(t_parts);
         let work = work.enumerate();
         let cross = (bounds.len() > 2).then(|| self.nl.cross_pairs(bounds));
-        let one = |(b, out): (usize, BlockOut)| -> BlockSums<L::History> {
+        let one = |(b, out): (usize, BlockOut)| -> BlockSums {
             crate::isa::hot(
                 #[inline(always)]
                 || self.block::<LEVEL, DAMP>(bounds[b], bounds[b + 1], cross.as_deref(), out),
             )
         };
-        let per_block: Vec<BlockSums<L::History>> = if bounds.len() > 2 {
+        let per_block: Vec<BlockSums> = if bounds.len() > 2 {
             // Finish times from the region's start (see Balance::record).
             let start = Instant::now();
             let timed = |w| {
@@ -492,7 +493,7 @@ impl<L: ContactLaw> Pairs<'_, L> {
         };
         let mut total = PairSums::default();
         if L::PAIR_ORDER_SUMS {
-            total = pair_order_sums::<LEVEL, _>(&per_block, &scratch.s, &scratch.z);
+            total = pair_order_sums::<LEVEL>(&per_block, &scratch.s, &scratch.z);
         } else if LEVEL != FORCES {
             // Pair terms chunk by chunk in row order, then the particle terms likewise.
             for part in [0, 1] {
@@ -564,15 +565,25 @@ impl<L: ContactLaw> Pairs<'_, L> {
         b1: usize,
         cross: Option<&CrossPairs>,
         (((force, s_out), z_out), torque): BlockOut,
-    ) -> BlockSums<L::History> {
+    ) -> BlockSums {
         let obs = LEVEL == ALL;
         let pairs = self.one_length();
         let keep = has_history::<L>() && self.drive.dt > 0.0;
+        let mut stored = ContactHistory::default();
+        if keep {
+            // The block's share of the last evaluation's contacts, and some room to grow.
+            let last = pairs.lookup.map_or(0, |l| l.len());
+            let rows = b1 - b0;
+            let hint = last * rows / self.pos.len().max(1) + rows / 8;
+            stored.keys.reserve(hint);
+            stored.rows.reserve(hint);
+            stored.xi.reserve(hint);
+        }
         let mut out = BlockSums {
             chunks: Vec::new(),
             head: PairSums::default(),
             terms: Vec::new(),
-            stored: Vec::new(),
+            stored,
             sliding: 0,
         };
         // Terms from the rows of earlier blocks, in pair (= row) order, come first.
@@ -599,7 +610,9 @@ impl<L: ContactLaw> Pairs<'_, L> {
                         torque[li] -= contact.arm * row.radius;
                     }
                     if keep {
-                        out.stored.push((key, i as u32, contact.history.flip(sign)));
+                        out.stored.keys.push(key);
+                        out.stored.rows.push(i as u32);
+                        out.stored.xi.push(contact.history.flip(sign).stored());
                     }
                     if L::PAIR_ORDER_SUMS {
                         out.sliding += contact.sliding as u64;
@@ -659,11 +672,7 @@ impl<L: ContactLaw> Pairs<'_, L> {
 /// order across the blocks (the first block's already summed, the others' kept), then the
 /// particle terms in particle order. (The elastic virial at every level but the plain forces,
 /// the rest when observing, as the serial frictional loop summed them.)
-fn pair_order_sums<const LEVEL: u8, H>(
-    per_block: &[BlockSums<H>],
-    s: &[f64],
-    z: &[u32],
-) -> PairSums {
+fn pair_order_sums<const LEVEL: u8>(per_block: &[BlockSums], s: &[f64], z: &[u32]) -> PairSums {
     let mut sums = per_block.first().map_or_else(PairSums::default, |b| b.head);
     for t in per_block.iter().skip(1).flat_map(|b| &b.terms) {
         if LEVEL == ALL {

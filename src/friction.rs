@@ -97,6 +97,11 @@ impl<'a> Lookup<'a> {
         Self { history, walk, sorted }
     }
 
+    /// Contacts in the history looked up.
+    pub fn len(&self) -> usize {
+        self.history.len()
+    }
+
     /// A cursor at the first stored contact of row `row` or later.
     pub fn cursor(&self, row: u32) -> Cursor {
         Cursor(if self.walk { self.history.rows.partition_point(|&r| r < row) } else { 0 })
