@@ -572,7 +572,7 @@ impl<L: ContactLaw> Pairs<'_, L> {
         let mut stored = ContactHistory::default();
         if keep {
             // The block's share of the last evaluation's contacts, and some room to grow.
-            let last = pairs.lookup.map_or(0, |l| l.len());
+            let last = pairs.lookup.map_or(0, |l| l.contacts());
             let rows = b1 - b0;
             let hint = last * rows / self.pos.len().max(1) + rows / 8;
             stored.keys.reserve(hint);

@@ -98,7 +98,7 @@ impl<'a> Lookup<'a> {
     }
 
     /// Contacts in the history looked up.
-    pub fn len(&self) -> usize {
+    pub fn contacts(&self) -> usize {
         self.history.len()
     }
 
