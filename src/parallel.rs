@@ -1,7 +1,9 @@
 //! Thread blocks: how per-particle work is cut into contiguous, chunk-aligned blocks (one per
 //! thread), the balance that moves the cuts toward equal block times, and the helpers that
-//! keep a threaded step's workers awake. The force loop, the list build and the integrator
-//! all cut their work this way; see [`crate::forces`] for why the cuts never change the bits.
+//! keep a threaded step's workers awake, and the governor that runs a shear run's stretches
+//! threaded or on one thread, whichever the machine's load makes faster (docs/performance.md
+//! §3). The force loop, the list build and the integrator all cut their work this way; see
+//! [`crate::forces`] for why the cuts never change the bits.
 
 use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, Ordering};
