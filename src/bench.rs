@@ -60,7 +60,8 @@ pub fn median(v: &[f64]) -> f64 {
 pub const TIMED_PARTICLE_STEPS: f64 = 2e7;
 
 /// The Coulomb coefficient of the standard frictional rows (the one-pair-loop goals are set at
-/// it; docs/model.md §2.2 for the law), unless `--set contact.friction` gives another.
+/// it; docs/model.md §2.2 for the law). With `--set contact.friction` every row is frictional
+/// already, and the extra frictional rows are left out.
 pub const FRICTIONAL_MU: f64 = 0.5;
 
 /// Timed steps per repeat at `n` particles ([`TIMED_PARTICLE_STEPS`]).
@@ -484,10 +485,10 @@ impl Bench<'_> {
         self.case_mu(n, phi, rate, self.base.contact.friction)
     }
 
-    /// A frictional case: the configured coefficient, or [`FRICTIONAL_MU`] if none.
-    fn frictional(&self, n: usize, phi: f64, rate: f64) -> Case {
-        let mu = self.base.contact.friction;
-        self.case_mu(n, phi, rate, if mu > 0.0 { mu } else { FRICTIONAL_MU })
+    /// The frictional twin of `case` on a frictionless base (none when the base has friction:
+    /// `case` is frictional then).
+    fn frictional(&self, n: usize, phi: f64, rate: f64) -> Option<Case> {
+        (self.base.contact.friction == 0.0).then(|| self.case_mu(n, phi, rate, FRICTIONAL_MU))
     }
 
     fn case_mu(&self, n: usize, phi: f64, rate: f64, mu: f64) -> Case {
@@ -504,22 +505,24 @@ impl Bench<'_> {
         }
     }
 
-    /// The cases of the single-core table: the standard seven, or the grid of --n/--phi/--rate.
+    /// The cases of the single-core table: the standard seven (six when the base config has
+    /// friction), or the grid of --n/--phi/--rate.
     /// Beside the five of the paper's regime (strain steps of 1e-5 and 1e-7 at dt = 0.1), a
     /// strain step of 1e-4 (`examples/quick.toml`'s, where list builds are frequent) and a
     /// frictional row.
     fn cases(&self) -> Vec<Case> {
         let a = self.a;
         if a.n.is_empty() && a.phi.is_empty() && a.rate.is_empty() {
-            return vec![
+            let mut v = vec![
                 self.case(1000, 0.64, 1e-4),
                 self.case(8000, 0.64, 1e-4),
                 self.case(1000, 0.62, 1e-4),
                 self.case(1000, 0.65, 1e-4),
                 self.case(1000, 0.64, 1e-6),
                 self.case(1000, 0.64, 1e-3),
-                self.frictional(1000, 0.64, 1e-4),
             ];
+            v.extend(self.frictional(1000, 0.64, 1e-4));
+            return v;
         }
         let or = |v: &[f64], d: f64| if v.is_empty() { vec![d] } else { v.to_vec() };
         let ns = if a.n.is_empty() { vec![1000] } else { a.n.clone() };
@@ -595,9 +598,7 @@ impl Bench<'_> {
             // One large run, frictionless (or as configured) and frictional.
             let mut out = Vec::new();
             let mut cases = vec![self.case(self.a.large_n, 0.64, 1e-4)];
-            if self.base.contact.friction == 0.0 {
-                cases.push(self.frictional(self.a.large_n, 0.64, 1e-4));
-            }
+            cases.extend(self.frictional(self.a.large_n, 0.64, 1e-4));
             for c in cases {
                 let s = thread_scaling(&c, &self.base, cores)?;
                 out.push(self.say_scaling(say, "threads (one run on all cores)", s));
@@ -760,5 +761,18 @@ mod tests {
         assert_eq!(run.state.omega.len(), 200, "no rotations");
         let run = prepared(&case(0.0), &base).unwrap();
         assert!(!run.settings.field.law.is_frictional());
+    }
+
+    #[test]
+    fn the_standard_table_adds_one_frictional_row_to_a_frictionless_base() {
+        let a = Options::default();
+        let mus = |set: &[String]| -> Vec<f64> {
+            let base = Config::from_toml("", set).unwrap();
+            let b = Bench { a: &a, base, lammps: None, work: PathBuf::new() };
+            b.cases().iter().map(|c| c.mu).collect()
+        };
+        assert_eq!(mus(&[]), [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, FRICTIONAL_MU]);
+        // With friction configured every row has it, and no row repeats the first.
+        assert_eq!(mus(&["contact.friction=0.3".into()]), [0.3; 6]);
     }
 }
