@@ -58,3 +58,24 @@ assert np.abs(d).max() < 1e-4, np.abs(d).max()
 assert abs(f.log["softshear/strain"][0] - 0.2) < 1e-9 and len(f.log["particles/sigma_i"]) == 100
 print(f"gsd {gsd.__version__}: {len(t)} frames of trajectory.gsd read, box tilt {xy:.4f}")
 PY
+# Disks (docs/model.md §16): ASE sees a cell periodic in x and y only, the gsd package a 2D
+# HOOMD frame (dimensions 2, Lz = 0), both with every z coordinate 0.
+"$exe" run tests/good/minimal.toml --out "$work/2d" --set system.dimension=2 --set system.phi=0.85 \
+  --set output.trajectory_every=0.1 --set output.trajectory_format=gsd >/dev/null
+"$py" - "$work/2d" <<'PY'
+import sys, gsd.hoomd, ase.io, numpy as np
+d = sys.argv[1]
+final = ase.io.read(f"{d}/final.xyz")
+assert list(final.pbc) == [True, True, False], final.pbc
+assert len(final) == 100 and np.all(final.get_positions()[:, 2] == 0)
+L = final.get_cell()[0][0]
+f = gsd.hoomd.open(f"{d}/trajectory.gsd", "rb")[-1]
+assert f.configuration.dimensions == 2, f.configuration.dimensions
+Lx, Ly, Lz, xy, xz, yz = f.configuration.box
+assert Lz == 0 and abs(Lx - L) < 1e-5 and abs(Ly - L) < 1e-5
+assert np.all(f.particles.position[:, 2] == 0)
+# Area fraction 0.85 from the box and the diameters.
+phi = np.sum(np.pi / 4 * f.particles.diameter.astype(float) ** 2) / (Lx * Ly)
+assert abs(phi - 0.85) < 1e-5, phi
+print(f"2D: ase pbc {list(final.pbc)}, gsd dimensions {f.configuration.dimensions}, phi {phi:.4f}")
+PY

@@ -7,7 +7,8 @@ virial) and z, with standard errors over samples. Needs `lmp` on PATH and a rele
 
 usage: scripts/lammps_crosscheck.py [--phi 0.60,0.66] [--seeds 4] [--n 1000] [--rate 1e-3]
                                     [--strain 3] [--lo 1] [--friction MU]
-                                    [--law hooke|hertz] [--cor E] [--out target/crosscheck]
+                                    [--law hooke|hertz] [--cor E] [--dimension 2|3]
+                                    [--out target/crosscheck]
 
 With --friction MU > 0 both codes shear frictional spheres (softshear `contact.friction`, its
 default k_t = 2/7 k and eta_t = eta/2; LAMMPS `tangential linear_history` with the same
@@ -17,6 +18,10 @@ With --law hertz both codes shear Hertzian spheres (docs/model.md §2.4): LAMMPS
 one k_ij per type pair and `damping tsuji` at restitution --cor; softshear `contact.law =
 "hertz"` with the restitution a LAMMPS head-on collision (bench/in.collision.lmp) measures for
 that --cor, so both run the same Tsuji dashpot whatever LAMMPS's fit of its coefficient.
+
+With --dimension 2 both codes shear disks (docs/model.md §16): softshear `system.dimension = 2`,
+LAMMPS `dimension 2` with `fix enforce2d`; phi is then the area fraction, and both stresses
+are per area. Frictionless, Hooke.
 """
 import argparse, json, math, os, subprocess, sys
 
@@ -33,8 +38,11 @@ ap.add_argument("--dt", type=float, default=0.1)
 ap.add_argument("--friction", type=float, default=0.0)
 ap.add_argument("--law", default="hooke", choices=["hooke", "hertz"])
 ap.add_argument("--cor", type=float, default=0.0)
+ap.add_argument("--dimension", type=int, default=3, choices=[2, 3])
 ap.add_argument("--out", default="target/crosscheck")
 a = ap.parse_args()
+if a.dimension == 2 and (a.friction > 0 or a.law != "hooke"):
+    sys.exit("--dimension 2: frictionless Hooke disks only")
 root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 exe = os.path.join(root, "target", "release", "softshear")
 lmp_in = os.path.join(root, "bench", "in.shear.lmp")
@@ -65,7 +73,8 @@ def lammps(phi, seed):
                     "-var", "N", str(a.n), "-var", "phi", str(phi), "-var", "rate", str(a.rate),
                     "-var", "nsteps", str(nsteps), "-var", "dtfac", str(a.dt),
                     "-var", "seed", str(1000 + seed), "-var", "tag", tag,
-                    "-var", "mu", str(a.friction), "-var", "law", a.law, "-var", "cor", str(a.cor)],
+                    "-var", "mu", str(a.friction), "-var", "law", a.law, "-var", "cor", str(a.cor),
+                    "-var", "dim", str(a.dimension)],
                    check=True)
     sig, z = [], []
     for line in open(tag + ".stress.dat"):
@@ -93,6 +102,7 @@ def softshear(phi, seed):
                     "--set", f"shear.strain={a.strain}", "--set", f"shear.window=[{a.lo},{a.strain}]",
                     "--set", f"shear.max_strain_step={a.rate * a.dt}", "--set", f"shear.max_dt={a.dt}",
                     "--set", f"contact.friction={a.friction}",
+                    "--set", f"system.dimension={a.dimension}",
                     "--threads", "1"] + law_set, check=True, stdout=subprocess.DEVNULL)
     s = json.load(open(os.path.join(d, "summary.json")))["steady_state"]
     return s["sigma_el"]["mean"] + s["sigma_dis"]["mean"], s["z"]["mean"]

@@ -78,8 +78,7 @@ pub struct Piston {
 impl Piston {
     pub fn new(settings: PistonSettings, state: &State, mass: f64) -> Self {
         let n = state.len() as f64;
-        let particle_volume: f64 =
-            state.radius.iter().map(|r| 4.0 / 3.0 * std::f64::consts::PI * r * r * r).sum();
+        let particle_volume = state.particle_volume();
         let total_mass =
             if state.mass.is_empty() { n * mass } else { state.mass.iter().sum::<f64>() };
         let diameter = 2.0 * state.radius.iter().sum::<f64>() / n;
@@ -90,7 +89,7 @@ impl Piston {
             force: 0.0,
             particle_volume,
             diameter,
-            density: total_mass / n / (std::f64::consts::PI / 6.0 * diameter.powi(3)),
+            density: total_mass / n / mean_particle_measure(diameter, state.space.dimension),
         }
     }
 
@@ -101,8 +100,8 @@ impl Piston {
 
     /// The piston's force after an evaluation of the observables `o` (Eq. 4.4a).
     pub fn set_force(&mut self, state: &State, o: &Observables) {
-        let l = state.space.l;
-        self.force = 3.0 * l * l * (Self::pressure_of(o) - self.settings.pressure);
+        self.force =
+            state.space.volume_per_edge() * (Self::pressure_of(o) - self.settings.pressure);
     }
 
     /// Half kick of L'.
@@ -133,5 +132,15 @@ impl Piston {
     /// I = gammadot d sqrt(rho / P).
     pub fn inertial_number(&self, rate: f64, p: f64) -> f64 {
         rate * self.diameter * (self.density / p).sqrt()
+    }
+}
+
+/// The volume pi d^3 / 6 of a sphere of diameter d, or the area pi d^2 / 4 of a disk in 2D:
+/// rho = <m> / this (docs/model.md Eq. 4.4c, §16).
+fn mean_particle_measure(diameter: f64, dimension: u8) -> f64 {
+    if dimension == 2 {
+        std::f64::consts::PI / 4.0 * diameter * diameter
+    } else {
+        std::f64::consts::PI / 6.0 * diameter.powi(3)
     }
 }

@@ -6,9 +6,10 @@ use crate::config::Config;
 use crate::error::Error;
 use crate::minimize;
 use crate::neighbor::NeighborList;
-use crate::prepare::random_packing;
+use crate::prepare::{random_packing, random_packing_of};
 use crate::protocol::shear::{Discard, ShearRun, ShearSettings, StageTimers};
 use crate::run::jamming;
+use crate::sizes::Sizes;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -28,6 +29,8 @@ pub struct Case {
     /// Coulomb friction of the contacts (`--set contact.friction=MU`; LAMMPS's
     /// `tangential linear_history` with the same k_t and eta_t, bench/in.shear.lmp).
     pub mu: f64,
+    /// 3, or 2 for disks (`--set system.dimension=2`; LAMMPS's `dimension 2` beside them).
+    pub dimension: u8,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -63,6 +66,9 @@ pub const TIMED_PARTICLE_STEPS: f64 = 2e7;
 /// it; docs/model.md §2.2 for the law). With `--set contact.friction` every row is frictional
 /// already, and the extra frictional rows are left out.
 pub const FRICTIONAL_MU: f64 = 0.5;
+/// The area fraction of the 2D rows: 0.86, a dense state 0.017 above the disks' phi_J ≈ 0.843
+/// (docs/model.md §16), z ≈ 4.2 (examples/quick2d.toml).
+pub const PLANAR_PHI: f64 = 0.86;
 
 /// Timed steps per repeat at `n` particles ([`TIMED_PARTICLE_STEPS`]).
 pub fn timed_steps(n: usize) -> u64 {
@@ -130,6 +136,7 @@ pub fn lammps_throughput(case: &Case, input: &Path, workdir: &Path) -> Result<Ve
                 ("tag", format!("bench{r}")),
                 ("ftol", "1e-6".into()),
                 ("mu", case.mu.to_string()),
+                ("dim", case.dimension.to_string()),
             ],
         )?;
         let t = loop_time(&log, true).ok_or_else(|| log_error("no Loop time line"))?;
@@ -247,6 +254,7 @@ fn prepared(case: &Case, base: &Config) -> Result<ShearRun, Error> {
     let mut cfg = base.clone();
     cfg.system.n = case.n;
     cfg.system.phi = case.phi;
+    cfg.system.dimension = case.dimension;
     // The tangential law follows from it (k_t and eta_t resolve from k and eta when unset).
     cfg.contact.friction = case.mu;
     cfg.shear.rate = case.rate;
@@ -255,7 +263,8 @@ fn prepared(case: &Case, base: &Config) -> Result<ShearRun, Error> {
     cfg.shear.strain = f64::MAX;
     cfg.shear.window = [0.0, f64::MAX];
     cfg.output.sample_every = case.sample_every;
-    let mut state = random_packing(case.n, case.phi, cfg.system.seed);
+    let sizes = Sizes { dimension: case.dimension, ..Sizes::paper() };
+    let mut state = random_packing_of(&sizes, case.n, case.phi, cfg.system.seed);
     let mut nl = NeighborList::with(&mut state, &cfg.neighbor)?;
     let fire = minimize::FireParams { force_tol: 1e-6, ..cfg.fire };
     minimize::fire(&mut state, &mut nl, &cfg.contact, &fire)?;
@@ -423,6 +432,20 @@ impl Default for Options {
     }
 }
 
+/// A standard 3D row's disk twin: N = 1024 for 1000 and 16384 for 8000 (square numbers of
+/// disks), phi shifted by the jamming points' difference (0.64 -> [`PLANAR_PHI`]).
+fn planar_row(n: usize, phi: f64) -> (usize, f64) {
+    let n = if n == 1000 { 1024 } else { 16384 };
+    let phi = if phi == 0.62 {
+        0.84
+    } else if phi == 0.65 {
+        0.87
+    } else {
+        PLANAR_PHI
+    };
+    (n, phi)
+}
+
 /// The sections `bench` knows.
 pub const SECTIONS: [&str; 5] = ["single", "ensemble", "threads", "fire", "jamming"];
 
@@ -485,6 +508,12 @@ impl Bench<'_> {
         self.case_mu(n, phi, rate, self.base.contact.friction)
     }
 
+    /// The 2D twin of a standard row on a 3D base (none on a 2D base, whose rows are 2D):
+    /// disks at the same distance above their jamming point (phi_J ≈ 0.843, docs/model.md §16).
+    fn planar(&self, n: usize, phi: f64, rate: f64) -> Option<Case> {
+        (self.base.system.dimension == 3).then(|| Case { dimension: 2, ..self.case(n, phi, rate) })
+    }
+
     /// The frictional twin of `case` on a frictionless base (none when the base has friction:
     /// `case` is frictional then).
     fn frictional(&self, n: usize, phi: f64, rate: f64) -> Option<Case> {
@@ -502,6 +531,7 @@ impl Bench<'_> {
             repeats: a.repeats,
             sample_every: a.sample_every,
             mu,
+            dimension: self.base.system.dimension,
         }
     }
 
@@ -513,15 +543,27 @@ impl Bench<'_> {
     fn cases(&self) -> Vec<Case> {
         let a = self.a;
         if a.n.is_empty() && a.phi.is_empty() && a.rate.is_empty() {
-            let mut v = vec![
-                self.case(1000, 0.64, 1e-4),
-                self.case(8000, 0.64, 1e-4),
-                self.case(1000, 0.62, 1e-4),
-                self.case(1000, 0.65, 1e-4),
-                self.case(1000, 0.64, 1e-6),
-                self.case(1000, 0.64, 1e-3),
-            ];
-            v.extend(self.frictional(1000, 0.64, 1e-4));
+            // On a 2D base the same rows for disks (N and phi of [`planar_row`]).
+            let row = |n: usize, phi: f64| {
+                if self.base.system.is_planar() {
+                    planar_row(n, phi)
+                } else {
+                    (n, phi)
+                }
+            };
+            let mut v: Vec<Case> =
+                [(1000, 0.64, 1e-4), (8000, 0.64, 1e-4), (1000, 0.62, 1e-4), (1000, 0.65, 1e-4)]
+                    .into_iter()
+                    .chain([(1000, 0.64, 1e-6), (1000, 0.64, 1e-3)])
+                    .map(|(n, phi, rate)| {
+                        let (n, phi) = row(n, phi);
+                        self.case(n, phi, rate)
+                    })
+                    .collect();
+            let (n, phi) = row(1000, 0.64);
+            v.extend(self.frictional(n, phi, 1e-4));
+            v.extend(self.planar(1024, PLANAR_PHI, 1e-4));
+            v.extend(self.planar(16384, PLANAR_PHI, 1e-4));
             return v;
         }
         let or = |v: &[f64], d: f64| if v.is_empty() { vec![d] } else { v.to_vec() };
@@ -545,8 +587,8 @@ impl Bench<'_> {
             .build()
             .map_err(|e| Error::Config(format!("--threads {}: {e}", a.threads)))?;
         say(format!(
-            "{:>7} {:>6} {:>8} {:>5} {:>4} {:>14} {:>14} {:>7} {:>6}",
-            "N", "phi", "rate", "dt", "mu", "softshear", "LAMMPS", "ratio", "nbrs"
+            "{:>7} {:>2} {:>6} {:>8} {:>5} {:>4} {:>14} {:>14} {:>7} {:>6}",
+            "N", "d", "phi", "rate", "dt", "mu", "softshear", "LAMMPS", "ratio", "nbrs"
         ));
         let mut rows = Vec::new();
         for c in &self.cases() {
@@ -557,8 +599,9 @@ impl Bench<'_> {
             };
             let lmp_med = lmp.as_ref().map(|v| median(v));
             say(format!(
-                "{:>7} {:>6} {:>8.1e} {:>5} {:>4} {:>14.4e} {:>14} {:>7} {:>6.2} {:>6.2}",
+                "{:>7} {:>2} {:>6} {:>8.1e} {:>5} {:>4} {:>14.4e} {:>14} {:>7} {:>6.2} {:>6.2}",
                 c.n,
+                c.dimension,
                 c.phi,
                 c.rate,
                 c.dt,
@@ -597,8 +640,9 @@ impl Bench<'_> {
         if threads {
             // One large run, frictionless (or as configured) and frictional.
             let mut out = Vec::new();
-            let mut cases = vec![self.case(self.a.large_n, 0.64, 1e-4)];
-            cases.extend(self.frictional(self.a.large_n, 0.64, 1e-4));
+            let phi = if self.base.system.is_planar() { PLANAR_PHI } else { 0.64 };
+            let mut cases = vec![self.case(self.a.large_n, phi, 1e-4)];
+            cases.extend(self.frictional(self.a.large_n, phi, 1e-4));
             for c in cases {
                 let s = thread_scaling(&c, &self.base, cores)?;
                 out.push(self.say_scaling(say, "threads (one run on all cores)", s));
@@ -754,6 +798,7 @@ mod tests {
             repeats: 1,
             sample_every: 5,
             mu,
+            dimension: 3,
         };
         let run = prepared(&case(FRICTIONAL_MU), &base).unwrap();
         assert!(run.settings.field.law.is_frictional());
@@ -761,18 +806,27 @@ mod tests {
         assert_eq!(run.state.omega.len(), 200, "no rotations");
         let run = prepared(&case(0.0), &base).unwrap();
         assert!(!run.settings.field.law.is_frictional());
+        // A 2D row runs disks in the plane.
+        let run = prepared(&Case { dimension: 2, phi: PLANAR_PHI, ..case(0.0) }, &base).unwrap();
+        assert!(run.state.space.is_planar() && run.state.pos.iter().all(|p| p.z == 0.0));
     }
 
     #[test]
     fn the_standard_table_adds_one_frictional_row_to_a_frictionless_base() {
         let a = Options::default();
-        let mus = |set: &[String]| -> Vec<f64> {
+        let rows = |set: &[String]| -> Vec<(f64, u8)> {
             let base = Config::from_toml("", set).unwrap();
             let b = Bench { a: &a, base, lammps: None, work: PathBuf::new() };
-            b.cases().iter().map(|c| c.mu).collect()
+            b.cases().iter().map(|c| (c.mu, c.dimension)).collect()
         };
-        assert_eq!(mus(&[]), [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, FRICTIONAL_MU]);
+        let mus = |set: &[String]| -> Vec<f64> { rows(set).iter().map(|r| r.0).collect() };
+        assert_eq!(mus(&[]), [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, FRICTIONAL_MU, 0.0, 0.0]);
         // With friction configured every row has it, and no row repeats the first.
-        assert_eq!(mus(&["contact.friction=0.3".into()]), [0.3; 6]);
+        assert_eq!(mus(&["contact.friction=0.3".into()]), [0.3; 8]);
+        // Two 2D rows on a 3D base; a 2D base runs every row in 2D, adding none.
+        let dims: Vec<u8> = rows(&[]).iter().map(|r| r.1).collect();
+        assert_eq!(dims, [3, 3, 3, 3, 3, 3, 3, 2, 2]);
+        assert!(rows(&["system.dimension=2".into()]).iter().all(|r| r.1 == 2));
+        assert_eq!(rows(&["system.dimension=2".into()]).len(), 7);
     }
 }

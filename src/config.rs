@@ -16,6 +16,8 @@ use std::path::PathBuf;
 
 /// Largest volume fraction accepted: below the FCC close packing 0.7405.
 pub const PHI_MAX: f64 = 0.74;
+/// The densest packing of disks, pi / (2 sqrt 3) = 0.9069 (hexagonal), the 2D bound.
+pub const PHI_MAX_2D: f64 = 0.906;
 
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -149,6 +151,10 @@ pub struct SystemConfig {
     /// Particle masses: `equal` (the paper) or `volume` (m_i ∝ d_i^3, mean `mass`).
     #[serde(skip_serializing_if = "Masses::is_equal")]
     pub masses: Masses,
+    /// The spatial dimension: 3 (spheres, the paper) or 2 (disks in the plane z = 0, phi the
+    /// area fraction; docs/model.md §16). Written only when 2, so a 3D config keeps its hash.
+    #[serde(skip_serializing_if = "is_default_dimension")]
+    pub dimension: u8,
 }
 
 impl Default for SystemConfig {
@@ -166,6 +172,7 @@ impl Default for SystemConfig {
             small_fraction: paper.small_fraction,
             polydispersity: paper.delta,
             masses: Masses::Equal,
+            dimension: paper.dimension,
         }
     }
 }
@@ -183,13 +190,20 @@ impl SystemConfig {
                 let drawn = self.init_file.is_none() && crate::memory::check_size(self.n).is_ok();
                 let (mean_d3, dmin) = if drawn {
                     let d = sizes.packing_diameters(self.n, self.seed);
-                    let mean = d.iter().map(|d| d * d * d).sum::<f64>() / d.len() as f64;
+                    let mean = if self.is_planar() {
+                        d.iter().map(|d| d * d).sum::<f64>() / d.len() as f64
+                    } else {
+                        d.iter().map(|d| d * d * d).sum::<f64>() / d.len() as f64
+                    };
                     (mean, d.iter().cloned().fold(f64::INFINITY, f64::min))
+                } else if self.is_planar() {
+                    let (v, dmin, _) = sizes.expected_volume_and_range();
+                    (v / (std::f64::consts::PI / 4.0), dmin)
                 } else {
                     let (v, dmin, _) = sizes.expected_volume_and_range();
                     (v / (std::f64::consts::PI / 6.0), dmin)
                 };
-                self.mass * dmin.powi(3) / mean_d3
+                self.mass * dmin.powi(self.dimension as i32) / mean_d3
             }
         }
     }
@@ -201,8 +215,18 @@ impl SystemConfig {
             ratio: self.size_ratio,
             small_fraction: self.small_fraction,
             delta: self.polydispersity,
+            dimension: self.dimension,
         }
     }
+
+    /// Whether the particles are disks in the plane (`dimension = 2`).
+    pub fn is_planar(&self) -> bool {
+        self.dimension == 2
+    }
+}
+
+fn is_default_dimension(d: &u8) -> bool {
+    *d == crate::space::DEFAULT_DIMENSION
 }
 
 fn is_default_ratio(v: &f64) -> bool {
@@ -448,6 +472,7 @@ impl Config {
     fn validate_system(&self) -> Result<(), Error> {
         let s = &self.system;
         self.validate_sizes()?;
+        self.validate_dimension()?;
         if s.init_file.is_none() {
             let halves = s.sizes.is_bidisperse() && s.small_fraction == 0.5;
             if halves && (s.n < 2 || s.n % 2 != 0) {
@@ -456,12 +481,31 @@ impl Config {
             if s.n < 2 {
                 return bad("system.n", s.n.to_string(), ">= 2");
             }
-            if !(s.phi > 0.0 && s.phi < PHI_MAX) {
-                return bad("system.phi", s.phi.to_string(), "in (0, 0.74)");
+            let (max, allowed) = if s.is_planar() {
+                (PHI_MAX_2D, "in (0, 0.906) for disks (the area fraction)")
+            } else {
+                (PHI_MAX, "in (0, 0.74)")
+            };
+            if !(s.phi > 0.0 && s.phi < max) {
+                return bad("system.phi", s.phi.to_string(), allowed);
             }
         }
         if !(s.mass > 0.0 && s.mass.is_finite()) {
             return bad("system.mass", s.mass.to_string(), "> 0");
+        }
+        Ok(())
+    }
+
+    /// `system.dimension` (docs/model.md §16): 3 or 2, and in 2D no key that the plane does
+    /// not have yet (the velocity correlations).
+    fn validate_dimension(&self) -> Result<(), Error> {
+        let s = &self.system;
+        if !(s.dimension == 2 || s.dimension == 3) {
+            return bad("system.dimension", s.dimension.to_string(), "2 (disks) or 3 (spheres)");
+        }
+        if s.is_planar() && self.output.correlation_every != 0.0 {
+            let why = "0 with system.dimension = 2 (2D velocity correlations are not built yet)";
+            return bad("output.correlation_every", show(self.output.correlation_every), why);
         }
         Ok(())
     }
@@ -744,7 +788,7 @@ impl Config {
         };
         let mut modes = vec![("contact", c.stiffness, stiffening, c.damping, m / 2.0)];
         if let Some(t) = c.tangential() {
-            let mt = m * crate::friction::TANGENTIAL_REDUCED_MASS;
+            let mt = m * crate::friction::tangential_reduced_mass(self.system.dimension);
             modes.push(("contact.tangential", t.stiffness, 1.0, t.damping, mt));
         }
         for (law, k, stiffening, eta, mu) in modes {

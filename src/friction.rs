@@ -39,6 +39,19 @@ pub const DEFAULT_KT_OVER_K: f64 = 2.0 / 7.0;
 /// by translation (1/m each, 2/m) and rolling (R^2 / I = 5 / 2m each, 5/m), so 1/mu_t = 7/m
 /// for spheres of any two sizes.
 pub const TANGENTIAL_REDUCED_MASS: f64 = 1.0 / 7.0;
+/// The same for disks, R^2 / I = 2 / m each: 1/mu_t = 6/m.
+pub const TANGENTIAL_REDUCED_MASS_2D: f64 = 1.0 / 6.0;
+/// Moment of inertia of a disk about its axis, I = (1/2) m R^2 (docs/model.md §16).
+pub const INERTIA_FACTOR_2D: f64 = 0.5;
+
+/// The tangential reduced mass in units of m in `dimension`.
+pub fn tangential_reduced_mass(dimension: u8) -> f64 {
+    if dimension == 2 {
+        TANGENTIAL_REDUCED_MASS_2D
+    } else {
+        TANGENTIAL_REDUCED_MASS
+    }
+}
 /// eta_t / eta = 1/2 (LAMMPS's default for `gamma_t NULL`).
 pub const DEFAULT_ETAT_OVER_ETA: f64 = 0.5;
 /// Moment of inertia of a solid sphere, I = (2/5) m R^2.
@@ -141,6 +154,11 @@ impl<'a> Lookup<'a> {
 /// Moment of inertia of a sphere of mass m and radius R.
 pub fn inertia(mass: f64, radius: f64) -> f64 {
     INERTIA_FACTOR * mass * radius * radius
+}
+
+/// Moment of inertia of a disk of mass m and radius R about its axis (2D rotates about z).
+pub fn inertia_2d(mass: f64, radius: f64) -> f64 {
+    INERTIA_FACTOR_2D * mass * radius * radius
 }
 
 /// The tangential displacement xi_t of every contact, keyed by (lower id, higher id), in the

@@ -254,15 +254,36 @@ impl ShearIntegrator {
 /// `kicks` half kicks of the angular velocities, omega += dt tau / (2 I_i) each, with the
 /// torques of the last evaluation (frictional states only; docs/model.md §2.2). Spheres need
 /// no orientation, so velocity Verlet for omega is these kicks alone.
+///
+/// Elementwise, so it runs in the force loop's blocks on threads with the same bits. Disks
+/// (2D) rotate about z with I = m R^2 / 2; their torques lie along z.
 fn kick_rotations(state: &mut State, dt: f64, mass: f64, kicks: u32) {
-    let masses = &state.mass;
-    let each = state.omega.iter_mut().zip(&state.torque).zip(&state.radius).enumerate();
-    for (k, ((w, t), &r)) in each {
-        let m = if masses.is_empty() { mass } else { masses[k] };
-        let h = 0.5 * dt / crate::friction::inertia(m, r);
-        for _ in 0..kicks {
-            *w += *t * h;
+    if state.omega.is_empty() {
+        return;
+    }
+    let inertia = if state.space.is_planar() {
+        crate::friction::inertia_2d
+    } else {
+        crate::friction::inertia
+    };
+    let (masses, torque, radius) = (&state.mass, &state.torque, &state.radius);
+    let one = |(w, lo): (&mut [DVec3], usize)| {
+        for (k, w) in w.iter_mut().enumerate() {
+            let i = lo + k;
+            let m = if masses.is_empty() { mass } else { masses[i] };
+            let h = 0.5 * dt / inertia(m, radius[i]);
+            for _ in 0..kicks {
+                *w += torque[i] * h;
+            }
         }
+    };
+    let cuts = block_bounds(state.omega.len(), parallel_blocks(state.omega.len()));
+    let parts =
+        split_at(&mut state.omega, cuts.iter().copied()).into_iter().zip(cuts.iter().copied());
+    if cuts.len() > 2 {
+        parts.collect::<Vec<_>>().into_par_iter().for_each(one);
+    } else {
+        parts.for_each(one);
     }
 }
 

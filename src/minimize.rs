@@ -264,9 +264,10 @@ fn evaluate(
         }
         Some(b) => {
             let virial = forces::compute_virial(state, nl, field, per);
-            let v = state.space.volume();
-            b.pressure = virial / (3.0 * v);
-            b.f = 3.0 * v * (b.pressure - b.target.pressure) / box_scale(state, b.target.box_scale);
+            // P = W / (d V) and the enthalpy's force on ln L, d V (P - P_t) (d = 3, or 2 in 2D).
+            let (v, d) = (state.space.volume(), state.space.dims());
+            b.pressure = virial / (d * v);
+            b.f = d * v * (b.pressure - b.target.pressure) / box_scale(state, b.target.box_scale);
         }
     }
 }
@@ -276,7 +277,7 @@ fn evaluate(
 fn evaluate_energy(m: &mut Minimiser, state: &mut State) -> f64 {
     let sums = forces::compute_energy(state, m.nl, &m.field, &mut m.per);
     if let Some(b) = m.bx.as_mut() {
-        b.pressure = sums.virial_el / (3.0 * state.space.volume());
+        b.pressure = sums.virial_el / (state.space.dims() * state.space.volume());
     }
     sums.energy
 }

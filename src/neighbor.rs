@@ -283,7 +283,7 @@ impl NeighborList {
         for p in state.pos.iter_mut() {
             *p = space.wrap(*p);
         }
-        let mut cells = CellGrid::new(space.l, self.cutoff_max(), state.len());
+        let mut cells = CellGrid::new(&space, self.cutoff_max(), state.len());
         if let Some(grid) = cells.as_mut() {
             let perm = grid.sort_order(&state.pos);
             state.permute(&perm);
@@ -583,9 +583,11 @@ const MAX_CELLS_PER_PARTICLE: usize = 64;
 
 /// A cubic cell grid of side >= the list cutoff, at most [`MAX_CELLS_PER_PARTICLE`] cells per
 /// particle; absent when fewer than 3 cells fit per edge (the list then falls back to the
-/// O(N^2) scan, which finds the same pairs).
+/// O(N^2) scan, which finds the same pairs). In 2D one layer of cells, all at z = 0.
 struct CellGrid {
     nc: usize,
+    /// Cell layers along z: nc, or 1 in 2D.
+    layers: usize,
     w: f64,
     cutoff: f64,
     /// Cell c holds slots head[c]..head[c + 1] once the particles are in cell order, and
@@ -594,13 +596,16 @@ struct CellGrid {
 }
 
 impl CellGrid {
-    fn new(l: f64, cutoff: f64, n: usize) -> Option<Self> {
-        let most = ((MAX_CELLS_PER_PARTICLE * n.max(1)) as f64).cbrt().floor();
+    fn new(space: &LeesEdwardsBox, cutoff: f64, n: usize) -> Option<Self> {
+        let (l, planar) = (space.l, space.is_planar());
+        let cells = (MAX_CELLS_PER_PARTICLE * n.max(1)) as f64;
+        let most = if planar { cells.sqrt() } else { cells.cbrt() }.floor();
         let nc = (l / cutoff).floor().min(most) as usize;
         if nc < 3 {
             return None;
         }
-        Some(Self { nc, w: l / nc as f64, cutoff, head: Vec::new() })
+        let layers = if planar { 1 } else { nc };
+        Some(Self { nc, layers, w: l / nc as f64, cutoff, head: Vec::new() })
     }
 
     fn coord(&self, a: f64) -> usize {
@@ -614,7 +619,7 @@ impl CellGrid {
     /// Stable counting sort of particles by cell; fills the grid as a side effect so that
     /// after the permutation slot order equals cell order.
     fn sort_order(&mut self, pos: &[DVec3]) -> Vec<u32> {
-        let ncell = self.nc * self.nc * self.nc;
+        let ncell = self.nc * self.nc * self.layers;
         let mut count = vec![0u32; ncell + 1];
         let cells: Vec<usize> = pos.iter().map(|&r| self.cell_of(r)).collect();
         for &c in &cells {
@@ -663,7 +668,8 @@ impl CellGrid {
             let yc = y.rem_euclid(nc);
             let x_lo = ((x_centre - self.cutoff) / self.w).floor() as i64;
             let x_hi = ((x_centre + self.cutoff) / self.w).floor() as i64;
-            for dz in -1..=1i64 {
+            let dz_range = if self.layers == 1 { 0..=0 } else { -1..=1i64 };
+            for dz in dz_range {
                 let zc = (cz + dz).rem_euclid(nc);
                 for x in x_lo..=x_hi {
                     let xc = x.rem_euclid(nc);

@@ -50,7 +50,8 @@ pub struct Observables {
 impl Observables {
     pub fn from_sums(state: &State, sums: &PairSums, mass: f64) -> Self {
         let n = state.len() as f64;
-        let v = state.space.volume();
+        // Stresses per volume, per area in 2D; P is the trace over d (docs/model.md §16).
+        let (v, d) = (state.space.volume(), state.space.dims());
         let (mut kxy, mut k2) = (0.0, 0.0);
         // With a mass per particle the sums carry the masses and the common factor is 1.
         let mass = if state.mass.is_empty() {
@@ -72,9 +73,9 @@ impl Observables {
             sigma_el: -sums.fxry_el / v,
             sigma_dis: -sums.fxry_dis / v,
             sigma_kin: -mass * kxy / v,
-            pressure_el: sums.virial_el / (3.0 * v),
-            pressure_dis: sums.virial_dis / (3.0 * v),
-            pressure_kin: mass * k2 / (3.0 * v),
+            pressure_el: sums.virial_el / (d * v),
+            pressure_dis: sums.virial_dis / (d * v),
+            pressure_kin: mass * k2 / (d * v),
             energy: sums.energy / n,
             z: sums.contacts as f64 / n,
             sigma_local_sq: local * local * sums.s2 / n,
@@ -99,9 +100,10 @@ impl Observables {
 }
 
 /// Fewest contacts of a particle that is not a rattler: d + 1 = 4 without friction, where
-/// normal forces alone must balance; 2 with friction, where tangential forces can hold a
-/// sphere between two contacts (docs/model.md §6.3).
+/// normal forces alone must balance (3 for disks); 2 with friction, where tangential forces
+/// can hold a sphere (or a disk) between two contacts (docs/model.md §6.3).
 pub const RATTLER_BELOW: usize = 4;
+pub const RATTLER_BELOW_2D: usize = 3;
 pub const RATTLER_BELOW_FRICTIONAL: usize = 2;
 
 /// Mean contact number without rattlers, z_nr (docs/model.md §6.3, diagnostic): particles with
@@ -112,7 +114,11 @@ pub fn z_without_rattlers(
     nl: &crate::neighbor::NeighborList,
     law: &SpringDashpot,
 ) -> (f64, usize) {
-    let fewest = if law.is_frictional() { RATTLER_BELOW_FRICTIONAL } else { RATTLER_BELOW };
+    let fewest = match (law.is_frictional(), state.space.is_planar()) {
+        (true, _) => RATTLER_BELOW_FRICTIONAL,
+        (false, false) => RATTLER_BELOW,
+        (false, true) => RATTLER_BELOW_2D,
+    };
     let shifts = crate::space::ImageShifts::new(&state.space, nl.offset_build, nl.strain_build);
     let n = state.len();
     let mut contacts: Vec<Vec<usize>> = vec![Vec::new(); n];

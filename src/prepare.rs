@@ -25,15 +25,21 @@ pub fn random_packing(n: usize, phi: f64, seed: u64) -> State {
 /// N particles of the size distribution `sizes` placed uniformly at random in the cubic box
 /// at `phi` (docs/model.md §1.1): the fractional coordinates x, y, z per particle in id order
 /// from the seeded stream, then the diameters (a continuous distribution's) from the same
-/// stream, then the box from the actual radii.
+/// stream, then the box from the actual radii. Disks (docs/model.md §16) draw x, y only and
+/// lie in the plane z = 0 of the square box at area fraction phi.
 pub fn random_packing_of(sizes: &Sizes, n: usize, phi: f64, seed: u64) -> State {
     let mut rng = Stream::new(seed);
-    let frac: Vec<[f64; 3]> =
-        (0..n).map(|_| [rng.uniform(), rng.uniform(), rng.uniform()]).collect();
+    let planar = sizes.dimension == 2;
+    let frac: Vec<[f64; 3]> = (0..n)
+        .map(|_| {
+            let (x, y) = (rng.uniform(), rng.uniform());
+            [x, y, if planar { 0.0 } else { rng.uniform() }]
+        })
+        .collect();
     let diameters = sizes.diameters(n, &mut rng);
     let l = sizes.box_length(&diameters, phi);
     let pos = frac.iter().map(|&[x, y, z]| DVec3::new(x * l, y * l, z * l)).collect();
-    let mut state = State::new(LeesEdwardsBox::new(l), pos);
+    let mut state = State::new(LeesEdwardsBox::of_dimension(l, sizes.dimension), pos);
     for (r, d) in state.radius.iter_mut().zip(&diameters) {
         *r = 0.5 * d;
     }
@@ -55,6 +61,13 @@ pub fn initial_state(cfg: &Config, seed: u64) -> Result<(State, String), Error> 
     match &cfg.system.init_file {
         Some(p) => {
             let s = xyz::read(p)?;
+            let (file, run) = (s.space.dimension, cfg.system.dimension);
+            if file != run {
+                return Err(Error::Config(format!(
+                    "system.init_file = {}: a {file}D configuration (pbc), but system.dimension = {run}",
+                    p.display()
+                )));
+            }
             Ok((s, p.display().to_string()))
         }
         None => Ok((
@@ -63,7 +76,8 @@ pub fn initial_state(cfg: &Config, seed: u64) -> Result<(State, String), Error> 
         )),
     }
     .map(|(mut state, source)| {
-        state.mass = sizes::masses(cfg.system.masses, cfg.system.mass, &state.radius);
+        state.mass =
+            sizes::masses(cfg.system.masses, cfg.system.mass, &state.radius, cfg.system.dimension);
         (state, source)
     })
 }

@@ -65,6 +65,9 @@ pub struct Sizes {
     pub ratio: f64,
     pub small_fraction: f64,
     pub delta: f64,
+    /// The dimension the particles fill (`system.dimension`): 3 for spheres, 2 for disks,
+    /// whose measure is the area pi d^2 / 4 (docs/model.md §16).
+    pub dimension: u8,
 }
 
 impl Sizes {
@@ -75,6 +78,25 @@ impl Sizes {
             ratio: DEFAULT_SIZE_RATIO,
             small_fraction: DEFAULT_SMALL_FRACTION,
             delta: 0.0,
+            dimension: crate::space::DEFAULT_DIMENSION,
+        }
+    }
+
+    /// The paper's mixture as disks in the plane (docs/model.md §16).
+    pub fn paper_2d() -> Self {
+        Self { dimension: 2, ..Self::paper() }
+    }
+
+    fn planar(&self) -> bool {
+        self.dimension == 2
+    }
+
+    /// The measure of a particle of diameter d: the volume pi d^3 / 6, or the area pi d^2 / 4.
+    pub fn measure(&self, d: f64) -> f64 {
+        if self.planar() {
+            PI / 4.0 * d * d
+        } else {
+            PI / 6.0 * d * d * d
         }
     }
 
@@ -104,12 +126,12 @@ impl Sizes {
     }
 
     /// The n diameters the random packing of `seed` gets (`prepare::random_packing_of`): drawn
-    /// from its stream after its 3N fractional coordinates, so that a config can be checked
+    /// from its stream after its d N fractional coordinates, so that a config can be checked
     /// against the very sizes it will run with.
     pub fn packing_diameters(&self, n: usize, seed: u64) -> Vec<f64> {
         let mut rng = Stream::new(seed);
         if !self.distribution.is_bidisperse() {
-            for _ in 0..3 * n {
+            for _ in 0..self.dimension as usize * n {
                 rng.uniform();
             }
         }
@@ -117,15 +139,26 @@ impl Sizes {
     }
 
     /// The edge of the cubic box that holds particles of these diameters at volume fraction
-    /// phi, from the actual radii: V = sum_i (pi/6) d_i^3 = N <v>.
+    /// phi, from the actual radii: V = sum_i (pi/6) d_i^3 = N <v>; in 2D the square's edge at
+    /// area fraction phi, A = sum_i (pi/4) d_i^2 (docs/model.md §16).
     pub fn box_length(&self, diameters: &[f64], phi: f64) -> f64 {
         let n = diameters.len();
+        if self.planar() {
+            let area: f64 = match self.distribution {
+                // N pi (x_s 2 d^2 + x_l 2 (r d)^2) / 8: the spec's N pi (d1^2 + d2^2) / 8 at 50:50.
+                Distribution::Bidisperse => {
+                    let (ws, wl) = self.weights(n);
+                    n as f64 * (PI / 8.0 * (ws * 1.0 + wl * (self.ratio * self.ratio)))
+                }
+                _ => diameters.iter().map(|&d| self.measure(d)).sum(),
+            };
+            return (area / phi).sqrt();
+        }
         let volume = match self.distribution {
             // The paper's form, N (pi/12)(x_s 2 d^3 + x_l 2 (1.4 d)^3) with the number
             // fractions x: at 50:50 both weights are exactly 1, which keeps today's bits.
             Distribution::Bidisperse => {
-                let small = (0..n).filter(|&i| self.is_small(i)).count();
-                let (ws, wl) = (2.0 * small as f64 / n as f64, 2.0 * (n - small) as f64 / n as f64);
+                let (ws, wl) = self.weights(n);
                 let r = self.ratio;
                 n as f64 * (PI / 12.0 * (ws * 1.0 + wl * (r * r * r)))
             }
@@ -134,39 +167,61 @@ impl Sizes {
         (volume / phi).cbrt()
     }
 
-    /// The mean particle volume <v> the distribution would have over many draws, and the
-    /// range of diameters it gives (the bounds of the uniform, the 1e-9 and 1 - 1e-9
+    /// Twice the number fractions of small and large particles among n.
+    fn weights(&self, n: usize) -> (f64, f64) {
+        let small = (0..n).filter(|&i| self.is_small(i)).count();
+        (2.0 * small as f64 / n as f64, 2.0 * (n - small) as f64 / n as f64)
+    }
+
+    /// <d^dim>, the mean measure over [`Self::measure`]'s prefactor.
+    pub fn mean_power(&self) -> f64 {
+        self.expected_volume_and_range().0 / self.measure(1.0)
+    }
+
+    /// The mean particle volume <v> (area in 2D) the distribution would have over many draws,
+    /// and the range of diameters it gives (the bounds of the uniform, the 1e-9 and 1 - 1e-9
     /// quantiles of the log-normal): the bounds for a start read from a file.
     pub fn expected_volume_and_range(&self) -> (f64, f64, f64) {
+        let c = self.measure(1.0);
+        let planar = self.planar();
         match self.distribution {
             Distribution::Bidisperse => {
                 let f = self.small_fraction;
                 let r = self.ratio;
                 let large = if f < 1.0 { r } else { 1.0 };
-                (PI / 6.0 * (f + (1.0 - f) * r * r * r), 1.0, large)
+                // (3D in the association of every run so far.)
+                let mean = if planar { f + (1.0 - f) * (r * r) } else { f + (1.0 - f) * r * r * r };
+                (c * mean, 1.0, large)
             }
             Distribution::Uniform => {
                 let a = 3f64.sqrt() * self.delta;
-                (PI / 6.0 * (1.0 + a * a), 1.0 - a, 1.0 + a)
+                // <d^3> = 1 + a^2, <d^2> = 1 + a^2 / 3 on [1 - a, 1 + a].
+                (c * (1.0 + if planar { a * a / 3.0 } else { a * a }), 1.0 - a, 1.0 + a)
             }
             Distribution::Lognormal => {
                 let s2 = (1.0 + self.delta * self.delta).ln();
                 let s = s2.sqrt();
-                // <d^3> = exp(3 mu + 9 s^2 / 2) with mu = -s^2 / 2; |z| = 6 is the 1e-9 tail.
+                // <d^k> = exp(k mu + k^2 s^2 / 2) with mu = -s^2 / 2: exp(3 s^2) for k = 3,
+                // exp(s^2) for k = 2; |z| = 6 is the 1e-9 tail.
                 let q = |z: f64| (z * s - 0.5 * s2).exp();
-                ((PI / 6.0) * (3.0 * s2).exp(), q(-6.0), q(6.0))
+                (c * (if planar { s2 } else { 3.0 * s2 }).exp(), q(-6.0), q(6.0))
             }
         }
     }
 }
 
 /// The particle masses of `rule` for these radii: empty for equal masses (the integrator
-/// then uses the one mass m), else m_i = m v_i / <v>.
-pub fn masses(rule: Masses, mass: f64, radius: &[f64]) -> Vec<f64> {
+/// then uses the one mass m), else m_i = m v_i / <v> (v_i the area in 2D).
+pub fn masses(rule: Masses, mass: f64, radius: &[f64], dimension: u8) -> Vec<f64> {
     match rule {
         Masses::Equal => Vec::new(),
         Masses::Volume => {
-            let mean = radius.iter().map(|r| r * r * r).sum::<f64>() / radius.len() as f64;
+            let n = radius.len() as f64;
+            if dimension == 2 {
+                let mean = radius.iter().map(|r| r * r).sum::<f64>() / n;
+                return radius.iter().map(|r| mass * r * r / mean).collect();
+            }
+            let mean = radius.iter().map(|r| r * r * r).sum::<f64>() / n;
             radius.iter().map(|r| mass * r * r * r / mean).collect()
         }
     }
@@ -252,11 +307,11 @@ mod tests {
     #[test]
     fn volume_masses_have_the_mean_mass_and_a_uniform_density() {
         let r = [0.5, 0.7, 0.6];
-        let m = masses(Masses::Volume, 2.0, &r);
+        let m = masses(Masses::Volume, 2.0, &r, 3);
         assert!((m.iter().sum::<f64>() / 3.0 - 2.0).abs() < 1e-14);
         for k in 0..3 {
             assert!((m[k] / (r[k] * r[k] * r[k]) - m[0] / (r[0] * r[0] * r[0])).abs() < 1e-12);
         }
-        assert!(masses(Masses::Equal, 2.0, &r).is_empty());
+        assert!(masses(Masses::Equal, 2.0, &r, 3).is_empty());
     }
 }

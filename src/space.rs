@@ -2,6 +2,10 @@
 //!
 //! Owns the geometry of a cubic box of side `L` sheared along x with gradient along y:
 //! the accumulated strain, the image offset, wrapping and the minimum image (docs/model.md §3.3).
+//! In two dimensions (docs/model.md §16) the box is the square L x L in the plane z = 0, where
+//! every position, velocity and force of a 2D state lies: the 3-vectors' z components are then
+//! exactly zero throughout (as LAMMPS's `dimension 2` and HOOMD-blue store disks), so the same
+//! engine runs both, and only the box's measure and the stress normalisation know the dimension.
 //! It owns no particles; the neighbour list and force loop use it only through
 //! [`LeesEdwardsBox::min_image`], [`LeesEdwardsBox::wrap`] and [`ImageShifts`].
 
@@ -18,15 +22,61 @@ pub struct LeesEdwardsBox {
     pub l: f64,
     /// Accumulated shear strain gamma.
     pub strain: f64,
+    /// The spatial dimension, 3 or 2 (`system.dimension`); absent from 3D checkpoints, which
+    /// so keep their bytes.
+    #[serde(default = "three", skip_serializing_if = "is_three")]
+    pub dimension: u8,
+}
+
+/// The paper's dimension, and the default of `system.dimension`.
+pub const DEFAULT_DIMENSION: u8 = 3;
+
+fn three() -> u8 {
+    DEFAULT_DIMENSION
+}
+
+fn is_three(d: &u8) -> bool {
+    *d == DEFAULT_DIMENSION
 }
 
 impl LeesEdwardsBox {
+    /// The cubic 3D box of edge l.
     pub fn new(l: f64) -> Self {
-        Self { l, strain: 0.0 }
+        Self::of_dimension(l, DEFAULT_DIMENSION)
     }
 
+    /// The box of edge l in `dimension` (2: the square in the plane z = 0).
+    pub fn of_dimension(l: f64, dimension: u8) -> Self {
+        Self { l, strain: 0.0, dimension }
+    }
+
+    /// Whether the box is the 2D square.
+    pub fn is_planar(&self) -> bool {
+        self.dimension == 2
+    }
+
+    /// The dimension d as a number, for the 1/d of pressures and the d of dV/dL.
+    pub fn dims(&self) -> f64 {
+        self.dimension as f64
+    }
+
+    /// The box's measure: the volume L^3, or the area L^2 in 2D, by which stresses are
+    /// normalised (docs/model.md §16: stresses per area in 2D).
     pub fn volume(&self) -> f64 {
-        self.l * self.l * self.l
+        if self.is_planar() {
+            self.l * self.l
+        } else {
+            self.l * self.l * self.l
+        }
+    }
+
+    /// dV/dL = d L^(d-1) (what a box force conjugate to L carries).
+    pub fn volume_per_edge(&self) -> f64 {
+        if self.is_planar() {
+            2.0 * self.l
+        } else {
+            3.0 * self.l * self.l
+        }
     }
 
     /// Image offset Delta_x = (gamma L) mod L, in [0, L) (docs/model.md §3.3).

@@ -110,10 +110,19 @@ impl State {
         self.pos.is_empty()
     }
 
-    /// Volume fraction sum_i (4/3) pi R_i^3 / V.
+    /// Volume fraction sum_i (4/3) pi R_i^3 / V, or the area fraction sum_i pi R_i^2 / A in 2D.
     pub fn phi(&self) -> f64 {
-        let v: f64 = self.radius.iter().map(|r| 4.0 / 3.0 * std::f64::consts::PI * r * r * r).sum();
-        v / self.space.volume()
+        self.particle_volume() / self.space.volume()
+    }
+
+    /// The particles' volume sum_i (4/3) pi R_i^3, or their area sum_i pi R_i^2 in 2D.
+    pub fn particle_volume(&self) -> f64 {
+        use std::f64::consts::PI;
+        if self.space.is_planar() {
+            self.radius.iter().map(|r| PI * r * r).sum()
+        } else {
+            self.radius.iter().map(|r| 4.0 / 3.0 * PI * r * r * r).sum()
+        }
     }
 
     /// Reorder every per-particle array so that slot k holds what slot `perm[k]` held.

@@ -72,6 +72,12 @@ const BAD: &[(&str, &str)] = &[
     ),
     ("bad/small_fraction_above_one.toml", "system.small_fraction = 1.5: must be in (0, 1]"),
     ("bad/negative_pressure.toml", "shear.pressure = -0.001: must be > 0"),
+    ("bad/dimension_four.toml", "system.dimension = 4: must be 2 (disks) or 3 (spheres)"),
+    ("bad/phi_too_high_2d.toml", "system.phi = 0.95: must be in (0, 0.906) for disks"),
+    (
+        "bad/correlations_in_2d.toml",
+        "output.correlation_every = 0.01: must be 0 with system.dimension = 2",
+    ),
     ("bad/barostat_too_heavy.toml", "shear.barostat_mass = 1000000: the box period would be"),
 ];
 
@@ -478,6 +484,21 @@ fn bad_init_files_and_sizes_fail_with_one_line_before_anything_runs() {
         assert!(err.contains(needle), "{name}: {err}");
         assert!(!out.join("config.toml").exists() && !out.join("run.lock").exists(), "{name}");
     }
+    // A 3D configuration given to a 2D run is refused, naming both (docs/model.md §16).
+    let out = tmp.path().join("out_2d");
+    let o = bin()
+        .arg("run")
+        .arg(fixture("good/minimal.toml"))
+        .args(["--set", &format!("system.init_file=\"{}\"", good.join("final.xyz").display())])
+        .args(["--set", "system.dimension=2", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("a 3D configuration (pbc), but system.dimension = 2"), "{err}");
+    assert!(!out.join("config.toml").exists() && !out.join("run.lock").exists());
     let out = tmp.path().join("huge");
     let o = bin()
         .arg("run")

@@ -19,7 +19,8 @@ fn brute_min(b: &LeesEdwardsBox, ri: DVec3, rj: DVec3) -> f64 {
 }
 
 fn arb_box() -> impl Strategy<Value = LeesEdwardsBox> {
-    (3.0f64..20.0, -10.0f64..10.0).prop_map(|(l, g)| LeesEdwardsBox { l, strain: g })
+    (3.0f64..20.0, -10.0f64..10.0)
+        .prop_map(|(l, g)| LeesEdwardsBox { strain: g, ..LeesEdwardsBox::new(l) })
 }
 
 fn arb_unit() -> impl Strategy<Value = DVec3> {

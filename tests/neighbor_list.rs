@@ -7,7 +7,7 @@ use common::{brute_contacts, small_config};
 use softshear::forces::{self, Scratch};
 use softshear::minimize;
 use softshear::neighbor::{unpack, NeighborList};
-use softshear::prepare::random_packing;
+use softshear::prepare::{random_packing, random_packing_of};
 use softshear::protocol::shear::{Discard, ShearRun, ShearSettings};
 use softshear::space::ImageShifts;
 
@@ -21,11 +21,25 @@ fn check_run(
     skin: f64,
     margin: f64,
 ) -> (u64, u64, f64) {
+    check_run_in(3, n, phi, rate, strain, skin, margin)
+}
+
+/// [`check_run`] in `dimension` (2: disks, the one-layer cell grid).
+fn check_run_in(
+    dimension: u8,
+    n: usize,
+    phi: f64,
+    rate: f64,
+    strain: f64,
+    skin: f64,
+    margin: f64,
+) -> (u64, u64, f64) {
     let mut cfg = small_config(n, phi, rate, strain);
+    cfg.system.dimension = dimension;
     // Large strain steps: the offset wraps strain times, and lists age quickly.
     cfg.shear.max_strain_step = 2e-3;
     cfg.neighbor.skin = skin;
-    let mut state = random_packing(n, phi, 5);
+    let mut state = random_packing_of(&cfg.system.size_distribution(), n, phi, 5);
     let mut nl = NeighborList::new(&mut state, skin).unwrap();
     nl.set_margin(margin);
     minimize::fire(&mut state, &mut nl, &cfg.contact, &cfg.fire).unwrap();
@@ -90,6 +104,15 @@ fn list_matches_brute_force_through_many_wraps_cell_path() {
     assert!(strain >= 3.0 - 1e-9);
     // Without the inner level the force loop visits the whole list.
     check_run(300, 0.64, 1e-2, 0.5, 0.3, 0.0);
+}
+
+#[test]
+fn list_matches_brute_force_in_two_dimensions() {
+    // N = 400 disks at phi = 0.84: L = 23.5, a 13 x 13 grid of one layer.
+    let (builds, refreshes, _) = check_run_in(2, 400, 0.84, 1e-2, 2.0, 0.3, 0.05);
+    assert!(builds > 10 && refreshes > builds, "{builds} builds, {refreshes} refreshes");
+    // Fewer than 3 cells per edge: the O(N^2) builder in the plane.
+    check_run_in(2, 16, 0.8, 1e-2, 1.0, 0.3, 0.05);
 }
 
 #[test]

@@ -111,7 +111,7 @@ fn unequal_masses_collide_with_the_reduced_mass_restitution_and_conserve_momentu
         LeesEdwardsBox::new(10.0),
         vec![DVec3::new(4.0, 5.0, 5.0), DVec3::new(5.2, 5.0, 5.0)],
     );
-    s.mass = softshear::sizes::masses(Masses::Volume, 0.5, &s.radius);
+    s.mass = softshear::sizes::masses(Masses::Volume, 0.5, &s.radius, 3);
     let (m1, m2) = (s.mass[0], s.mass[1]);
     assert!((m2 / m1 - 1.4f64.powi(3)).abs() < 1e-12);
     let v0 = 1e-2;

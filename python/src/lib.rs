@@ -149,25 +149,35 @@ mod _softshear {
 
     /// Positions, velocities, radii and ids as numpy arrays in particle-id order, with the
     /// box, into `d` (a copy: particles are re-sorted in memory at each neighbour-list build,
-    /// so a view of the engine's arrays would not keep its meaning).
+    /// so a view of the engine's arrays would not keep its meaning). A 2D state gives (N, 2)
+    /// positions and velocities and its spins about z as an (N,) `omega` (docs/model.md §16).
     fn put_state(py: Python<'_>, d: &Bound<'_, PyDict>, s: &State) -> PyResult<()> {
         let mut order: Vec<usize> = (0..s.len()).collect();
         order.sort_by_key(|&k| s.id[k]);
+        let planar = s.space.is_planar();
         let rows = |v: &[glam::DVec3], wrap: bool| -> Vec<Vec<f64>> {
             order
                 .iter()
                 .map(|&k| {
                     let p = if wrap { s.space.wrap(v[k]) } else { v[k] };
-                    vec![p.x, p.y, p.z]
+                    if planar {
+                        vec![p.x, p.y]
+                    } else {
+                        vec![p.x, p.y, p.z]
+                    }
                 })
                 .collect()
         };
         let arr2 = |r: Vec<Vec<f64>>| PyArray2::from_vec2(py, &r).map_err(runtime);
         d.set_item("positions", arr2(rows(&s.pos, true))?)?;
         d.set_item("velocities", arr2(rows(&s.vel, false))?)?;
-        if !s.omega.is_empty() {
+        if !s.omega.is_empty() && planar {
+            let spins: Vec<f64> = order.iter().map(|&k| s.omega[k].z).collect();
+            d.set_item("omega", PyArray1::from_vec(py, spins))?;
+        } else if !s.omega.is_empty() {
             d.set_item("omega", arr2(rows(&s.omega, false))?)?;
         }
+        d.set_item("dimension", s.space.dimension)?;
         let radii: Vec<f64> = order.iter().map(|&k| s.radius[k]).collect();
         d.set_item("radii", PyArray1::from_vec(py, radii))?;
         d.set_item("box_length", s.space.l)?;

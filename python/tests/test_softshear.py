@@ -259,3 +259,28 @@ def test_a_constant_pressure_run_has_the_bits_of_the_cli(tmp_path):
     assert phi[0] == pytest.approx(0.64) and np.ptp(phi) > 1e-4
     cp = r.summary["constant_pressure"]
     assert cp["target_pressure"] == 1e-2 and cp["mu"]["mean"] > 0
+
+
+@needs_cli
+def test_a_2d_run_gives_plane_arrays_and_freud_a_2d_rdf(tmp_path):
+    _optional("gsd.hoomd")
+    freud = _optional("freud")
+    sets = {"system__dimension": 2, "system__phi": 0.85, "system__n": 500,
+            "output__trajectory_every": 0.1, "output__trajectory_format": "gsd"}
+    r = softshear.run(softshear.Config.from_file(MINIMAL, **sets), out=tmp_path / "g2")
+    final = r.final
+    assert final["dimension"] == 2
+    assert final["positions"].shape == (500, 2) and final["velocities"].shape == (500, 2)
+    f = r.frames()[-1]
+    assert f.configuration.dimensions == 2
+    box = freud.box.Box.from_box(f.configuration.box)
+    assert box.is2D
+    L, xy = final["box_length"], f.configuration.box[3]
+    r_max = 0.45 * L / np.sqrt(1 + xy * xy)
+    rdf = freud.density.RDF(bins=60, r_max=r_max).compute(system=(box, f.particles.position))
+    g, centers = np.asarray(rdf.rdf), np.asarray(rdf.bin_centers)
+    # Soft disks at phi = 0.85 (just above the 2D jamming point): no pairs well inside
+    # contact, the first peak at contact (d = 1 to 1.4), g -> 1 at large r.
+    assert g[centers < 0.8].max() == 0
+    assert 0.9 < centers[np.argmax(g)] < 1.5
+    assert 0.8 < g[centers > 0.75 * r_max].mean() < 1.2

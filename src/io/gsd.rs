@@ -86,7 +86,8 @@ impl GsdTrajectory {
         let large = |k: usize| 2.0 * state.radius[k] >= split;
         let position = order.iter().map(|&k| {
             let r = sp.wrap(state.pos[k]);
-            let (y, z) = (r.y - 0.5 * l, r.z - 0.5 * l);
+            let z = if sp.is_planar() { 0.0 } else { r.z - 0.5 * l };
+            let y = r.y - 0.5 * l;
             // Fractional coordinate along a, wrapped into [-1/2, 1/2).
             let mut s1 = (r.x - 0.5 * l - xy * y) / l;
             s1 -= (s1 + 0.5).floor();
@@ -95,8 +96,10 @@ impl GsdTrajectory {
         let f = &mut self.file;
         let e = |e: hoomd_gsd::file_layer::WriteError| e.to_string();
         f.write_scalars("configuration/step", [state.step]).map_err(e)?;
-        f.write_scalars("configuration/dimensions", [3u8]).map_err(e)?;
-        let bx = [l as f32, l as f32, l as f32, xy as f32, 0.0, 0.0];
+        // HOOMD-blue's 2D box has Lz = 0 (docs/model.md §16).
+        let (dims, lz) = if sp.is_planar() { (2u8, 0.0) } else { (3u8, l as f32) };
+        f.write_scalars("configuration/dimensions", [dims]).map_err(e)?;
+        let bx = [l as f32, l as f32, lz, xy as f32, 0.0, 0.0];
         f.write_scalars("configuration/box", bx).map_err(e)?;
         f.write_scalars("particles/N", [state.len() as u32]).map_err(e)?;
         let types = ["S", "L"].map(|t| {

@@ -11,6 +11,9 @@
 //! type column) read as before. Frictional states add `omega:R:3` (angular velocities) after
 //! `velo`. Per-particle extras (sigma_i, z_i) may follow. Numbers are written in shortest
 //! round-trip form, so a configuration read back is bit-identical.
+//!
+//! A 2D state (docs/model.md §16) writes `pbc="T T F"`: ASE and OVITO then treat the cell as
+//! periodic in x and y only, the disks at z = 0; a file so marked reads back as 2D.
 
 use crate::error::Error;
 use crate::space::LeesEdwardsBox;
@@ -18,6 +21,9 @@ use crate::state::{State, LARGE_DIAMETER, SMALL_DIAMETER};
 use glam::DVec3;
 use std::fmt::Write as _;
 use std::path::Path;
+
+/// The `pbc` of a 2D cell: periodic in the plane, not along z.
+const PBC_2D: &str = "T T F";
 
 /// Optional per-particle columns (slot order) written after the standard ones.
 pub struct Extras<'a> {
@@ -39,10 +45,11 @@ pub fn frame(state: &State, extras: Option<Extras>) -> String {
     let _ = writeln!(s, "{}", state.len());
     let _ = writeln!(
         s,
-        "Lattice=\"{l} 0 0 {} {l} 0 0 0 {l}\" Properties={props} strain={} step={} pbc=\"T T T\" softshear={}",
+        "Lattice=\"{l} 0 0 {} {l} 0 0 0 {l}\" Properties={props} strain={} step={} pbc=\"{}\" softshear={}",
         sp.offset(),
         sp.strain,
         state.step,
+        if sp.is_planar() { PBC_2D } else { "T T T" },
         env!("CARGO_PKG_VERSION")
     );
     let mut order: Vec<usize> = (0..state.len()).collect();
@@ -155,7 +162,9 @@ fn parse_frame<'a>(lines: &mut impl Iterator<Item = &'a str>) -> Result<Frame, S
     let mut z_i = Vec::new();
     // Before any allocation: a header claiming 1e12 particles is refused, not an abort.
     crate::memory::check_size(n).map_err(|e| e.to_string())?;
-    let mut space = LeesEdwardsBox::new(l);
+    let planar =
+        quoted(comment, "pbc").is_some_and(|p| p.split_whitespace().eq(PBC_2D.split_whitespace()));
+    let mut space = LeesEdwardsBox::of_dimension(l, if planar { 2 } else { 3 });
     space.strain = strain;
     let mut pos = Vec::with_capacity(n);
     let mut vel = Vec::with_capacity(n);

@@ -142,7 +142,8 @@ fn point(state: &State, bx: &Option<BoxDof>, c: f64, energy: f64, ln_l: f64) -> 
         fmax2_bits = fmax2_bits.max(f.length_squared().to_bits());
     }
     if let Some(b) = bx {
-        g[3 * n] = -3.0 * state.space.volume() * (b.pressure - b.target.pressure) / c;
+        g[3 * n] =
+            -state.space.dims() * state.space.volume() * (b.pressure - b.target.pressure) / c;
     }
     Point { g, energy, ln_l, fmax2: f64::from_bits(fmax2_bits) }
 }
@@ -190,7 +191,9 @@ pub(super) fn minimise(
     let c = super::box_scale(state, m.bx.as_ref().map_or(1.0, |b| b.target.box_scale));
     let pv0 = m.bx.as_ref().map_or(0.0, |b| b.target.pressure * v0);
     // H - H_0 from U and ln(L/L_0) (module doc).
-    let enthalpy = |x: &Point| x.energy + pv0 * (3.0 * x.ln_l).exp_m1();
+    // V / V_0 = exp(d ln(L/L_0)), d the dimension.
+    let d = state.space.dims();
+    let enthalpy = |x: &Point| x.energy + pv0 * (d * x.ln_l).exp_m1();
     let mut evals = 1u64;
     let u = evaluate_energy(m, state);
     let mut x = point(state, &m.bx, c, u, 0.0);

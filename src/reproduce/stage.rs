@@ -110,6 +110,7 @@ pub fn estimate_cost(plan: &Plan, out: &Path) -> Result<CostEstimate, Error> {
             repeats: 3,
             sample_every: 5,
             mu: 0.0,
+            dimension: 3,
         };
         Ok(bench::shear_throughput(&case, &Config::default())?.median)
     };

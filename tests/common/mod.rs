@@ -54,7 +54,7 @@ pub fn brute_contacts(s: &State) -> Vec<(usize, usize, glam::DVec3)> {
     out
 }
 
-/// max_i |F_i|, the elastic pressure (1/3V) sum_pairs f . r and the shear stress
+/// max_i |F_i|, the elastic pressure (1/dV) sum_pairs f . r and the shear stress
 /// -(1/V) sum_pairs f_x r_y (docs/model.md §6.1) of the central force magnitude `f(xi)`, by
 /// brute force over all pairs with the minimum image: independent of the neighbour list, the
 /// force loop and a minimiser's own report.
@@ -71,7 +71,7 @@ pub fn brute_force(s: &State, f: impl Fn(f64) -> f64) -> (f64, f64, f64) {
     }
     let fmax = force.iter().map(|f| f.length()).fold(0.0, f64::max);
     let v = s.space.volume();
-    (fmax, virial / (3.0 * v), -fxry / v)
+    (fmax, virial / (s.space.dims() * v), -fxry / v)
 }
 
 /// Run (or resume) the shear protocol of `cfg` in `dir`, quietly; `halt` stops it as a signal
