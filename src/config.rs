@@ -496,16 +496,11 @@ impl Config {
         Ok(())
     }
 
-    /// `system.dimension` (docs/model.md §16): 3 or 2, and in 2D no key that the plane does
-    /// not have yet (the velocity correlations).
+    /// `system.dimension` (docs/model.md §16): 3 or 2.
     fn validate_dimension(&self) -> Result<(), Error> {
         let s = &self.system;
         if !(s.dimension == 2 || s.dimension == 3) {
             return bad("system.dimension", s.dimension.to_string(), "2 (disks) or 3 (spheres)");
-        }
-        if s.is_planar() && self.output.correlation_every != 0.0 {
-            let why = "0 with system.dimension = 2 (2D velocity correlations are not built yet)";
-            return bad("output.correlation_every", show(self.output.correlation_every), why);
         }
         Ok(())
     }

@@ -8,6 +8,9 @@
 //!   function Olsson & Teitel read their length from. Its first minimum, negative where the
 //!   flow is organised in counter-rotating swirls, is at xi.
 //!
+//! In 2D (docs/model.md §16) every dz is 0, so the tube is the strip |dy| < [`TUBE`] along the
+//! flow: Olsson & Teitel's own 2D definition, C(x) = <u_y(0) u_y(x)>.
+//!
 //! Separations are Lees-Edwards minimum images, up to L/2. Each sample takes every particle
 //! against at most [`MAX_PROBES`] probe particles (O(MAX_PROBES N)); runs sample it every
 //! `output.correlation_every` of strain in the window, sparsely enough that it costs about a
@@ -206,5 +209,31 @@ mod tests {
         assert!((at(1.05) + 1.0).abs() < 1e-12 && (at(2.05) - 1.0).abs() < 1e-12);
         let xi = c.summary().xi;
         assert!((xi - 1.0).abs() <= BIN, "first minimum at x = 1, not {xi}");
+    }
+
+    #[test]
+    fn in_2d_the_strip_along_the_flow_carries_the_transverse_function() {
+        // A square lattice of disks, spacing 1, box 8: u_y in stripes of period 4 along x
+        // (+, +, -, -) gives C_perp(x) = 1, 0, -1, 0 at x = 0..3 and its minimum at 2.
+        let mut pos = Vec::new();
+        for x in 0..8 {
+            for y in 0..8 {
+                pos.push(DVec3::new(x as f64 + 0.5, y as f64 + 0.5, 0.0));
+            }
+        }
+        let mut s = State::new(LeesEdwardsBox::of_dimension(8.0, 2), pos);
+        for (u, p) in s.vel.iter_mut().zip(&s.pos) {
+            let k = (p.x - 0.5).round() as i64;
+            *u = DVec3::new(0.0, if k % 4 < 2 { 1.0 } else { -1.0 }, 0.0);
+        }
+        let mut c = VelocityCorrelation::default();
+        c.add(&s);
+        let rows = c.rows();
+        let at = |x: f64| rows.iter().find(|r| (r.r - x).abs() < 0.06).unwrap().transverse;
+        assert!(at(1.05).abs() < 1e-12 && (at(2.05) + 1.0).abs() < 1e-12, "{}", at(2.05));
+        // Only the pairs in the strip: a probe's row (dy = 0) at |dx| = 1, 2, 3 (< L/2), six.
+        let strip: u64 = rows.iter().map(|r| r.transverse_pairs).sum();
+        assert_eq!(strip, 64 * 6);
+        assert!((c.summary().xi - 2.0).abs() <= BIN);
     }
 }

@@ -74,10 +74,6 @@ const BAD: &[(&str, &str)] = &[
     ("bad/negative_pressure.toml", "shear.pressure = -0.001: must be > 0"),
     ("bad/dimension_four.toml", "system.dimension = 4: must be 2 (disks) or 3 (spheres)"),
     ("bad/phi_too_high_2d.toml", "system.phi = 0.95: must be in (0, 0.906) for disks"),
-    (
-        "bad/correlations_in_2d.toml",
-        "output.correlation_every = 0.01: must be 0 with system.dimension = 2",
-    ),
     ("bad/barostat_too_heavy.toml", "shear.barostat_mass = 1000000: the box period would be"),
 ];
 

@@ -87,6 +87,7 @@ fn a_2d_shear_run_stays_in_the_plane_with_and_without_friction() {
         let tmp = tempfile::tempdir().unwrap();
         let mut cfg = config_2d(256, 0.86, 1e-2, 0.05);
         cfg.contact.friction = mu;
+        cfg.output.correlation_every = 0.01;
         cfg.validate().unwrap();
         common::shear(&cfg, tmp.path(), None);
         let text = std::fs::read_to_string(tmp.path().join("final.xyz")).unwrap();
@@ -102,6 +103,9 @@ fn a_2d_shear_run_stays_in_the_plane_with_and_without_friction() {
             serde_json::from_slice(&std::fs::read(tmp.path().join("summary.json")).unwrap())
                 .unwrap();
         assert_eq!(summary["config"]["system"]["dimension"], 2);
+        // The velocity correlations sample the plane (docs/model.md §16).
+        assert!(summary["velocity_correlation"]["samples"].as_u64().unwrap() >= 4);
+        assert!(tmp.path().join("velocity_correlation.csv").exists());
         let z = summary["steady_state"]["z"]["mean"].as_f64().unwrap();
         // Above the 2D jamming point: more than the isostatic 2d = 4 contacts (rattlers in).
         assert!(z > 3.5 && z < 5.5, "mu = {mu}: <z> = {z}");

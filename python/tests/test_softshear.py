@@ -200,15 +200,22 @@ def test_gsd_frames_open_in_gsd_and_freud_computes_an_rdf(tmp_path):
     assert (xz, yz) == (0, 0) and abs(Lx - L) < 1e-5 and abs(xy * L - final["offset"]) < 1e-5
     sigma_end = np.asarray(r.timeseries["sigma_el"])[-1]
     assert np.mean(f.log["particles/sigma_i"]) == pytest.approx(sigma_end, rel=1e-5)
-    box = freud.box.Box.from_box(f.configuration.box)
+    # Soft spheres at phi = 0.6.
+    _check_rdf(freud, f, L)
+
+
+def _check_rdf(freud, frame, L):
+    """freud's g(r) of a GSD frame of soft particles: no pairs well inside contact, the first
+    peak at contact (d = 1 to 1.4), and g -> 1 at large r."""
+    box = freud.box.Box.from_box(frame.configuration.box)
+    xy = frame.configuration.box[3]
     r_max = 0.45 * L / np.sqrt(1 + xy * xy)
-    rdf = freud.density.RDF(bins=60, r_max=r_max).compute(system=(box, f.particles.position))
+    rdf = freud.density.RDF(bins=60, r_max=r_max).compute(system=(box, frame.particles.position))
     g, centers = np.asarray(rdf.rdf), np.asarray(rdf.bin_centers)
-    # Soft spheres at phi = 0.6: no pairs well inside contact, the first peak at contact
-    # (d = 1 to 1.4), and g -> 1 at large r.
     assert g[centers < 0.8].max() == 0
     assert 0.9 < centers[np.argmax(g)] < 1.5
     assert 0.8 < g[centers > 0.75 * r_max].mean() < 1.2
+    return box
 
 
 AQS = {"aqs__strain_step": 1e-3, "aqs__strain": 0.01, "aqs__window": [0.0, 0.01]}
@@ -273,14 +280,5 @@ def test_a_2d_run_gives_plane_arrays_and_freud_a_2d_rdf(tmp_path):
     assert final["positions"].shape == (500, 2) and final["velocities"].shape == (500, 2)
     f = r.frames()[-1]
     assert f.configuration.dimensions == 2
-    box = freud.box.Box.from_box(f.configuration.box)
-    assert box.is2D
-    L, xy = final["box_length"], f.configuration.box[3]
-    r_max = 0.45 * L / np.sqrt(1 + xy * xy)
-    rdf = freud.density.RDF(bins=60, r_max=r_max).compute(system=(box, f.particles.position))
-    g, centers = np.asarray(rdf.rdf), np.asarray(rdf.bin_centers)
-    # Soft disks at phi = 0.85 (just above the 2D jamming point): no pairs well inside
-    # contact, the first peak at contact (d = 1 to 1.4), g -> 1 at large r.
-    assert g[centers < 0.8].max() == 0
-    assert 0.9 < centers[np.argmax(g)] < 1.5
-    assert 0.8 < g[centers > 0.75 * r_max].mean() < 1.2
+    # Soft disks at phi = 0.85, just above the 2D jamming point, in freud's 2D box.
+    assert _check_rdf(freud, f, final["box_length"]).is2D
