@@ -11,20 +11,9 @@ use softshear::prepare::{random_packing, random_packing_of};
 use softshear::protocol::shear::{Discard, ShearRun, ShearSettings};
 use softshear::space::ImageShifts;
 
-/// Shear with the given skin and inner-list margin, checking both levels of the list against
-/// brute force at every step; returns (list builds, inner refreshes, final strain).
-fn check_run(
-    n: usize,
-    phi: f64,
-    rate: f64,
-    strain: f64,
-    skin: f64,
-    margin: f64,
-) -> (u64, u64, f64) {
-    check_run_in(3, n, phi, rate, strain, skin, margin)
-}
-
-/// [`check_run`] in `dimension` (2: disks, the one-layer cell grid).
+/// Shear in `dimension` (2: disks, the one-layer cell grid) with the given skin and inner-list
+/// margin, checking both levels of the list against brute force at every step; returns (list
+/// builds, inner refreshes, final strain).
 fn check_run_in(
     dimension: u8,
     n: usize,
@@ -98,12 +87,12 @@ fn check_run_in(
 #[test]
 fn list_matches_brute_force_through_many_wraps_cell_path() {
     // N = 300 at phi = 0.64: L = 7.7, three or more cells per edge.
-    let (builds, refreshes, strain) = check_run(300, 0.64, 1e-2, 3.0, 0.3, 0.05);
+    let (builds, refreshes, strain) = check_run_in(3, 300, 0.64, 1e-2, 3.0, 0.3, 0.05);
     assert!(builds > 20, "only {builds} rebuilds");
     assert!(refreshes > 3 * builds, "only {refreshes} inner refreshes for {builds} builds");
     assert!(strain >= 3.0 - 1e-9);
     // Without the inner level the force loop visits the whole list.
-    check_run(300, 0.64, 1e-2, 0.5, 0.3, 0.0);
+    check_run_in(3, 300, 0.64, 1e-2, 0.5, 0.3, 0.0);
 }
 
 #[test]
@@ -118,7 +107,7 @@ fn list_matches_brute_force_in_two_dimensions() {
 #[test]
 fn list_matches_brute_force_small_box_path() {
     // N = 64: fewer than 3 cells per edge, so the O(N^2) builder is used.
-    let (builds, _, _) = check_run(64, 0.62, 1e-2, 2.0, 0.2, 0.02);
+    let (builds, _, _) = check_run_in(3, 64, 0.62, 1e-2, 2.0, 0.2, 0.02);
     assert!(builds > 10, "only {builds} rebuilds");
 }
 
