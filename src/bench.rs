@@ -511,7 +511,7 @@ impl Bench<'_> {
     /// The 2D twin of a standard row on a 3D base (none on a 2D base, whose rows are 2D):
     /// disks at the same distance above their jamming point (phi_J ≈ 0.843, docs/model.md §16).
     fn planar(&self, n: usize, phi: f64, rate: f64) -> Option<Case> {
-        (self.base.system.dimension == 3).then(|| Case { dimension: 2, ..self.case(n, phi, rate) })
+        (!self.base.system.is_planar()).then(|| Case { dimension: 2, ..self.case(n, phi, rate) })
     }
 
     /// The frictional twin of `case` on a frictionless base (none when the base has friction:

@@ -196,12 +196,10 @@ impl SystemConfig {
                         d.iter().map(|d| d * d * d).sum::<f64>() / d.len() as f64
                     };
                     (mean, d.iter().cloned().fold(f64::INFINITY, f64::min))
-                } else if self.is_planar() {
-                    let (v, dmin, _) = sizes.expected_volume_and_range();
-                    (v / (std::f64::consts::PI / 4.0), dmin)
                 } else {
+                    // <d^dim> = <v> over the measure of a unit particle (pi/6, or pi/4 in 2D).
                     let (v, dmin, _) = sizes.expected_volume_and_range();
-                    (v / (std::f64::consts::PI / 6.0), dmin)
+                    (v / sizes.measure(1.0), dmin)
                 };
                 self.mass * dmin.powi(self.dimension as i32) / mean_d3
             }

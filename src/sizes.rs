@@ -173,11 +173,6 @@ impl Sizes {
         (2.0 * small as f64 / n as f64, 2.0 * (n - small) as f64 / n as f64)
     }
 
-    /// <d^dim>, the mean measure over [`Self::measure`]'s prefactor.
-    pub fn mean_power(&self) -> f64 {
-        self.expected_volume_and_range().0 / self.measure(1.0)
-    }
-
     /// The mean particle volume <v> (area in 2D) the distribution would have over many draws,
     /// and the range of diameters it gives (the bounds of the uniform, the 1e-9 and 1 - 1e-9
     /// quantiles of the log-normal): the bounds for a start read from a file.
