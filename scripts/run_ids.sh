@@ -9,3 +9,4 @@ for id in "$@"; do
   echo "$(date -Is) task $id rc=$rc"
   [ $rc -eq 75 ] && exit 75
 done
+exit 0
