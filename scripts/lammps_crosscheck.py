@@ -8,6 +8,7 @@ virial) and z, with standard errors over samples. Needs `lmp` on PATH and a rele
 usage: scripts/lammps_crosscheck.py [--phi 0.60,0.66] [--seeds 4] [--n 1000] [--rate 1e-3]
                                     [--strain 3] [--lo 1] [--friction MU]
                                     [--law hooke|hertz] [--cor E] [--dimension 2|3]
+                                    [--dynamics paper|sllod]
                                     [--out target/crosscheck]
 
 With --friction MU > 0 both codes shear frictional spheres (softshear `contact.friction`, its
@@ -21,7 +22,8 @@ that --cor, so both run the same Tsuji dashpot whatever LAMMPS's fit of its coef
 
 With --dimension 2 both codes shear disks (docs/model.md §16): softshear `system.dimension = 2`,
 LAMMPS `dimension 2` with `fix enforce2d`; phi is then the area fraction, and both stresses
-are per area. Frictionless, Hooke.
+are per area. Hooke; with --friction both spin about z with I = 1/2 m R^2 (LAMMPS `fix
+nve/sphere disc`).
 """
 import argparse, json, math, os, subprocess, sys
 
@@ -39,10 +41,13 @@ ap.add_argument("--friction", type=float, default=0.0)
 ap.add_argument("--law", default="hooke", choices=["hooke", "hertz"])
 ap.add_argument("--cor", type=float, default=0.0)
 ap.add_argument("--dimension", type=int, default=3, choices=[2, 3])
+# softshear's equation of motion (docs/model.md §3.2): the paper's peculiar-velocity form or
+# SLLOD, which is what LAMMPS's `fix deform remap v` integrates.
+ap.add_argument("--dynamics", default="paper", choices=["paper", "sllod"])
 ap.add_argument("--out", default="target/crosscheck")
 a = ap.parse_args()
-if a.dimension == 2 and (a.friction > 0 or a.law != "hooke"):
-    sys.exit("--dimension 2: frictionless Hooke disks only")
+if a.dimension == 2 and a.law != "hooke":
+    sys.exit("--dimension 2: Hooke disks only (with or without friction)")
 root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 exe = os.path.join(root, "target", "release", "softshear")
 lmp_in = os.path.join(root, "bench", "in.shear.lmp")
@@ -103,6 +108,7 @@ def softshear(phi, seed):
                     "--set", f"shear.max_strain_step={a.rate * a.dt}", "--set", f"shear.max_dt={a.dt}",
                     "--set", f"contact.friction={a.friction}",
                     "--set", f"system.dimension={a.dimension}",
+                    "--set", f"shear.dynamics=\"{a.dynamics}\"",
                     "--threads", "1"] + law_set, check=True, stdout=subprocess.DEVNULL)
     s = json.load(open(os.path.join(d, "summary.json")))["steady_state"]
     return s["sigma_el"]["mean"] + s["sigma_dis"]["mean"], s["z"]["mean"]

@@ -19,9 +19,17 @@ const FIGURES: [&str; 10] = [
 
 /// The tiny preset reproduced into `out` to the end (reusing what `out` holds).
 fn reproduce_tiny(out: &std::path::Path) -> Box<reproduce::Headline> {
+    reproduce_preset(Preset::Tiny, out, None)
+}
+
+fn reproduce_preset(
+    preset: Preset,
+    out: &std::path::Path,
+    beside: Option<&std::path::Path>,
+) -> Box<reproduce::Headline> {
     let stop = AtomicBool::new(false);
-    let st = Stages { jobs: 2, stop: &stop, progress: &|_m: &str| {} };
-    match reproduce::reproduce(&reproduce::plan(Preset::Tiny), out, &st).unwrap() {
+    let st = Stages { jobs: 2, stop: &stop, progress: &|_m: &str| {}, beside };
+    match reproduce::reproduce(&reproduce::plan(preset), out, &st).unwrap() {
         Done::Finished(h) => h,
         Done::Interrupted => panic!("interrupted"),
     }
@@ -127,7 +135,7 @@ fn tiny_reproduction_draws_every_figure_and_reports() {
         assert!(html.contains(&cell), "report.html lacks {cell}");
     }
     // Redrawing from the collected data alone works and gives the same headline.
-    let again = reproduce::figures_and_report(out).unwrap();
+    let again = reproduce::figures_and_report(out, None).unwrap();
     assert_eq!(serde_json::to_string(&again).unwrap(), serde_json::to_string(&*h).unwrap());
 }
 
@@ -164,7 +172,7 @@ fn reproduce_tiny_stopped_at(out: &std::path::Path, at: &str) -> bool {
             stop.store(true, std::sync::atomic::Ordering::SeqCst);
         }
     };
-    let st = Stages { jobs: 2, stop: &stop, progress: &progress };
+    let st = Stages { jobs: 2, stop: &stop, progress: &progress, beside: None };
     match reproduce::reproduce(&reproduce::plan(Preset::Tiny), out, &st).unwrap() {
         Done::Finished(_) => false,
         Done::Interrupted => true,
@@ -193,4 +201,75 @@ fn an_interrupted_reproduction_resumes_to_the_uninterrupted_one() {
         let a = std::fs::read(whole.join(f)).unwrap_or_else(|_| panic!("{f} missing"));
         assert_eq!(a, std::fs::read(cut.join(f)).unwrap(), "{f}");
     }
+}
+
+/// The tiny 2D preset to the end: every stage runs disks, the claims are judged against the 2D
+/// reference (phi_J 0.843, z_nr near 4), and with the 3D reproduction beside it the scorecard
+/// has a column of the 3D verdicts, claim by claim.
+#[test]
+fn the_2d_preset_reproduces_disks_and_sets_the_3d_verdicts_beside_its_own() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (d3, d2) = (tmp.path().join("3d"), tmp.path().join("2d"));
+    let h3 = reproduce_tiny(&d3);
+    let h2 = reproduce_preset(Preset::Tiny2d, &d2, Some(&d3));
+    assert_eq!((h3.reference.dimension, h2.reference.dimension), (3, 2));
+    for t in softshear::sweep::load(&d2.join("sweep")).unwrap().tasks {
+        assert_eq!(t.config.system.dimension, 2, "{}", t.name);
+        let final_xyz =
+            std::fs::read_to_string(d2.join("sweep/tasks").join(&t.name).join("final.xyz"))
+                .unwrap();
+        assert!(final_xyz.contains("pbc=\"T T F\""), "{} not written as 2D", t.name);
+    }
+    for stage in ["aqs", "jamming"] {
+        let c = std::fs::read_to_string(d2.join(stage).join("config.toml")).unwrap();
+        assert!(c.contains("dimension = 2"), "{stage} not 2D");
+    }
+    // Disks jam near 0.84 (results/jamming2d_n256), far above spheres; contacts near 2d = 4.
+    let pj = h2.phi_j.unwrap().mean;
+    assert!((0.80..0.87).contains(&pj), "2D phi_J {pj}");
+    let ens = std::fs::read_to_string(d2.join("sweep/collect/ensemble.csv")).unwrap();
+    assert_eq!(ens.lines().count(), 1 + 6);
+    let keys: Vec<&str> = h2.scorecard.iter().map(|c| c.key.as_str()).collect();
+    assert_eq!(keys, softshear::reproduce::scorecard::KEYS.to_vec());
+    let phi_j = h2.scorecard.iter().find(|c| c.key == "phi_j").unwrap();
+    assert!(phi_j.claim.contains("0.843") && phi_j.criterion.contains("2D"), "{}", phi_j.claim);
+    let iso = h2.scorecard.iter().find(|c| c.key == "isostatic").unwrap();
+    assert!(iso.criterion.contains("3.99–4.1"), "{}", iso.criterion);
+    let report = std::fs::read_to_string(d2.join("report.md")).unwrap();
+    assert!(report.contains("| verdict (2D) | "), "no 2D verdict column");
+    assert!(report.contains(&format!("{} (3D) |\n", d3.display())), "no 3D column");
+    for (c2, c3) in h2.scorecard.iter().zip(&h3.scorecard) {
+        let line = report
+            .lines()
+            .find(|l| l.starts_with(&format!("| {} |", c2.claim.replace('|', "\\|"))))
+            .unwrap();
+        assert!(
+            line.trim_end().ends_with(&format!(
+                "**{}**{} |",
+                c3.verdict.text(),
+                if c3.reason.is_empty() { String::new() } else { format!(": {}", c3.reason) }
+            )),
+            "{line}"
+        );
+    }
+}
+
+/// A headline written before the claims had keys (results/quick's, session 10) still lines up
+/// claim by claim.
+#[test]
+fn the_committed_quick_headline_sets_its_verdicts_beside_by_position() {
+    let text = std::fs::read_to_string("results/quick/headline.json").unwrap();
+    let mut h: reproduce::Headline = serde_json::from_str(&text).unwrap();
+    assert!(h.scorecard.iter().all(|c| c.key.is_empty()));
+    reproduce::scorecard::key_unkeyed(&mut h.scorecard);
+    let by = |k: &str| h.scorecard.iter().find(|c| c.key == k).unwrap().claim.clone();
+    assert!(by("phi_j").starts_with("phi_J ≈ 0.6461"));
+    assert!(by("hb_exponent").starts_with("Herschel-Bulkley"));
+    assert!(by("no_peak_fast").starts_with("No chi_sigma peak in [0.62, 0.65]"));
+    assert!(by("chi_z_still_moves").starts_with("chi_z peak still moves"));
+    // A partial list is not guessed at.
+    let mut short = h.scorecard[..16].to_vec();
+    short.iter_mut().for_each(|c| c.key.clear());
+    reproduce::scorecard::key_unkeyed(&mut short);
+    assert!(short.iter().all(|c| c.key.is_empty()));
 }

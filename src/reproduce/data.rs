@@ -1,7 +1,7 @@
 //! What the figures, the scorecard and the report are computed from: the finished stages of a
 //! reproduction (its plan, the collected sweep, the AQS and jamming summaries), read once.
 
-use super::plan::{Plan, PAPER_PHI_J};
+use super::plan::Plan;
 use crate::error::Error;
 use crate::fit::{herschel_bulkley_fixed, herschel_bulkley_free, HerschelBulkley};
 use crate::io::{read_json, read_rows, read_series, SeriesRow};
@@ -76,9 +76,9 @@ impl Data {
             .map(|w| &w.point)
     }
 
-    /// Our phi_J where the reproduction has one, else the paper's.
+    /// Our phi_J where the reproduction has one, else the reference's (the paper's in 3D).
     pub fn phi_j(&self) -> f64 {
-        self.jam.as_ref().map_or(PAPER_PHI_J, |j| j.phi_j.mean)
+        self.jam.as_ref().map_or(self.plan.reference.phi_j, |j| j.phi_j.mean)
     }
 }
 

@@ -3,7 +3,6 @@
 //! report places each figure in its section from the same table.
 
 use super::data::Data;
-use super::plan::PAPER_PHI_J;
 use crate::error::Error;
 use crate::io::read_rows;
 use crate::ising;
@@ -30,13 +29,19 @@ struct PhiGammaRow {
     phi: f64,
 }
 
-/// The dotted phi_J lines: ours (when the reproduction has it) and the paper's.
+/// The reference's phi_J line: the paper's in 3D, the literature's in 2D.
+fn reference_line(d: &Data) -> (f64, String) {
+    let r = &d.plan.reference;
+    (r.phi_j, format!("phi_J = {} ({})", r.phi_j, r.phi_j_source))
+}
+
+/// The dotted phi_J lines: ours (when the reproduction has it) and the reference's.
 fn phi_j_lines(d: &Data) -> Vec<(f64, String)> {
     let mut v = Vec::new();
     if let Some(j) = &d.jam {
         v.push((j.phi_j.mean, format!("phi_J = {:.4} (ours)", j.phi_j.mean)));
     }
-    v.push((PAPER_PHI_J, format!("phi_J = {PAPER_PHI_J} (paper)")));
+    v.push(reference_line(d));
     v
 }
 
@@ -322,7 +327,7 @@ pub(super) fn jamming_figure(d: &Data, out: &Path) -> Result<Option<Figure>, Err
             series,
             hlines: vec![
                 (j.phi_j.mean, format!("phi_J = {:.4} (ours)", j.phi_j.mean)),
-                (PAPER_PHI_J, format!("phi_J = {PAPER_PHI_J} (paper)")),
+                reference_line(d),
             ],
             ..Default::default()
         },

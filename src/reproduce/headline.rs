@@ -1,7 +1,7 @@
 //! The headline of a reproduction: its numbers next to the paper's, the scorecard's verdicts
 //! and the grid refinements the peaks ask for (`headline.json`).
 
-use super::plan::{PAPER_HB_N, PAPER_PHI_J};
+use super::plan::{Reference, PAPER_HB_N};
 use super::{refine, scorecard};
 use crate::fit::HerschelBulkley;
 use crate::stats::Estimate;
@@ -24,6 +24,9 @@ pub struct Headline {
     /// Whether the phi grid resolves each slow-rate peak, and the points that would.
     #[serde(default)]
     pub refinements: Vec<refine::Refinement>,
+    /// What the claims were judged against (the paper's in a headline written before 2D).
+    #[serde(default)]
+    pub reference: Reference,
 }
 
 impl Headline {
@@ -31,8 +34,10 @@ impl Headline {
     pub fn lines(&self) -> Vec<String> {
         let e = |x: &Option<Estimate>| x.map_or("n/a".into(), |e| e.show(4));
         let mut v = vec![format!(
-            "phi_J = {} (paper {PAPER_PHI_J}; isotropic {})",
+            "phi_J = {} ({} {}; isotropic {})",
             e(&self.phi_j),
+            self.reference.phi_j_source,
+            self.reference.phi_j,
             e(&self.phi_j_isotropic)
         )];
         if let Some(f) = &self.hb_fixed {

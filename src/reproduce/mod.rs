@@ -15,8 +15,8 @@ mod stage;
 
 pub use headline::Headline;
 pub use plan::{
-    plan, Plan, Preset, LOWRATE_PHIS, PAPER_HB_N, PAPER_HB_N_TOL, PAPER_PHI_J,
-    QUICK_CORRELATION_EVERY, QUICK_SEEDS,
+    plan, Plan, Preset, Reference, FLOW_PHI_2D, LOWRATE_PHIS, LOWRATE_PHIS_2D, PAPER_HB_N,
+    PAPER_HB_N_TOL, PAPER_PHI_J, PLANAR_PHI_J, QUICK_CORRELATION_EVERY, QUICK_PHIS_2D, QUICK_SEEDS,
 };
 pub use plan::{write_sweep_input, REFINE, SWEEP_INPUT};
 pub use stage::{estimate_cost, stage_slurm, CostEstimate};
@@ -27,10 +27,15 @@ use crate::sweep;
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
+/// A reproduction's headline numbers and verdicts, in its directory.
+pub const HEADLINE: &str = "headline.json";
+
 pub struct Stages<'a> {
     pub jobs: usize,
     pub stop: &'a AtomicBool,
     pub progress: &'a (dyn Fn(&str) + Sync),
+    /// Another finished reproduction whose verdicts the report sets beside this one's.
+    pub beside: Option<&'a Path>,
 }
 
 pub enum Done {
@@ -77,11 +82,21 @@ pub fn reproduce(p: &Plan, out: &Path, st: &Stages) -> Result<Done, Error> {
         return Ok(Done::Interrupted);
     }
     (st.progress)("figures and report");
-    Ok(Done::Finished(Box::new(figures_and_report(out)?)))
+    Ok(Done::Finished(Box::new(figures_and_report(out, st.beside)?)))
 }
 
-/// Build every figure and the report from the finished stages in `out` (no simulation).
-pub fn figures_and_report(out: &Path) -> Result<Headline, Error> {
+/// Build every figure and the report from the finished stages in `out` (no simulation); with
+/// `beside`, the report's scorecard also shows the verdicts of the reproduction there (its
+/// `headline.json`).
+pub fn figures_and_report(out: &Path, beside: Option<&Path>) -> Result<Headline, Error> {
+    let beside = match beside {
+        Some(dir) => {
+            let mut headline: Headline = crate::io::read_json(&dir.join(HEADLINE))?;
+            scorecard::key_unkeyed(&mut headline.scorecard);
+            Some(report::Beside { label: dir.display().to_string(), headline })
+        }
+        None => None,
+    };
     let d = data::load(out)?;
     let mut figs = figures::ensemble_figures(&d);
     figs.push(figures::widom_figure(&d));
@@ -113,8 +128,9 @@ pub fn figures_and_report(out: &Path) -> Result<Headline, Error> {
         low_phi_scaling,
         scorecard: scorecard::score(&d),
         refinements: refine::suggest(&d),
+        reference: d.plan.reference.clone(),
     };
-    crate::io::write_json(&out.join("headline.json"), &h)?;
-    report::write(out, &d, &h, &figs)?;
+    crate::io::write_json(&out.join(HEADLINE), &h)?;
+    report::write(out, &d, &h, beside.as_ref(), &figs)?;
     Ok(h)
 }

@@ -4,7 +4,8 @@
 use super::data::Data;
 use super::figures::{est, Figure};
 use super::headline::Headline;
-use super::plan::{PAPER_HB_N, PAPER_PHI_J};
+use super::plan::PAPER_HB_N;
+use super::scorecard::Claim;
 use crate::error::Error;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -27,22 +28,62 @@ fn fnum(v: f64) -> String {
     format!("{v:.4e}")
 }
 
-/// The claims scorecard (docs/model.md §9), one row per claim.
-fn scorecard_table(md: &mut String, h: &Headline) {
+/// Another reproduction's verdicts, set beside this one's in the scorecard (a 3D run beside a
+/// 2D one, or the reverse): its label and its headline.
+pub struct Beside {
+    pub label: String,
+    pub headline: Headline,
+}
+
+fn verdict_cell(c: &Claim) -> String {
+    let why = if c.reason.is_empty() { String::new() } else { format!(": {}", c.reason) };
+    format!("**{}**{why}", c.verdict.text())
+}
+
+/// The claims scorecard (docs/model.md §9), one row per claim; with `beside`, a column of the
+/// other reproduction's verdict on the same claim (matched by key).
+fn scorecard_table(md: &mut String, h: &Headline, beside: Option<&Beside>) {
     let _ = writeln!(md, "\n## Claims scorecard\n");
     let _ = writeln!(md, "Each of the paper's claims (docs/model.md §9, §10) against the data of this run; the verdicts are computed, not written. Peak positions are parabola fits in log chi with central 90 % bootstrap intervals over samples.\n");
-    let _ = writeln!(md, "| claim | measured | criterion | verdict |\n|---|---|---|---|");
+    let dim = h.reference.dimension;
+    match beside {
+        Some(b) => {
+            let _ = writeln!(
+                md,
+                "The last column is the verdict of {} ({}D) on the same claim, with the same criterion on its own data.\n",
+                b.label, b.headline.reference.dimension
+            );
+            let _ = writeln!(
+                md,
+                "| claim | measured | criterion | verdict ({dim}D) | {} ({}D) |\n|---|---|---|---|---|",
+                b.label, b.headline.reference.dimension
+            );
+        }
+        None => {
+            let _ = writeln!(
+                md,
+                "| claim | measured | criterion | verdict ({dim}D) |\n|---|---|---|---|"
+            );
+        }
+    }
     // A '|' inside a cell would end it.
     let cell = |s: &str| s.replace('|', "\\|");
     for c in &h.scorecard {
+        let other = beside.map(|b| {
+            b.headline
+                .scorecard
+                .iter()
+                .find(|o| !c.key.is_empty() && o.key == c.key)
+                .map_or(" no such claim |".into(), |o| format!(" {} |", verdict_cell(o)))
+        });
         let _ = writeln!(
             md,
-            "| {} | {} | {} | **{}**{} |",
+            "| {} | {} | {} | {} |{}",
             cell(&c.claim),
             cell(&c.measured),
             cell(&c.criterion),
-            c.verdict.text(),
-            if c.reason.is_empty() { String::new() } else { format!(": {}", c.reason) }
+            verdict_cell(c),
+            other.unwrap_or_default()
         );
     }
 }
@@ -108,7 +149,13 @@ fn refinement_table(md: &mut String, h: &Headline) {
 }
 
 /// The Markdown of the report; `image(name)` gives the source of figure `name`'s picture.
-fn markdown(d: &Data, h: &Headline, figs: &[Figure], image: &dyn Fn(&str) -> String) -> String {
+fn markdown(
+    d: &Data,
+    h: &Headline,
+    beside: Option<&Beside>,
+    figs: &[Figure],
+    image: &dyn Fn(&str) -> String,
+) -> String {
     let mut md = String::new();
     let _ = writeln!(md, "# softshear reproduction report ({:?} preset)\n", d.plan.preset);
     let _ = writeln!(
@@ -123,12 +170,14 @@ fn markdown(d: &Data, h: &Headline, figs: &[Figure], image: &dyn Fn(&str) -> Str
     for r in &d.plan.reductions {
         let _ = writeln!(md, "- {r}");
     }
-    scorecard_table(&mut md, h);
+    scorecard_table(&mut md, h, beside);
     let _ = writeln!(md, "\n## Headline numbers\n\n| quantity | measured | paper |\n|---|---|---|");
     let _ = writeln!(
         md,
-        "| phi_J (sheared, pressure-controlled AQS) | {} | {PAPER_PHI_J} |",
-        est(&h.phi_j)
+        "| phi_J (sheared, pressure-controlled AQS) | {} | {} ({}) |",
+        est(&h.phi_j),
+        h.reference.phi_j,
+        h.reference.phi_j_source
     );
     let _ = writeln!(
         md,
@@ -203,8 +252,14 @@ table{border-collapse:collapse;margin:1em 0;font-size:90%}td,th{border:1px solid
 th{background:#eee}img{max-width:100%}h3{font-size:105%}";
 
 /// Write `report.md` (figures linked) and `report.html` (figures inline).
-pub fn write(out: &Path, d: &Data, h: &Headline, figs: &[Figure]) -> Result<(), Error> {
-    let md = markdown(d, h, figs, &|name| format!("figures/{name}.png"));
+pub fn write(
+    out: &Path,
+    d: &Data,
+    h: &Headline,
+    beside: Option<&Beside>,
+    figs: &[Figure],
+) -> Result<(), Error> {
+    let md = markdown(d, h, beside, figs, &|name| format!("figures/{name}.png"));
     crate::io::write_atomic(&out.join("report.md"), md.as_bytes())?;
     use base64::Engine as _;
     let mut pngs = std::collections::BTreeMap::new();
@@ -213,7 +268,8 @@ pub fn write(out: &Path, d: &Data, h: &Headline, figs: &[Figure]) -> Result<(), 
         let bytes = std::fs::read(&p).map_err(|e| Error::io(&p, e))?;
         pngs.insert(f.name.clone(), base64::engine::general_purpose::STANDARD.encode(bytes));
     }
-    let inline = markdown(d, h, figs, &|name| format!("data:image/png;base64,{}", pngs[name]));
+    let inline =
+        markdown(d, h, beside, figs, &|name| format!("data:image/png;base64,{}", pngs[name]));
     let mut opts = pulldown_cmark::Options::empty();
     opts.insert(pulldown_cmark::Options::ENABLE_TABLES);
     let mut body = String::new();

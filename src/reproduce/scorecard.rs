@@ -4,7 +4,7 @@
 //! ([`crate::widom`]): a difference counts only when the 90 % intervals are disjoint.
 
 use super::data::Data;
-use super::plan::{PAPER_HB_N, PAPER_HB_N_TOL, PAPER_PHI_J};
+use super::plan::{Reference, PAPER_HB_N, PAPER_HB_N_TOL};
 use crate::stats::Estimate;
 use crate::widom::WidomPoint;
 use serde::{Deserialize, Serialize};
@@ -32,6 +32,10 @@ impl Verdict {
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Claim {
+    /// Which claim (the same in 2D and 3D, whose texts differ in their phi values), to set the
+    /// verdicts of two reproductions side by side; empty in a headline written before keys.
+    #[serde(default)]
+    pub key: String,
     pub claim: String,
     pub measured: String,
     pub criterion: String,
@@ -41,6 +45,7 @@ pub struct Claim {
 
 fn claim(claim: &str, criterion: &str, measured: String, verdict: Verdict, reason: &str) -> Claim {
     Claim {
+        key: String::new(),
         claim: claim.into(),
         measured,
         criterion: criterion.into(),
@@ -172,7 +177,8 @@ fn interior_verdict(ps: &[(bool, f64)]) -> (Verdict, &'static str) {
 }
 
 fn no_peak_fast(d: &Data) -> Claim {
-    let c = "No chi_sigma peak in [0.62, 0.65] at rate 1e-2";
+    let [lo, hi] = d.plan.reference.phi_range;
+    let c = &format!("No chi_sigma peak in [{lo}, {hi}] at rate 1e-2");
     let crit = "bootstrap probability of an interior maximum <= 0.1 (>= 0.9: a peak)";
     let Some(p) =
         rate_near(d, 1e-2).filter(|g| gridded(d).contains(g)).and_then(|g| d.peak(g, "chi_sigma"))
@@ -378,7 +384,8 @@ fn distinct_verdict(distinct: usize) -> Verdict {
 }
 
 fn aqs_limit(d: &Data) -> Claim {
-    let c = "⟨sigma⟩ at phi = 0.65 meets the AQS yield stress for rates <= 1e-6";
+    let c =
+        &format!("⟨sigma⟩ at phi = {} meets the AQS yield stress for rates <= 1e-6", d.flow_phi);
     let crit = "⟨sigma⟩(1e-6) within 10 % of sigma_Y (docs/model.md §10)";
     let Some(a) = &d.aqs else {
         return claim(c, crit, "no AQS run".into(), Verdict::NotRun, "");
@@ -421,7 +428,7 @@ fn aqs_verdict(rel: f64) -> Verdict {
 }
 
 fn hb_exponent(d: &Data) -> Claim {
-    let c = format!("Herschel-Bulkley exponent n ≈ {PAPER_HB_N} at phi = 0.65");
+    let c = format!("Herschel-Bulkley exponent n ≈ {PAPER_HB_N} at phi = {}", d.flow_phi);
     let crit = format!(
         "n (sigma_Y fixed to AQS) within {PAPER_HB_N} ± {PAPER_HB_N_TOL}; outside by more than 2 errors: not reproduced"
     );
@@ -447,8 +454,6 @@ fn hb_verdict(n: f64, n_err: f64) -> Verdict {
 
 /// The documented tolerance of phi_J (docs/model.md §10).
 const PHI_J_TOL: f64 = 0.001;
-/// The isostatic range of z without rattlers at phi_J (docs/model.md §10).
-const Z_ISOSTATIC: std::ops::RangeInclusive<f64> = 6.0..=6.15;
 
 fn phi_j_verdict(dphi: f64) -> Verdict {
     if dphi.abs() <= PHI_J_TOL {
@@ -467,8 +472,10 @@ fn isotropic_verdict(iso: Estimate, sheared: Estimate) -> Verdict {
     }
 }
 
-fn isostatic_verdict(z_nr: f64) -> Verdict {
-    if Z_ISOSTATIC.contains(&z_nr) {
+/// z without rattlers at phi_J against the reference's isostatic range (docs/model.md §10,
+/// §16).
+fn isostatic_verdict(z_nr: f64, r: &Reference) -> Verdict {
+    if (r.z_isostatic[0]..=r.z_isostatic[1]).contains(&z_nr) {
         Verdict::Reproduced
     } else {
         Verdict::NotReproduced
@@ -476,15 +483,21 @@ fn isostatic_verdict(z_nr: f64) -> Verdict {
 }
 
 fn jamming_claims(d: &Data) -> Vec<Claim> {
+    let r = &d.plan.reference;
+    let c = &format!("phi_J ≈ {} (pressure-controlled AQS)", r.phi_j);
     let Some(j) = &d.jam else {
-        return vec![claim("phi_J = 0.6461", "", "no jamming run".into(), Verdict::NotRun, "")];
+        return vec![claim(c, "", "no jamming run".into(), Verdict::NotRun, "")];
     };
-    let dphi = j.phi_j.mean - PAPER_PHI_J;
+    let dphi = j.phi_j.mean - r.phi_j;
     let n = j.n;
+    let [z_lo, z_hi] = r.z_isostatic;
     vec![
         claim(
-            "phi_J ≈ 0.6461 (pressure-controlled AQS)",
-            "within ± 0.001 (docs/model.md §10; small N jams lower)",
+            c,
+            &format!(
+                "within ± 0.001 of the {} value (docs/model.md §10; small N jams lower)",
+                r.phi_j_source
+            ),
             format!("{} at N = {n} ({:+.5})", j.phi_j.show(5), dphi),
             phi_j_verdict(dphi),
             "",
@@ -498,9 +511,9 @@ fn jamming_claims(d: &Data) -> Vec<Claim> {
         ),
         claim(
             "Isostatic contact network at phi_J",
-            "z without rattlers in 6.0–6.15",
+            &format!("z without rattlers in {z_lo}–{z_hi}"),
             j.z_nr_final.show(3),
-            isostatic_verdict(j.z_nr_final.mean),
+            isostatic_verdict(j.z_nr_final.mean, r),
             "",
         ),
     ]
@@ -605,7 +618,7 @@ fn spikes_verdict(slow: f64, ratios: &[f64]) -> Verdict {
 }
 
 fn z_high_phi(d: &Data) -> Claim {
-    let c = "⟨z⟩ at phi = 0.65 almost independent of the rate";
+    let c = &format!("⟨z⟩ at phi = {} almost independent of the rate", d.flow_phi);
     let crit = "(max - min) / mean of ⟨z⟩ over the rates run: < 5 % reproduced, > 15 % not";
     let z: Vec<(f64, f64)> = d
         .rates
@@ -641,6 +654,38 @@ fn z_spread_verdict(spread: f64) -> Verdict {
     }
 }
 
+/// The claims' keys, in the order [`score`] returns them.
+pub const KEYS: [&str; 17] = [
+    "low_phi_rate_law",
+    "peaks_interior",
+    "no_peak_fast",
+    "chi_sigma_moves",
+    "chi_sigma_grows",
+    "chi_sigma_saturates",
+    "spikes",
+    "pdf_broad",
+    "aqs_limit",
+    "hb_exponent",
+    "z_rate_independent",
+    "chi_z_moves",
+    "chi_z_still_moves",
+    "widom_distinct",
+    "phi_j",
+    "isotropic_below",
+    "isostatic",
+];
+
+/// Key the claims of a headline written before keys existed: [`score`] has returned all of
+/// them in [`KEYS`]' order since the scorecard had its 17 rows (results/quick, session 10), so a
+/// full unkeyed list is keyed by position; any other is left as it is.
+pub fn key_unkeyed(claims: &mut [Claim]) {
+    if claims.len() == KEYS.len() && claims.iter().all(|c| c.key.is_empty()) {
+        for (c, k) in claims.iter_mut().zip(KEYS) {
+            c.key = k.into();
+        }
+    }
+}
+
 /// Every claim, in the order of docs/model.md §9.
 pub fn score(d: &Data) -> Vec<Claim> {
     let mut v = vec![
@@ -660,6 +705,10 @@ pub fn score(d: &Data) -> Vec<Claim> {
         widom_distinct(d),
     ];
     v.extend(jamming_claims(d));
+    // Without a jamming run its three claims are one row.
+    for (c, k) in v.iter_mut().zip(KEYS) {
+        c.key = k.into();
+    }
     v
 }
 
@@ -759,10 +808,16 @@ mod tests {
         assert_eq!(isotropic_verdict(e(0.640, 0.001), e(0.646, 0.001)), Reproduced);
         assert_eq!(isotropic_verdict(e(0.643, 0.001), e(0.646, 0.001)), Inconclusive);
         assert_eq!(isotropic_verdict(e(0.650, 0.001), e(0.646, 0.001)), Inconclusive);
-        assert_eq!(isostatic_verdict(6.05), Reproduced);
-        assert_eq!(isostatic_verdict(6.15), Reproduced);
-        assert_eq!(isostatic_verdict(5.99), NotReproduced);
-        assert_eq!(isostatic_verdict(6.2), NotReproduced);
+        let (r3, r2) = (Reference::paper(), Reference::planar());
+        assert_eq!(isostatic_verdict(6.05, &r3), Reproduced);
+        assert_eq!(isostatic_verdict(6.15, &r3), Reproduced);
+        assert_eq!(isostatic_verdict(5.99, &r3), NotReproduced);
+        assert_eq!(isostatic_verdict(6.2, &r3), NotReproduced);
+        // In 2D, 2d = 4 (results/jamming2d_n256 measured 3.999 at N = 256); 3D's 6 is not.
+        assert_eq!(isostatic_verdict(3.999, &r2), Reproduced);
+        assert_eq!(isostatic_verdict(3.98, &r2), NotReproduced);
+        assert_eq!(isostatic_verdict(4.2, &r2), NotReproduced);
+        assert_eq!(isostatic_verdict(6.05, &r2), NotReproduced);
     }
 
     #[test]

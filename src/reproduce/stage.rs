@@ -2,7 +2,7 @@
 //! from a short measured benchmark, and the Slurm staging (the sweep planned, the AQS and
 //! jamming stages written as config files, and the commands that run each stage).
 
-use super::plan::{write_sweep_input, Plan};
+use super::plan::{write_sweep_input, Plan, LOWRATE_PHIS, LOWRATE_PHIS_2D};
 use crate::bench;
 use crate::config::Config;
 use crate::error::Error;
@@ -97,20 +97,24 @@ fn minimising_cost(n: usize, steps: f64, per_step_at_1000: f64) -> f64 {
 }
 
 /// Write the plan's sweep file into `out` and estimate the cost of every stage from a short
-/// benchmark of the shear loop (N = 1000, phi 0.64, at both [`BENCH_RATES`], one core).
+/// benchmark of the shear loop at both [`BENCH_RATES`] on one core: N = 1000 at phi = 0.64 in
+/// 3D, N = 1024 disks at 0.835 in 2D (each 0.006 below its phi_J, the low-rate grids' fourth
+/// point).
 pub fn estimate_cost(plan: &Plan, out: &Path) -> Result<CostEstimate, Error> {
+    let dimension = plan.reference.dimension;
+    let (n, phi) =
+        if dimension == 2 { (1024, LOWRATE_PHIS_2D[3]) } else { (1000, LOWRATE_PHIS[3]) };
     let speed = |rate: f64| -> Result<f64, Error> {
-        let n = 1000;
         let case = bench::Case {
             n,
-            phi: 0.64,
+            phi,
             rate,
             dt: 0.1,
             steps: bench::timed_steps(n),
             repeats: 3,
             sample_every: 5,
             mu: 0.0,
-            dimension: 3,
+            dimension,
         };
         Ok(bench::shear_throughput(&case, &Config::default())?.median)
     };

@@ -55,8 +55,9 @@ pub enum Cmd {
     /// (DIR/report.html, DIR/report.md). Reruns reuse finished work.
     Reproduce {
         /// quick (about 15 minutes on 2 cores), lowrate (rates down to 1e-6 on a reduced grid,
-        /// about 30 core-hours) or paper (the full grid, about 350 core-hours); long presets
-        /// print their measured estimate first.
+        /// about 30 core-hours) or paper (the full grid, about 350 core-hours); quick2d and
+        /// lowrate2d run the same study for disks; long presets print their measured estimate
+        /// first.
         #[arg(long, value_enum, default_value = "quick")]
         preset: PresetArg,
         #[arg(long, default_value = "out/reproduce")]
@@ -70,11 +71,18 @@ pub enum Cmd {
         /// Only (re)build figures and report from the finished stages in --out.
         #[arg(long)]
         collect: bool,
+        /// Another finished reproduction (e.g. the 3D one beside a 2D one): its verdicts become
+        /// a column of this report's scorecard.
+        #[arg(long, value_name = "DIR")]
+        beside: Option<PathBuf>,
     },
     /// Redraw every figure and the report of a reproduction from its collected data.
     Plot {
         /// The reproduction's output directory.
         dir: PathBuf,
+        /// Another finished reproduction whose verdicts become a column of the scorecard.
+        #[arg(long, value_name = "DIR")]
+        beside: Option<PathBuf>,
     },
     /// Throughput of the shear loop in particle-steps per second (median of repeats), and
     /// beside it LAMMPS on the same model when `lmp` is on PATH.
@@ -267,6 +275,13 @@ pub enum PresetArg {
     /// Seconds: for tests of the whole chain.
     #[value(hide = true)]
     Tiny,
+    /// The quick preset for disks (2D), about 15 minutes on 2 cores.
+    Quick2d,
+    /// The low-rate preset for disks (2D), rates down to 1e-6.
+    Lowrate2d,
+    /// Seconds, in 2D: for tests of the whole chain.
+    #[value(hide = true)]
+    Tiny2d,
 }
 
 impl From<PresetArg> for Preset {
@@ -276,6 +291,9 @@ impl From<PresetArg> for Preset {
             PresetArg::Lowrate => Preset::Lowrate,
             PresetArg::Paper => Preset::Paper,
             PresetArg::Tiny => Preset::Tiny,
+            PresetArg::Quick2d => Preset::Quick2d,
+            PresetArg::Lowrate2d => Preset::Lowrate2d,
+            PresetArg::Tiny2d => Preset::Tiny2d,
         }
     }
 }

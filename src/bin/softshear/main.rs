@@ -59,10 +59,10 @@ fn main() {
             bench::run(&a.into(), &mut |l| println!("{l}")).map(|_| 0).map_err(Into::into)
         }
         Cmd::Sweep(c) => cmd_sweep(c),
-        Cmd::Reproduce { preset, out, jobs, slurm, collect } => {
-            cmd_reproduce(preset.into(), &out, jobs, slurm, collect)
+        Cmd::Reproduce { preset, out, jobs, slurm, collect, beside } => {
+            cmd_reproduce(preset.into(), &out, jobs, slurm, collect, beside.as_deref())
         }
-        Cmd::Plot { dir } => reproduce::figures_and_report(&dir)
+        Cmd::Plot { dir, beside } => reproduce::figures_and_report(&dir, beside.as_deref())
             .map(|h| print_headline(&dir, &h))
             .map(|_| 0)
             .map_err(Into::into),
@@ -288,10 +288,11 @@ fn cmd_reproduce(
     jobs: usize,
     slurm: bool,
     collect: bool,
+    beside: Option<&Path>,
 ) -> Result<i32> {
     let t0 = std::time::Instant::now();
     if collect {
-        print_headline(out, &reproduce::figures_and_report(out)?);
+        print_headline(out, &reproduce::figures_and_report(out, beside)?);
         return Ok(0);
     }
     let plan = reproduce::plan(preset);
@@ -310,7 +311,7 @@ fn cmd_reproduce(
         bar.set_message(m.to_string());
         bar.tick();
     };
-    let st = reproduce::Stages { jobs, stop: &stop, progress: &progress };
+    let st = reproduce::Stages { jobs, stop: &stop, progress: &progress, beside };
     let r = reproduce::reproduce(&plan, out, &st)?;
     bar.finish_and_clear();
     match r {
