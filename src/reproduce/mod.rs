@@ -19,6 +19,7 @@ pub use plan::{
     PAPER_HB_N_TOL, PAPER_PHI_J, PLANAR_PHI_J, QUICK_CORRELATION_EVERY, QUICK_PHIS_2D, QUICK_SEEDS,
 };
 pub use plan::{write_sweep_input, REFINE, SWEEP_INPUT};
+pub use report::Beside;
 pub use stage::{estimate_cost, stage_slurm, CostEstimate};
 
 use crate::error::Error;
@@ -85,19 +86,36 @@ pub fn reproduce(p: &Plan, out: &Path, st: &Stages) -> Result<Done, Error> {
     Ok(Done::Finished(Box::new(figures_and_report(out, st.beside)?)))
 }
 
+/// The committed low-rate campaign's headline (`softshear plot results/lowrate`), built into the
+/// binary: the quick presets' reports set its verdicts beside their own, so that a newcomer's
+/// first report says what the project has found, not only what 15 minutes can show.
+const COMMITTED_CAMPAIGN: &str = include_str!("../../results/lowrate/headline.json");
+pub const COMMITTED_CAMPAIGN_LABEL: &str = "the committed campaign (results/lowrate)";
+
+/// What a preset's report sets beside its verdicts when no `--beside` is given: the committed
+/// campaign for the quick presets (in 2D, the 3D campaign), nothing for the others.
+pub fn default_beside(preset: Preset) -> Option<report::Beside> {
+    if !matches!(preset, Preset::Quick | Preset::Quick2d) {
+        return None;
+    }
+    let mut headline: Headline = serde_json::from_str(COMMITTED_CAMPAIGN).ok()?;
+    scorecard::key_unkeyed(&mut headline.scorecard);
+    Some(report::Beside { label: COMMITTED_CAMPAIGN_LABEL.into(), headline })
+}
+
 /// Build every figure and the report from the finished stages in `out` (no simulation); with
 /// `beside`, the report's scorecard also shows the verdicts of the reproduction there (its
-/// `headline.json`).
+/// `headline.json`), else those of [`default_beside`].
 pub fn figures_and_report(out: &Path, beside: Option<&Path>) -> Result<Headline, Error> {
+    let d = data::load(out)?;
     let beside = match beside {
         Some(dir) => {
             let mut headline: Headline = crate::io::read_json(&dir.join(HEADLINE))?;
             scorecard::key_unkeyed(&mut headline.scorecard);
             Some(report::Beside { label: dir.display().to_string(), headline })
         }
-        None => None,
+        None => default_beside(d.plan.preset),
     };
-    let d = data::load(out)?;
     let mut figs = figures::ensemble_figures(&d);
     figs.push(figures::widom_figure(&d));
     figs.extend(figures::per_rate_figures(&d));
@@ -133,4 +151,25 @@ pub fn figures_and_report(out: &Path, beside: Option<&Path>) -> Result<Headline,
     crate::io::write_json(&out.join(HEADLINE), &h)?;
     report::write(out, &d, &h, beside.as_ref(), &figs)?;
     Ok(h)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The built-in campaign headline parses, has every claim keyed, and is the one committed
+    /// (its phi_J is results/jamming_n1000's, the lowrate campaign's jamming stage).
+    #[test]
+    fn the_quick_presets_set_the_committed_campaign_beside_and_the_others_nothing() {
+        for p in [Preset::Quick, Preset::Quick2d] {
+            let b = default_beside(p).unwrap();
+            assert_eq!(b.headline.reference.dimension, 3);
+            let keys: Vec<&str> = b.headline.scorecard.iter().map(|c| c.key.as_str()).collect();
+            assert_eq!(keys, scorecard::KEYS.to_vec());
+            assert!((b.headline.phi_j.unwrap().mean - 0.64608).abs() < 1e-5);
+        }
+        for p in [Preset::Tiny, Preset::Tiny2d, Preset::Lowrate, Preset::Lowrate2d, Preset::Paper] {
+            assert!(default_beside(p).is_none(), "{p:?}");
+        }
+    }
 }

@@ -54,6 +54,25 @@ pub struct Reference {
     pub phi_j_source: String,
     pub phi_range: [f64; 2],
     pub z_isostatic: [f64; 2],
+    /// The project's own jamming points at small N (20 samples each), what a reproduction's
+    /// jamming stage at that N is judged against: small systems jam lower (docs/model.md §10).
+    #[serde(default)]
+    pub phi_j_at: Vec<FiniteSize>,
+}
+
+/// A jamming point measured at one N, and where it is committed.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FiniteSize {
+    pub n: usize,
+    pub phi_j: f64,
+    pub se: f64,
+    pub source: String,
+}
+
+impl FiniteSize {
+    fn new(n: usize, phi_j: f64, se: f64, source: &str) -> Self {
+        FiniteSize { n, phi_j, se, source: source.into() }
+    }
 }
 
 impl Reference {
@@ -66,6 +85,8 @@ impl Reference {
             phi_j_source: "paper".into(),
             phi_range: [0.62, 0.65],
             z_isostatic: [6.0, 6.15],
+            // results/jamming_n256/summary.json: 20 samples of the paper's protocol.
+            phi_j_at: vec![FiniteSize::new(256, 0.64330, 0.00023, "results/jamming_n256")],
         }
     }
 
@@ -80,6 +101,8 @@ impl Reference {
             phi_j_source: "Vågberg et al. 2011, 2D".into(),
             phi_range: [QUICK_PHIS_2D[0], FLOW_PHI_2D],
             z_isostatic: [3.99, 4.1],
+            // results/jamming2d_n256/summary.json: 20 samples.
+            phi_j_at: vec![FiniteSize::new(256, 0.84140, 0.00022, "results/jamming2d_n256")],
         }
     }
 }
