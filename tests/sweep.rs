@@ -145,8 +145,8 @@ fn local_sweep_killed_and_resumed_collects_identical_tables() {
     assert_eq!(stems, ["sigma", "chi_sigma", "z", "chi_z"]);
     for s in &stems {
         let svg = std::fs::read_to_string(figs.join(s).with_extension("svg")).unwrap();
-        // One legend entry per curve (the two rates).
-        assert!(svg.contains("shear.rate=0.003") && svg.contains("shear.rate=0.01"), "{s:?}");
+        // One legend entry per curve (the two rates, in the paper's notation).
+        assert!(svg.contains("γ\u{307} = 3e-3") && svg.contains("γ\u{307} = 10⁻²"), "{s:?}");
         assert!(std::fs::metadata(figs.join(s).with_extension("png")).unwrap().len() > 1000);
     }
     // Re-planning an extended sweep keeps the finished tasks.

@@ -4,6 +4,9 @@
 //! 2…9 times each decade; every series has its own colour and marker shape, and the legend
 //! goes into the corner with the fewest points.
 
+mod bitmap;
+pub mod notation;
+
 use crate::error::Error;
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
@@ -340,7 +343,7 @@ pub fn render(chart: &Chart, stem: &Path) -> Result<(), Error> {
         path: p.display().to_string(),
         what: format!("plotting failed: {e}"),
     };
-    draw(BitMapBackend::new(&png, (WIDTH, HEIGHT)).into_drawing_area(), chart)
+    draw(bitmap::Bitmap(BitMapBackend::new(&png, (WIDTH, HEIGHT))).into_drawing_area(), chart)
         .map_err(|e| fail(&png, e))?;
     draw(SVGBackend::new(&svg, (WIDTH, HEIGHT)).into_drawing_area(), chart)
         .map_err(|e| fail(&svg, e))?;

@@ -1,7 +1,7 @@
 //! What the figures, the scorecard and the report are computed from: the finished stages of a
 //! reproduction (its plan, the collected sweep, the AQS and jamming summaries), read once.
 
-use super::plan::Plan;
+use super::plan::{Plan, Reference};
 use crate::error::Error;
 use crate::fit::{herschel_bulkley_fixed, herschel_bulkley_free, HerschelBulkley};
 use crate::io::{read_json, read_rows, read_series, SeriesRow};
@@ -27,6 +27,8 @@ pub struct PdfRow {
 /// What the figures and the scorecard are computed from.
 pub struct Data {
     pub plan: Plan,
+    /// What the claims are judged against: [`Plan::reference`].
+    pub reference: Reference,
     pub col: collect::Collected,
     pub rates: Vec<f64>,
     pub phis: Vec<f64>,
@@ -78,7 +80,7 @@ impl Data {
 
     /// Our phi_J where the reproduction has one, else the reference's (the paper's in 3D).
     pub fn phi_j(&self) -> f64 {
-        self.jam.as_ref().map_or(self.plan.reference.phi_j, |j| j.phi_j.mean)
+        self.jam.as_ref().map_or(self.reference.phi_j, |j| j.phi_j.mean)
     }
 }
 
@@ -143,5 +145,20 @@ pub(super) fn load(out: &Path) -> Result<Data, Error> {
     let hb_fixed = sigma_y.and_then(|y| herschel_bulkley_fixed(&fr, &fs, &fe, y.mean, y.se));
     let hb_free = herschel_bulkley_free(&fr, &fs, &fe, sigma_y.map_or(0.5 * fs[0], |y| y.mean));
     let window = table.tasks.first().map_or([0.0, f64::INFINITY], |t| t.config.shear.window);
-    Ok(Data { plan, col, rates, phis, jam, aqs, pdf, curves, flow_phi, hb_fixed, hb_free, window })
+    let reference = plan.reference();
+    Ok(Data {
+        plan,
+        reference,
+        col,
+        rates,
+        phis,
+        jam,
+        aqs,
+        pdf,
+        curves,
+        flow_phi,
+        hb_fixed,
+        hb_free,
+        window,
+    })
 }

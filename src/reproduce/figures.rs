@@ -6,7 +6,8 @@ use super::data::Data;
 use crate::error::Error;
 use crate::io::read_rows;
 use crate::ising;
-use crate::plot::{self, Chart, Series};
+use crate::plot::notation as tex;
+use crate::plot::{Chart, Series};
 use crate::run::jamming;
 use crate::stats::Estimate;
 use crate::sweep::collect;
@@ -31,15 +32,15 @@ struct PhiGammaRow {
 
 /// The reference's phi_J line: the paper's in 3D, the literature's in 2D.
 fn reference_line(d: &Data) -> (f64, String) {
-    let r = &d.plan.reference;
-    (r.phi_j, format!("phi_J = {} ({})", r.phi_j, r.phi_j_source))
+    let r = &d.reference;
+    (r.phi_j, format!("φ_J = {} ({})", r.phi_j, r.phi_j_source))
 }
 
 /// The dotted phi_J lines: ours (when the reproduction has it) and the reference's.
 fn phi_j_lines(d: &Data) -> Vec<(f64, String)> {
     let mut v = Vec::new();
     if let Some(j) = &d.jam {
-        v.push((j.phi_j.mean, format!("phi_J = {:.4} (ours)", j.phi_j.mean)));
+        v.push((j.phi_j.mean, format!("φ_J = {:.4} (ours)", j.phi_j.mean)));
     }
     v.push(reference_line(d));
     v
@@ -51,29 +52,60 @@ const ENSEMBLE: [(&str, &str, &str, &str, bool, StatOf); 4] = [
     (
         "fig1a_sigma",
         "Fig. 1",
-        "Fig. 1(a): mean shear stress vs phi per rate",
-        "<sigma_el> (k/d)",
+        "Fig. 1(a): mean shear stress ⟨σ⟩ vs φ per rate",
+        tex::SIGMA_MEAN,
         true,
         |r| r.sigma_el,
     ),
     (
         "fig1b_chi_sigma",
         "Fig. 1",
-        "Fig. 1(b): stress susceptibility vs phi per rate",
-        "chi_sigma",
+        "Fig. 1(b): stress susceptibility χ_σ vs φ per rate",
+        tex::CHI_SIGMA,
         false,
         |r| r.chi_sigma,
     ),
-    ("fig4a_z", "Fig. 4", "Fig. 4(a): mean contact number vs phi per rate", "<z>", false, |r| r.z),
+    (
+        "fig4a_z",
+        "Fig. 4",
+        "Fig. 4(a): mean contact number ⟨z⟩ vs φ per rate",
+        tex::Z_MEAN,
+        false,
+        |r| r.z,
+    ),
     (
         "fig4b_chi_z",
         "Fig. 4",
-        "Fig. 4(b): contact-number susceptibility vs phi per rate",
-        "chi_z",
+        "Fig. 4(b): contact-number susceptibility χ_z vs φ per rate",
+        tex::CHI_Z,
         false,
         |r| r.chi_z,
     ),
 ];
+
+/// One series per rate of statistic `f` against φ, with standard-error bars, over the rows
+/// with φ in `window` (every row when None); a rate with fewer than `min_points` there is left
+/// out.
+fn per_rate_series(
+    d: &Data,
+    f: StatOf,
+    window: Option<(f64, f64)>,
+    min_points: usize,
+) -> Vec<Series> {
+    let inside = |phi: f64| window.is_none_or(|(a, b)| (a..=b).contains(&phi));
+    d.rates
+        .iter()
+        .filter_map(|&g| {
+            let rows: Vec<_> = d.by_rate(g).into_iter().filter(|r| inside(r.phi)).collect();
+            (rows.len() >= min_points).then(|| {
+                Series::markers(tex::rate(g), rows.iter().map(|r| (r.phi, f(r).mean)).collect())
+                    .with_bars(
+                        rows.iter().map(|r| (f(r).mean - f(r).se, f(r).mean + f(r).se)).collect(),
+                    )
+            })
+        })
+        .collect()
+}
 
 pub(super) fn ensemble_figures(d: &Data) -> Vec<Figure> {
     ENSEMBLE
@@ -84,28 +116,85 @@ pub(super) fn ensemble_figures(d: &Data) -> Vec<Figure> {
             caption: caption.into(),
             chart: Chart {
                 title: caption.split(':').next().unwrap_or(caption).to_string(),
-                xlabel: "phi".into(),
+                xlabel: tex::PHI.into(),
                 ylabel: ylabel.into(),
                 ylog,
-                series: d
-                    .rates
-                    .iter()
-                    .map(|&g| {
-                        let rows = d.by_rate(g);
-                        Series::markers(
-                            format!("rate {}", plot::decade(g.log10().round() as i32)),
-                            rows.iter().map(|r| (r.phi, f(r).mean)).collect(),
-                        )
-                        .with_bars(
-                            rows.iter()
-                                .map(|r| (f(r).mean - f(r).se, f(r).mean + f(r).se))
-                                .collect(),
-                        )
-                    })
-                    .collect(),
+                series: per_rate_series(d, f, None, 1),
                 vlines: phi_j_lines(d),
                 ..Default::default()
             },
+        })
+        .collect()
+}
+
+/// The grid spacing at which a φ grid counts as refined: #33's campaign adds points every
+/// 0.001 at the slow-rate peaks, against the coarse grid's 0.003-0.01.
+const REFINED_STEP: f64 = 0.001;
+/// How far the zoomed susceptibility figures reach beyond the refined span, so that the
+/// coarse points on either side frame it.
+const ZOOM_MARGIN: f64 = 0.002;
+
+/// The φ span where some rate's grid is refined (neighbours at most [`REFINED_STEP`] apart),
+/// widened by [`ZOOM_MARGIN`] on each side; None when no rate's grid is. `grids` holds each
+/// rate's φ values, ascending.
+fn refined_window(grids: &[Vec<f64>]) -> Option<(f64, f64)> {
+    let mut span: Option<(f64, f64)> = None;
+    for w in grids.iter().flat_map(|g| g.windows(2)) {
+        if w[1] - w[0] <= REFINED_STEP * (1.0 + 1e-6) {
+            let (a, b) = span.unwrap_or((w[0], w[1]));
+            span = Some((a.min(w[0]), b.max(w[1])));
+        }
+    }
+    span.map(|(a, b)| (a - ZOOM_MARGIN, b + ZOOM_MARGIN))
+}
+
+/// χ_σ and χ_z over the refined span only, where the 0.001 grid would be lost at the full
+/// figure's scale: the rates whose fitted peak lies there (with at least three points there),
+/// each one's peak (dotted) and φ_J. None of them when the grid is nowhere refined.
+pub(super) fn peak_figures(d: &Data) -> Vec<Figure> {
+    let grids: Vec<Vec<f64>> =
+        d.rates.iter().map(|&g| d.by_rate(g).iter().map(|r| r.phi).collect()).collect();
+    let Some((a, b)) = refined_window(&grids) else { return Vec::new() };
+    // ENSEMBLE's χ_σ and χ_z rows, with the observable their Widom rows are filed under.
+    [(1, "chi_sigma"), (3, "chi_z")]
+        .into_iter()
+        .map(|(k, observable)| {
+            let (name, section, caption, ylabel, ylog, f) = ENSEMBLE[k];
+            // The rates whose fitted peak lies in the window: the slow ones the grid refines.
+            let peaks: Vec<&collect::WidomRow> = d
+                .col
+                .widom
+                .iter()
+                .filter(|w| w.observable == observable && !w.point.at_edge)
+                .filter(|w| (a..=b).contains(&w.point.phi_peak))
+                .collect();
+            let series = per_rate_series(d, f, Some((a, b)), 3)
+                .into_iter()
+                .filter(|s| peaks.iter().any(|w| s.label == tex::rate(w.rate)))
+                .collect();
+            let mut vlines: Vec<(f64, String)> = peaks
+                .iter()
+                .map(|w| (w.point.phi_peak, format!("{ylabel} peak, {}", tex::rate(w.rate))))
+                .collect();
+            vlines.extend(phi_j_lines(d).into_iter().filter(|(x, _)| (a..=b).contains(x)));
+            let title = caption.split(':').next().unwrap_or(caption);
+            Figure {
+                name: format!("{name}_peak"),
+                section,
+                caption: format!(
+                    "{title}, the refined grid: {ylabel} vs φ over [{a:.3}, {b:.3}] with each \
+                     rate's fitted peak (dotted)"
+                ),
+                chart: Chart {
+                    title: format!("{title}, φ in [{a:.3}, {b:.3}]"),
+                    xlabel: tex::PHI.into(),
+                    ylabel: ylabel.into(),
+                    ylog,
+                    series,
+                    vlines,
+                    ..Default::default()
+                },
+            }
         })
         .collect()
 }
@@ -123,21 +212,18 @@ pub(super) fn xi_figure(d: &Data) -> Option<Figure> {
         .map(|&g| {
             let rows: Vec<(f64, collect::Stat)> =
                 d.by_rate(g).iter().filter_map(|r| r.xi.map(|x| (r.phi, x))).collect();
-            Series::markers(
-                format!("rate {}", plot::decade(g.log10().round() as i32)),
-                rows.iter().map(|(phi, x)| (*phi, x.mean)).collect(),
-            )
-            .with_bars(rows.iter().map(|(_, x)| (x.mean - x.se, x.mean + x.se)).collect())
+            Series::markers(tex::rate(g), rows.iter().map(|(phi, x)| (*phi, x.mean)).collect())
+                .with_bars(rows.iter().map(|(_, x)| (x.mean - x.se, x.mean + x.se)).collect())
         })
         .collect();
-    let caption = "xi vs phi per rate: the first minimum of the transverse velocity \
-                   correlation along the flow (dotted: the chi_sigma peaks)";
+    let caption = "ξ vs φ per rate: the first minimum of the transverse velocity \
+                   correlation along the flow (dotted: the χ_σ peaks)";
     let peaks = d
         .col
         .widom
         .iter()
         .filter(|w| w.observable == "chi_sigma" && !w.point.at_edge)
-        .map(|w| (w.point.phi_peak, format!("chi_sigma peak, rate {:e}", w.rate)))
+        .map(|w| (w.point.phi_peak, format!("χ_σ peak, {}", tex::rate(w.rate))))
         .collect();
     Some(Figure {
         name: "xi".into(),
@@ -145,8 +231,8 @@ pub(super) fn xi_figure(d: &Data) -> Option<Figure> {
         caption: caption.into(),
         chart: Chart {
             title: "velocity-correlation length".into(),
-            xlabel: "phi".into(),
-            ylabel: "xi (d)".into(),
+            xlabel: tex::PHI.into(),
+            ylabel: tex::XI.into(),
             series,
             vlines: peaks,
             ..Default::default()
@@ -164,14 +250,14 @@ pub(super) fn widom_figure(d: &Data) -> Figure {
     Figure {
         name: "fig3_widom".into(),
         section: "Fig. 3",
-        caption: "Fig. 3: Widom lines, fitted peak position of chi vs rate with the 90 % range"
+        caption: "Fig. 3: Widom lines, the fitted peak position of χ vs γ̇ with the 90 % range"
             .into(),
         chart: Chart {
             title: "Fig. 3 Widom lines".into(),
-            xlabel: "shear rate (1/t0)".into(),
-            ylabel: "phi at chi max".into(),
+            xlabel: tex::RATE.into(),
+            ylabel: "φ at the χ maximum".into(),
             xlog: true,
-            series: vec![series("chi_sigma", "chi_sigma"), series("chi_z", "chi_z")],
+            series: vec![series("chi_sigma", tex::CHI_SIGMA), series("chi_z", tex::CHI_Z)],
             hlines: phi_j_lines(d),
             ..Default::default()
         },
@@ -188,10 +274,7 @@ pub(super) fn per_rate_figures(d: &Data) -> Vec<Figure> {
             .iter()
             .filter(|c| c.0 == g)
             .map(|(_, phi, rows)| {
-                Series::line(
-                    format!("phi {phi}"),
-                    rows.iter().map(|r| (r.strain, r.sigma_el)).collect(),
-                )
+                Series::line(tex::phi(*phi), rows.iter().map(|r| (r.strain, r.sigma_el)).collect())
             })
             .collect();
         let pdfs: Vec<Series> = d
@@ -207,21 +290,21 @@ pub(super) fn per_rate_figures(d: &Data) -> Vec<Figure> {
                     })
                     .map(|r| ((r.sigma_lo * r.sigma_hi).sqrt(), r.density))
                     .collect();
-                Series::markers(format!("phi {phi}"), pts)
+                Series::markers(tex::phi(*phi), pts)
             })
             .collect();
         for (name, section, caption, ylog, series) in [
             (
                 "fig2_stress_strain_rate_",
                 "Fig. 2",
-                "Fig. 2: stress-strain curves (log y)",
+                "Fig. 2: stress-strain curves σ(γ) (log y)",
                 true,
                 &curves,
             ),
             (
                 "figA3_stress_strain_linear_rate_",
                 "Fig. A3",
-                "Fig. A3: stress-strain curves (linear)",
+                "Fig. A3: stress-strain curves σ(γ) (linear)",
                 false,
                 &curves,
             ),
@@ -229,11 +312,11 @@ pub(super) fn per_rate_figures(d: &Data) -> Vec<Figure> {
             v.push(Figure {
                 name: format!("{name}{tag}"),
                 section,
-                caption: format!("{caption} at rate {tag}"),
+                caption: format!("{caption} at {}", tex::rate(g)),
                 chart: Chart {
-                    title: format!("{} sigma(gamma), rate {tag}", section),
-                    xlabel: "strain".into(),
-                    ylabel: "sigma_el (k/d)".into(),
+                    title: format!("{section} σ(γ), {}", tex::rate(g)),
+                    xlabel: tex::STRAIN.into(),
+                    ylabel: tex::SIGMA.into(),
                     ylog,
                     series: series.clone(),
                     ..Default::default()
@@ -243,11 +326,11 @@ pub(super) fn per_rate_figures(d: &Data) -> Vec<Figure> {
         v.push(Figure {
             name: format!("figA4_pdf_rate_{tag}"),
             section: "Fig. A4",
-            caption: format!("Fig. A4: P(sigma) pooled over samples (log bins) at rate {tag}"),
+            caption: format!("Fig. A4: P(σ) pooled over samples (log bins) at {}", tex::rate(g)),
             chart: Chart {
-                title: format!("Fig. A4 P(sigma), rate {tag}"),
-                xlabel: "sigma_el (k/d)".into(),
-                ylabel: "P(sigma)".into(),
+                title: format!("Fig. A4 P(σ), {}", tex::rate(g)),
+                xlabel: tex::SIGMA.into(),
+                ylabel: tex::P_SIGMA.into(),
                 xlog: true,
                 ylog: true,
                 series: pdfs,
@@ -265,7 +348,7 @@ pub(super) fn flow_curve_figure(d: &Data) -> Figure {
         v
     };
     let mut series = vec![Series::markers(
-        format!("MD, phi {}", d.flow_phi),
+        format!("MD, {}", tex::phi(d.flow_phi)),
         flow.iter().map(|r| (r.rate, r.sigma_el.mean)).collect(),
     )
     .with_bars(
@@ -279,23 +362,23 @@ pub(super) fn flow_curve_figure(d: &Data) -> Figure {
             .map(|k| 10f64.powf(a + (b - a) * k as f64 / 60.0))
             .map(|g| (g, h.sigma_y + h.a * g.powf(h.n)))
             .collect();
-        series
-            .push(Series::line(format!("HB, sigma_Y fixed: n = {:.3} ± {:.3}", h.n, h.n_err), pts));
+        series.push(Series::line(format!("HB, σ_Y fixed: n = {:.3} ± {:.3}", h.n, h.n_err), pts));
     }
     let hlines = d
         .aqs
         .as_ref()
-        .map(|a| vec![(a.sigma_y.mean, format!("AQS sigma_Y = {:.3e}", a.sigma_y.mean))])
+        .map(|a| vec![(a.sigma_y.mean, format!("AQS σ_Y = {:.3e}", a.sigma_y.mean))])
         .unwrap_or_default();
     Figure {
         name: "figA1_flow_curve".into(),
         section: "Fig. A1",
-        caption: "Fig. A1: flow curve at the AQS phi with the AQS yield stress and the HB fit"
-            .into(),
+        caption:
+            "Fig. A1: flow curve ⟨σ⟩(γ̇) at the AQS φ with the AQS yield stress σ_Y and the HB fit"
+                .into(),
         chart: Chart {
-            title: format!("Fig. A1 flow curve, phi {}", d.flow_phi),
-            xlabel: "shear rate (1/t0)".into(),
-            ylabel: "<sigma_el> (k/d)".into(),
+            title: format!("Fig. A1 flow curve, {}", tex::phi(d.flow_phi)),
+            xlabel: tex::RATE.into(),
+            ylabel: tex::SIGMA_MEAN.into(),
             xlog: true,
             ylog: true,
             series,
@@ -319,14 +402,14 @@ pub(super) fn jamming_figure(d: &Data, out: &Path) -> Result<Option<Figure>, Err
     Ok(Some(Figure {
         name: "figA2_jamming".into(),
         section: "Fig. A2",
-        caption: "Fig. A2: phi(gamma) of the pressure-controlled AQS protocol with phi_J".into(),
+        caption: "Fig. A2: φ(γ) of the pressure-controlled AQS protocol with φ_J".into(),
         chart: Chart {
-            title: "Fig. A2 phi(gamma) at P = P_t".into(),
-            xlabel: "strain".into(),
-            ylabel: "phi".into(),
+            title: "Fig. A2 φ(γ) at P = P_t".into(),
+            xlabel: tex::STRAIN.into(),
+            ylabel: tex::PHI.into(),
             series,
             hlines: vec![
-                (j.phi_j.mean, format!("phi_J = {:.4} (ours)", j.phi_j.mean)),
+                (j.phi_j.mean, format!("φ_J = {:.4} (ours)", j.phi_j.mean)),
                 reference_line(d),
             ],
             ..Default::default()
@@ -336,7 +419,7 @@ pub(super) fn jamming_figure(d: &Data, out: &Path) -> Result<Option<Figure>, Err
 
 pub(super) fn ising_figures() -> Vec<Figure> {
     let betas: Vec<f64> = (0..=700).map(|k| 0.05 + 0.0005 * k as f64).collect();
-    let bc = vec![(1.0 / (ising::J * ising::Z_C), "beta_c = 1/6".to_string())];
+    let bc = vec![(1.0 / (ising::J * ising::Z_C), "β_c = 1/6".to_string())];
     let curves = |f: fn(f64, f64) -> f64| {
         ising::DEFAULT_FIELDS
             .iter()
@@ -348,15 +431,15 @@ pub(super) fn ising_figures() -> Vec<Figure> {
     [
         (
             "figA5a_ising_m",
-            "Fig. A5(a): mean-field magnetisation m(beta)",
+            "Fig. A5(a): mean-field magnetisation m(β)",
             "m",
             false,
             curves(ising::magnetization),
         ),
         (
             "figA5b_ising_chi",
-            "Fig. A5(b): mean-field susceptibility chi(beta)",
-            "chi",
+            "Fig. A5(b): mean-field susceptibility χ(β)",
+            "χ",
             true,
             curves(ising::susceptibility),
         ),
@@ -368,7 +451,7 @@ pub(super) fn ising_figures() -> Vec<Figure> {
         caption: caption.into(),
         chart: Chart {
             title: caption.split(':').next().unwrap_or(caption).to_string(),
-            xlabel: "beta".into(),
+            xlabel: "β".into(),
             ylabel: ylabel.into(),
             ylog,
             series,
@@ -382,4 +465,23 @@ pub(super) fn ising_figures() -> Vec<Figure> {
 /// (Estimate for `report`.)
 pub(super) fn est(e: &Option<Estimate>) -> String {
     e.map_or("n/a".to_string(), |e| e.show(4))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::refined_window;
+
+    #[test]
+    fn the_zoom_spans_the_refined_points_of_every_rate() {
+        // results/lowrate's grid alone is nowhere refined (0.640, 0.643, 0.646: 0.003 apart).
+        let coarse = vec![0.62, 0.63, 0.635, 0.64, 0.643, 0.646, 0.65];
+        assert_eq!(refined_window(std::slice::from_ref(&coarse)), None);
+        // The resolution grid at one rate (0.637 ... 0.645 every 0.001, beside 0.646).
+        let mut fine = coarse.clone();
+        fine.extend((637..=645).map(|k| k as f64 / 1000.0));
+        fine.sort_by(f64::total_cmp);
+        fine.dedup();
+        let (a, b) = refined_window(&[coarse, fine]).unwrap();
+        assert!((a - 0.635).abs() < 1e-12 && (b - 0.648).abs() < 1e-12, "{a} {b}");
+    }
 }

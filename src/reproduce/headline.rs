@@ -25,7 +25,7 @@ pub struct Headline {
     #[serde(default)]
     pub refinements: Vec<refine::Refinement>,
     /// What the claims were judged against (the paper's in a headline written before 2D).
-    #[serde(default)]
+    #[serde(default = "Reference::paper")]
     pub reference: Reference,
 }
 

@@ -98,9 +98,8 @@ pub fn default_beside(preset: Preset) -> Option<report::Beside> {
     if !matches!(preset, Preset::Quick | Preset::Quick2d) {
         return None;
     }
-    let mut headline: Headline = serde_json::from_str(COMMITTED_CAMPAIGN).ok()?;
-    scorecard::key_unkeyed(&mut headline.scorecard);
-    Some(report::Beside { label: COMMITTED_CAMPAIGN_LABEL.into(), headline })
+    let headline: Headline = serde_json::from_str(COMMITTED_CAMPAIGN).ok()?;
+    Some(report::Beside::new(COMMITTED_CAMPAIGN_LABEL, headline))
 }
 
 /// Build every figure and the report from the finished stages in `out` (no simulation); with
@@ -109,14 +108,14 @@ pub fn default_beside(preset: Preset) -> Option<report::Beside> {
 pub fn figures_and_report(out: &Path, beside: Option<&Path>) -> Result<Headline, Error> {
     let d = data::load(out)?;
     let beside = match beside {
-        Some(dir) => {
-            let mut headline: Headline = crate::io::read_json(&dir.join(HEADLINE))?;
-            scorecard::key_unkeyed(&mut headline.scorecard);
-            Some(report::Beside { label: dir.display().to_string(), headline })
-        }
+        Some(dir) => Some(report::Beside::new(
+            dir.display().to_string(),
+            crate::io::read_json(&dir.join(HEADLINE))?,
+        )),
         None => default_beside(d.plan.preset),
     };
     let mut figs = figures::ensemble_figures(&d);
+    figs.extend(figures::peak_figures(&d));
     figs.push(figures::widom_figure(&d));
     figs.extend(figures::per_rate_figures(&d));
     figs.push(figures::flow_curve_figure(&d));
@@ -146,7 +145,7 @@ pub fn figures_and_report(out: &Path, beside: Option<&Path>) -> Result<Headline,
         low_phi_scaling,
         scorecard: scorecard::score(&d),
         refinements: refine::suggest(&d),
-        reference: d.plan.reference.clone(),
+        reference: d.reference.clone(),
     };
     crate::io::write_json(&out.join(HEADLINE), &h)?;
     report::write(out, &d, &h, beside.as_ref(), &figs)?;

@@ -107,10 +107,14 @@ impl Reference {
     }
 }
 
-/// A plan written before the 2D presets is a 3D one.
-impl Default for Reference {
-    fn default() -> Self {
-        Reference::paper()
+impl Reference {
+    /// The reference of a preset's dimension.
+    pub fn of(dimension: u8) -> Self {
+        if dimension == 2 {
+            Reference::planar()
+        } else {
+            Reference::paper()
+        }
     }
 }
 
@@ -160,9 +164,15 @@ pub struct Plan {
     pub jamming: Config,
     /// Every reduction from the paper's protocol, for the report.
     pub reductions: Vec<String>,
-    /// What the claims are judged against (absent from a plan.json written before 2D: the paper's).
-    #[serde(default)]
-    pub reference: Reference,
+}
+
+impl Plan {
+    /// What the claims are judged against: derived from the preset, not stored, so a plan.json
+    /// written by an older build (with a `reference` of its own, or none) is judged by this
+    /// build's reference.
+    pub fn reference(&self) -> Reference {
+        Reference::of(self.preset.dimension())
+    }
 }
 
 /// A preset's sweep before it is written as a sweep file.
@@ -227,23 +237,26 @@ struct Parts {
     grid: Grid,
     aqs: Config,
     jamming: Config,
+    /// The reduction of N and the phi grid (none where the grid is the paper's): the report's
+    /// first, and the one the 2D form rewrites.
+    grid_note: Option<String>,
+    /// The other reductions, in the report's order.
     reductions: Vec<String>,
 }
 
 pub fn plan(preset: Preset) -> Plan {
-    let (p, reference) = match preset {
-        Preset::Quick2d => (planar(Preset::Quick, &QUICK_PHIS_2D, 1024), Reference::planar()),
-        Preset::Lowrate2d => (planar(Preset::Lowrate, &LOWRATE_PHIS_2D, 1024), Reference::planar()),
-        Preset::Tiny2d => (planar(Preset::Tiny, &[0.80, 0.83, 0.86], 64), Reference::planar()),
-        _ => (spatial(preset), Reference::paper()),
+    let p = match preset {
+        Preset::Quick2d => planar(Preset::Quick, &QUICK_PHIS_2D, 1024),
+        Preset::Lowrate2d => planar(Preset::Lowrate, &LOWRATE_PHIS_2D, 1024),
+        Preset::Tiny2d => planar(Preset::Tiny, &[0.80, 0.83, 0.86], 64),
+        _ => spatial(preset),
     };
     Plan {
         preset,
         sweep_toml: p.grid.toml(),
         aqs: p.aqs,
         jamming: p.jamming,
-        reductions: p.reductions,
-        reference,
+        reductions: p.grid_note.into_iter().chain(p.reductions).collect(),
     }
 }
 
@@ -266,8 +279,7 @@ fn planar(base: Preset, phis: &[f64], n: usize) -> Parts {
         phis[0],
         phis[phis.len() - 1]
     );
-    // The 3D plans' first reduction is their N and phi grid.
-    p.reductions[0] = first;
+    p.grid_note = Some(first);
     p
 }
 
@@ -286,6 +298,7 @@ fn spatial(preset: Preset) -> Parts {
                 grid: Grid::new(1000, &phis, &[1e-6, 1e-5, 1e-4, 1e-3, 1e-2], 20, 5.0, 1.0),
                 aqs,
                 jamming: jam,
+                grid_note: None,
                 reductions: vec!["one AQS sample for sigma_Y (the paper averages >= 20)".into()],
             }
         }
@@ -299,8 +312,8 @@ fn spatial(preset: Preset) -> Parts {
                 grid: Grid::new(1000, &LOWRATE_PHIS, &[1e-6, 1e-5, 1e-4, 1e-3, 1e-2], 4, 3.0, 1.0),
                 aqs,
                 jamming: jam,
+                grid_note: Some("N = 1000, 7 phi values in [0.62, 0.65], dense near the peak (paper grid: 23 values, 0.001 apart near the peak)".into()),
                 reductions: vec![
-                    "N = 1000, 7 phi values in [0.62, 0.65], dense near the peak (paper grid: 23 values, 0.001 apart near the peak)".into(),
                     "4 samples per (phi, rate) point (paper: >= 20)".into(),
                     "strain 3 with the window 1 < gamma <= 3 (paper: 5 and 1 < gamma < 5)".into(),
                     "AQS: strain 3, window 1-3 (docs/model.md §4.2 allows it), one sample (paper: >= 20)".into(),
@@ -325,8 +338,8 @@ fn spatial(preset: Preset) -> Parts {
                 grid,
                 aqs,
                 jamming: jam,
+                grid_note: Some("N = 1000, 7 phi values in [0.62, 0.655] (paper grid: 23 values, 0.001 apart near the peak)".into()),
                 reductions: vec![
-                    "N = 1000, 7 phi values in [0.62, 0.655] (paper grid: 23 values, 0.001 apart near the peak)".into(),
                     "rates 1e-4 ... 1e-2 (paper: down to 1e-6), 5 samples per point (paper: >= 20)".into(),
                     "strain 3 with the window 1 < gamma <= 3 (paper: 5 and 1 < gamma < 5)".into(),
                     "max_strain_step 1e-4 (paper: 1e-6), so Delta t = 0.1 t0 for rates <= 1e-3".into(),
@@ -353,7 +366,8 @@ fn spatial(preset: Preset) -> Parts {
                 grid,
                 aqs,
                 jamming: jam,
-                reductions: vec!["tiny test preset: N = 64, seconds".into()],
+                grid_note: Some("tiny test preset: N = 64, seconds".into()),
+                reductions: Vec::new(),
             }
         }
     }
@@ -395,7 +409,15 @@ mod tests {
             plan(Preset::Lowrate).sweep_toml,
             include_str!("../../results/lowrate/sweep_input.toml")
         );
-        assert_eq!(plan(Preset::Quick).reference, Reference::paper());
+        assert_eq!(plan(Preset::Quick).reference(), Reference::paper());
+        // And the reductions their reports list, in the same order.
+        for (p, json) in [
+            (Preset::Quick, include_str!("../../results/quick/plan.json")),
+            (Preset::Lowrate, include_str!("../../results/lowrate/plan.json")),
+        ] {
+            let committed: Plan = serde_json::from_str(json).unwrap();
+            assert_eq!(plan(p).reductions, committed.reductions, "{p:?}");
+        }
     }
 
     #[test]
@@ -406,7 +428,7 @@ mod tests {
         ] {
             let (a, b) = (plan(p2), plan(p3));
             assert_eq!(p2.dimension(), 2);
-            assert_eq!(a.reference.dimension, 2);
+            assert_eq!(a.reference().dimension, 2);
             let dir = tempfile::tempdir().unwrap();
             let f = dir.path().join("s.toml");
             std::fs::write(&f, &a.sweep_toml).unwrap();
@@ -437,16 +459,20 @@ mod tests {
         }
     }
 
-    /// A plan.json written before the 2D presets reads as a 3D plan.
+    /// A plan.json of session 24 stored its reference, and one written mid-session had no
+    /// `phi_j_at`: it reads, and is judged by this build's reference for its preset.
     #[test]
-    fn an_old_plan_reads_with_the_papers_reference() {
-        let mut v = serde_json::to_value(plan(Preset::Tiny)).unwrap();
-        v.as_object_mut().unwrap().remove("reference");
-        let p: Plan = serde_json::from_value(v).unwrap();
-        assert_eq!(p.reference, Reference::paper());
-        let q: Plan =
-            serde_json::from_value(serde_json::to_value(plan(Preset::Tiny2d)).unwrap()).unwrap();
+    fn a_stored_reference_is_ignored_for_the_presets() {
+        let mut v = serde_json::to_value(plan(Preset::Tiny2d)).unwrap();
+        let mut stale = serde_json::to_value(Reference::planar()).unwrap();
+        stale.as_object_mut().unwrap().remove("phi_j_at");
+        v.as_object_mut().unwrap().insert("reference".into(), stale);
+        let q: Plan = serde_json::from_value(v).unwrap();
         assert_eq!(q.preset, Preset::Tiny2d);
-        assert_eq!(q.reference, Reference::planar());
+        assert_eq!(q.reference(), Reference::planar());
+        assert_eq!(q.reference().phi_j_at.len(), 1);
+        let p: Plan =
+            serde_json::from_value(serde_json::to_value(plan(Preset::Tiny)).unwrap()).unwrap();
+        assert_eq!(p.reference(), Reference::paper());
     }
 }

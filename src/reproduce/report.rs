@@ -35,6 +35,15 @@ pub struct Beside {
     pub headline: Headline,
 }
 
+impl Beside {
+    /// `headline` under `label`, its claims keyed when it predates keys
+    /// ([`super::scorecard::key_unkeyed`]) so that they match this run's row by row.
+    pub fn new(label: impl Into<String>, mut headline: Headline) -> Self {
+        super::scorecard::key_unkeyed(&mut headline.scorecard);
+        Beside { label: label.into(), headline }
+    }
+}
+
 fn verdict_cell(c: &Claim) -> String {
     let why = if c.reason.is_empty() { String::new() } else { format!(": {}", c.reason) };
     format!("**{}**{why}", c.verdict.text())

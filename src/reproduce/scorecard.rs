@@ -177,7 +177,7 @@ fn interior_verdict(ps: &[(bool, f64)]) -> (Verdict, &'static str) {
 }
 
 fn no_peak_fast(d: &Data) -> Claim {
-    let [lo, hi] = d.plan.reference.phi_range;
+    let [lo, hi] = d.reference.phi_range;
     let c = &format!("No chi_sigma peak in [{lo}, {hi}] at rate 1e-2");
     let crit = "bootstrap probability of an interior maximum <= 0.1 (>= 0.9: a peak)";
     let Some(p) =
@@ -495,7 +495,7 @@ fn isostatic_verdict(z_nr: f64, r: &Reference) -> Verdict {
 }
 
 fn jamming_claims(d: &Data) -> Vec<Claim> {
-    let r = &d.plan.reference;
+    let r = &d.reference;
     let c = &format!("phi_J ≈ {} (pressure-controlled AQS)", r.phi_j);
     let Some(j) = &d.jam else {
         return vec![claim(c, "", "no jamming run".into(), Verdict::NotRun, "")];

@@ -101,7 +101,7 @@ fn minimising_cost(n: usize, steps: f64, per_step_at_1000: f64) -> f64 {
 /// 3D, N = 1024 disks at 0.835 in 2D (each 0.006 below its phi_J, the low-rate grids' fourth
 /// point).
 pub fn estimate_cost(plan: &Plan, out: &Path) -> Result<CostEstimate, Error> {
-    let dimension = plan.reference.dimension;
+    let dimension = plan.preset.dimension();
     let (n, phi) =
         if dimension == 2 { (1024, LOWRATE_PHIS_2D[3]) } else { (1000, LOWRATE_PHIS[3]) };
     let speed = |rate: f64| -> Result<f64, Error> {

@@ -1,11 +1,12 @@
-//! The collected ensemble of any sweep drawn against phi: <sigma_el>, chi_sigma, <z> and chi_z
-//! (and xi where the tasks sampled it), one series per curve (every swept key but phi and the
+//! The collected ensemble of any sweep drawn against φ: ⟨σ⟩, χ_σ, ⟨z⟩ and χ_z
+//! (and ξ where the tasks sampled it), one series per curve (every swept key but phi and the
 //! seed: the rate, and e.g. `contact.friction` or `shear.dynamics`), with standard-error bars
 //! and the fitted chi peaks of [`super::collect`] as dotted lines. `reproduce` draws the
 //! paper's figures from the same tables; this is what a sweep over another key needs.
 
 use super::collect::{Collected, EnsembleRow, Stat};
 use crate::error::Error;
+use crate::plot::notation as tex;
 use crate::plot::{self, Chart, Series};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -27,11 +28,11 @@ type StatOf = fn(&EnsembleRow) -> Option<Stat>;
 
 /// (file stem, y label, log y, the statistic, the observable whose peaks are drawn).
 const FIGURES: [(&str, &str, bool, StatOf, Option<&str>); 5] = [
-    ("sigma", "<sigma_el> (k/d)", true, |r| Some(r.sigma_el), None),
-    ("chi_sigma", "chi_sigma", false, |r| Some(r.chi_sigma), Some("chi_sigma")),
-    ("z", "<z>", false, |r| Some(r.z), None),
-    ("chi_z", "chi_z", false, |r| Some(r.chi_z), Some("chi_z")),
-    ("xi", "xi (d)", false, |r| r.xi, None),
+    ("sigma", tex::SIGMA_MEAN, true, |r| Some(r.sigma_el), None),
+    ("chi_sigma", tex::CHI_SIGMA, false, |r| Some(r.chi_sigma), Some("chi_sigma")),
+    ("z", tex::Z_MEAN, false, |r| Some(r.z), None),
+    ("chi_z", tex::CHI_Z, false, |r| Some(r.chi_z), Some("chi_z")),
+    ("xi", tex::XI, false, |r| r.xi, None),
 ];
 
 /// Draw the figures of `c` into `out` (PNG and SVG each); returns the stems drawn. A figure
@@ -53,10 +54,11 @@ pub fn draw(c: &Collected, out: &Path) -> Result<Vec<PathBuf>, Error> {
                 let pts: Vec<(f64, Stat)> =
                     rows.iter().filter_map(|r| f(r).map(|s| (r.phi, s))).collect();
                 (!pts.is_empty()).then(|| {
-                    Series::markers(curve.clone(), pts.iter().map(|(x, s)| (*x, s.mean)).collect())
-                        .with_bars(
-                            pts.iter().map(|(_, s)| (s.mean - s.se, s.mean + s.se)).collect(),
-                        )
+                    Series::markers(
+                        tex::curve(curve),
+                        pts.iter().map(|(x, s)| (*x, s.mean)).collect(),
+                    )
+                    .with_bars(pts.iter().map(|(_, s)| (s.mean - s.se, s.mean + s.se)).collect())
                 })
             })
             .collect();
@@ -67,12 +69,12 @@ pub fn draw(c: &Collected, out: &Path) -> Result<Vec<PathBuf>, Error> {
             c.widom
                 .iter()
                 .filter(|w| w.observable == obs && !w.point.at_edge)
-                .map(|w| (w.point.phi_peak, format!("peak, {}", w.curve)))
+                .map(|w| (w.point.phi_peak, format!("peak, {}", tex::curve(&w.curve))))
                 .collect()
         });
         let chart = Chart {
-            title: format!("{ylabel} vs phi"),
-            xlabel: "phi".into(),
+            title: format!("{ylabel} vs φ"),
+            xlabel: tex::PHI.into(),
             ylabel: ylabel.into(),
             ylog,
             series,
