@@ -8,6 +8,8 @@ repository as the committed form of that directory, and rebuilds the work direct
     scripts/campaign.py sync    WORK RESULTS [--checkpoints]  # finished tasks; with the flag
                                                               # (after SIGINT) stopped ones too
     scripts/campaign.py restore RESULTS WORK   # on a fresh machine, then rerun the same command
+    scripts/campaign.py adopt   FROM TO        # the finished tasks of sweep FROM that sweep TO
+                                               # plans too (the same physics hash, another name)
 
     --skip-in OTHER (with sync, repeatable): leave out the sweep tasks that OTHER (another
     committed campaign whose finished tasks this sweep shares, as results/resolution shares
@@ -25,6 +27,8 @@ copied as they are, except locks, and checkpoints unless the flag is given (then
 a task's, and dropped once the stage has its summary.json). gzip output is deterministic (mtime 0).
 """
 import gzip
+import json
+import os
 import shutil
 import sys
 from pathlib import Path
@@ -123,6 +127,31 @@ def restore(results: Path, work: Path) -> None:
     print(f"restored {results} into {work}")
 
 
+def adopt(src: Path, dst: Path) -> None:
+    """Link into sweep `dst` every finished task of sweep `src` that `dst` plans under another
+    name with the same physics hash (results/resolution_n's N = 1000 tasks are
+    results/resolution's, named with their N): the same config, so the same bits, run once."""
+    finished = {}
+    for t in json.loads((src / "tasks.json").read_text())["tasks"]:
+        d = src / "tasks" / t["name"]
+        if (d / "summary.json").exists():
+            finished.setdefault(t["hash"], d)
+    count = 0
+    for t in json.loads((dst / "tasks.json").read_text())["tasks"]:
+        d, have = dst / "tasks" / t["name"], finished.get(t["hash"])
+        if have is None or d.exists():
+            continue
+        d.mkdir(parents=True)
+        for f in have.iterdir():
+            if f.is_file() and f.name != "run.lock":
+                try:
+                    os.link(f, d / f.name)
+                except OSError:
+                    shutil.copyfile(f, d / f.name)
+        count += 1
+    print(f"adopted {count} finished tasks of {src} into {dst}")
+
+
 if __name__ == "__main__":
     argv = sys.argv[1:]
     skip_in = []
@@ -131,10 +160,12 @@ if __name__ == "__main__":
         skip_in.append(Path(argv[k + 1]))
         del argv[k : k + 2]
     args = [a for a in argv if a != "--checkpoints"]
-    if len(args) != 3 or args[0] not in ("sync", "restore"):
+    if len(args) != 3 or args[0] not in ("sync", "restore", "adopt"):
         sys.exit(__doc__)
     a, b = Path(args[1]), Path(args[2])
     if args[0] == "sync":
         sync(a, b, "--checkpoints" in argv, skip_in)
+    elif args[0] == "adopt":
+        adopt(a, b)
     else:
         restore(a, b)

@@ -6,6 +6,8 @@
 use super::decade;
 
 pub const PHI: &str = "φ";
+/// The number of particles.
+pub const N: &str = "N";
 /// The shear rate with its unit, t₀ = √(m/k) (docs/model.md §1).
 pub const RATE: &str = "γ̇ (1/t₀)";
 pub const STRAIN: &str = "γ";

@@ -1,10 +1,11 @@
 //! The collected ensemble of any sweep drawn against φ: ⟨σ⟩, χ_σ, ⟨z⟩ and χ_z
 //! (and ξ where the tasks sampled it), one series per curve (every swept key but phi and the
 //! seed: the rate, and e.g. `contact.friction` or `shear.dynamics`), with standard-error bars
-//! and the fitted chi peaks of [`super::collect`] as dotted lines. `reproduce` draws the
+//! and the fitted chi peaks of [`super::collect`] as dotted lines; where the sweep sweeps N, the
+//! fitted peaks against N. `reproduce` draws the
 //! paper's figures from the same tables; this is what a sweep over another key needs.
 
-use super::collect::{Collected, EnsembleRow, Stat};
+use super::collect::{Collected, EnsembleRow, Stat, WidomRow};
 use crate::error::Error;
 use crate::plot::notation as tex;
 use crate::plot::{self, Chart, Series};
@@ -85,12 +86,135 @@ pub fn draw(c: &Collected, out: &Path) -> Result<Vec<PathBuf>, Error> {
         plot::render(&chart, &path)?;
         drawn.push(path);
     }
+    for (stem, chart) in finite_size(&c.widom) {
+        let path = out.join(stem);
+        plot::render(&chart, &path)?;
+        drawn.push(path);
+    }
     Ok(drawn)
+}
+
+/// The swept particle number's key.
+const N_KEY: &str = "system.n";
+
+/// The peaks against N where the sweep sweeps [`N_KEY`] (#33 item 6; docs/model.md §6.5): the
+/// fitted peak height (`finite_size_chi`, log-log) and position (`finite_size_phi`, log N), one
+/// series per observable and curve without N, with the union of the estimators' intervals as
+/// bars. None when no curve has two N; an edge peak is left out (it is the grid's, not χ's).
+fn finite_size(widom: &[WidomRow]) -> Vec<(&'static str, Chart)> {
+    let mut series: BTreeMap<(String, String), Vec<(f64, &WidomRow)>> = BTreeMap::new();
+    for w in widom.iter().filter(|w| !w.point.at_edge) {
+        let Some(n) = w.params.iter().find(|(k, _)| k == N_KEY).and_then(|p| p.1.parse().ok())
+        else {
+            continue;
+        };
+        let rest: Vec<String> =
+            w.params.iter().filter(|(k, _)| k != N_KEY).map(|(k, v)| format!("{k}={v}")).collect();
+        series.entry((w.observable.clone(), rest.join(" "))).or_default().push((n, w));
+    }
+    series.retain(|_, v| v.len() >= 2);
+    if series.is_empty() {
+        return Vec::new();
+    }
+    let symbol = |obs: &str| match obs {
+        "chi_sigma" => tex::CHI_SIGMA.to_string(),
+        "chi_z" => tex::CHI_Z.to_string(),
+        o => o.to_string(),
+    };
+    let lines = |value: fn(&WidomRow) -> (f64, [f64; 2])| -> Vec<Series> {
+        series
+            .iter()
+            .map(|((obs, curve), pts)| {
+                let mut pts = pts.clone();
+                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let label = format!("{}, {}", symbol(obs), tex::curve(curve));
+                Series::markers(label, pts.iter().map(|(n, w)| (*n, value(w).0)).collect())
+                    .with_bars(pts.iter().map(|(_, w)| (value(w).1[0], value(w).1[1])).collect())
+            })
+            .collect()
+    };
+    let chart = |ylabel: &str, ylog: bool, series: Vec<Series>| Chart {
+        title: format!("fitted peak {ylabel} vs N"),
+        xlabel: tex::N.into(),
+        ylabel: ylabel.into(),
+        xlog: true,
+        ylog,
+        series,
+        ..Default::default()
+    };
+    vec![
+        ("finite_size_chi", chart("χ", true, lines(|w| (w.point.chi_peak, w.point.chi_union)))),
+        (
+            "finite_size_phi",
+            chart(tex::PHI, false, lines(|w| (w.point.phi_peak, w.point.phi_union))),
+        ),
+    ]
 }
 
 #[cfg(test)]
 mod tests {
-    use super::curve_of;
+    use super::{curve_of, finite_size};
+    use crate::sweep::collect::WidomRow;
+    use crate::widom::WidomPoint;
+
+    fn row(n: &str, rate: &str, obs: &str, phi: f64, chi: f64, at_edge: bool) -> WidomRow {
+        let params =
+            vec![("shear.rate".to_string(), rate.to_string()), ("system.n".into(), n.into())];
+        let point = WidomPoint {
+            phi_max: phi,
+            chi_max: chi,
+            phi_peak: phi,
+            chi_peak: chi,
+            phi_lo: phi - 0.002,
+            phi_hi: phi + 0.002,
+            at_edge,
+            flat: false,
+            phi_peak_ci: [phi - 0.001, phi + 0.001],
+            chi_peak_ci: [0.9 * chi, 1.1 * chi],
+            p_interior: 1.0,
+            phi_estimates: [phi; 3],
+            chi_estimates: [chi; 3],
+            phi_union: [phi - 0.001, phi + 0.001],
+            chi_union: [0.8 * chi, 1.2 * chi],
+        };
+        let curve = params.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(" ");
+        WidomRow { curve, params, rate: rate.parse().unwrap(), observable: obs.into(), point }
+    }
+
+    #[test]
+    fn peaks_are_drawn_against_n_per_observable_and_rate() {
+        let mut w = Vec::new();
+        for (n, chi) in [("2000", 200.0), ("500", 50.0), ("1000", 100.0)] {
+            w.push(row(n, "0.00001", "chi_sigma", 0.640, chi, false));
+            w.push(row(n, "0.00001", "chi_z", 0.641, 2.0 * chi, false));
+        }
+        // One N only at 1e-4, and an edge peak at 1e-4: no series of their own.
+        w.push(row("500", "0.0001", "chi_sigma", 0.635, 40.0, false));
+        w.push(row("1000", "0.0001", "chi_sigma", 0.62, 30.0, true));
+        let figs = finite_size(&w);
+        assert_eq!(
+            figs.iter().map(|f| f.0).collect::<Vec<_>>(),
+            ["finite_size_chi", "finite_size_phi"]
+        );
+        let chi = &figs[0].1;
+        assert!(chi.xlog && chi.ylog);
+        let labels: Vec<&str> = chi.series.iter().map(|s| s.label.as_str()).collect();
+        assert_eq!(labels, ["χ_σ, γ\u{307} = 10⁻⁵", "χ_z, γ\u{307} = 10⁻⁵"]);
+        // Sorted by N, with the union interval as the bars.
+        assert_eq!(chi.series[0].points, [(500.0, 50.0), (1000.0, 100.0), (2000.0, 200.0)]);
+        assert_eq!(chi.series[0].bars.as_ref().unwrap()[0], (40.0, 60.0));
+        assert_eq!(figs[1].1.series[1].points[2], (2000.0, 0.641));
+        // Without a swept N there is no figure.
+        let flat: Vec<WidomRow> = w
+            .iter()
+            .cloned()
+            .map(|mut r| {
+                r.params.retain(|(k, _)| k != "system.n");
+                r
+            })
+            .collect();
+        assert!(finite_size(&flat).is_empty());
+    }
 
     #[test]
     fn a_curve_is_its_point_without_phi() {
