@@ -10,6 +10,13 @@ repository as the committed form of that directory, and rebuilds the work direct
     scripts/campaign.py restore RESULTS WORK   # on a fresh machine, then rerun the same command
     scripts/campaign.py adopt   FROM TO        # the finished tasks of sweep FROM that sweep TO
                                                # plans too (the same physics hash, another name)
+    scripts/campaign.py union   OUT PLAN SWEEP... [--task-dirs DIR...] [--stage NAME=DIR...]
+        # a reproduction directory OUT over several committed sweeps, for `softshear plot OUT`:
+        # OUT/plan.json from PLAN, OUT/sweep/tasks.json the union of the SWEEPs' task tables
+        # (the first table that plans a name wins), OUT/sweep/tasks/<name> a relative symlink
+        # to the first of the SWEEPs and task dirs holding that task finished, and each stage
+        # (aqs, jamming) a relative symlink (NAME=DIR1,DIR2: a directory of links sample=K,
+        # the AQS samples `softshear plot` averages)
 
     --skip-in OTHER (with sync, repeatable): leave out the sweep tasks that OTHER (another
     committed campaign whose finished tasks this sweep shares, as results/resolution shares
@@ -152,6 +159,48 @@ def adopt(src: Path, dst: Path) -> None:
     print(f"adopted {count} finished tasks of {src} into {dst}")
 
 
+def union(out: Path, plan: Path, sweeps: list, task_dirs: list, stages: dict) -> None:
+    tasks, names, version = [], set(), None
+    for sw in sweeps:
+        table = json.loads((sw / "tasks.json").read_text())
+        version = version or table["softshear_version"]
+        for t in table["tasks"]:
+            if t["name"] not in names:
+                names.add(t["name"])
+                tasks.append(dict(t, id=len(tasks)))
+    sdir = out / "sweep"
+    if (sdir / "tasks").exists():
+        shutil.rmtree(sdir / "tasks")
+    (sdir / "tasks").mkdir(parents=True)
+    shutil.copyfile(plan, out / "plan.json")
+    table = {"softshear_version": version, "tasks": tasks}
+    (sdir / "tasks.json").write_text(json.dumps(table, indent=2) + "\n")
+    homes = [sw / "tasks" for sw in sweeps] + task_dirs
+    linked = 0
+    for t in tasks:
+        for h in homes:
+            d = h / t["name"]
+            if (d / "summary.json").exists():
+                link = sdir / "tasks" / t["name"]
+                link.symlink_to(os.path.relpath(d.resolve(), link.parent.resolve()))
+                linked += 1
+                break
+    for name, ds in stages.items():
+        link = out / name
+        if link.is_symlink() or link.is_file():
+            link.unlink()
+        elif link.exists():
+            shutil.rmtree(link)
+        if len(ds) == 1:
+            link.symlink_to(os.path.relpath(ds[0].resolve(), out.resolve()))
+            continue
+        # Several samples of a stage (AQS seeds): a directory of links, one per sample.
+        link.mkdir()
+        for k, d in enumerate(ds, 1):
+            (link / f"sample={k}").symlink_to(os.path.relpath(d.resolve(), link.resolve()))
+    print(f"{len(tasks)} tasks planned in {sdir}, {linked} finished ones linked")
+
+
 if __name__ == "__main__":
     argv = sys.argv[1:]
     skip_in = []
@@ -159,6 +208,23 @@ if __name__ == "__main__":
         k = argv.index("--skip-in")
         skip_in.append(Path(argv[k + 1]))
         del argv[k : k + 2]
+    if argv[:1] == ["union"]:
+        opts = {"--task-dirs": [], "--stage": []}
+        rest, key = [], None
+        for a in argv[1:]:
+            if a in opts:
+                key = a
+            elif key:
+                opts[key].append(a)
+            else:
+                rest.append(a)
+        if len(rest) < 3:
+            sys.exit(__doc__)
+        stages = dict(kv.split("=", 1) for kv in opts["--stage"])
+        union(Path(rest[0]), Path(rest[1]), [Path(r) for r in rest[2:]],
+              [Path(d) for d in opts["--task-dirs"]],
+              {k: [Path(p) for p in v.split(",")] for k, v in stages.items()})
+        sys.exit(0)
     args = [a for a in argv if a != "--checkpoints"]
     if len(args) != 3 or args[0] not in ("sync", "restore", "adopt"):
         sys.exit(__doc__)

@@ -34,6 +34,8 @@ pub struct Data {
     pub phis: Vec<f64>,
     pub jam: Option<jamming::JammingSummary>,
     pub aqs: Option<aqs::AqsSummary>,
+    /// How many AQS samples `aqs.sigma_y` is the mean of (see [`read_aqs`]).
+    pub aqs_samples: usize,
     pub pdf: Vec<PdfRow>,
     /// (rate, phi, first seed's series) of the stress-strain cases: the lowest phi, the
     /// chi_sigma peak's grid point and the highest phi at each rate.
@@ -91,6 +93,32 @@ fn sorted(v: impl Iterator<Item = f64>) -> Vec<f64> {
     v
 }
 
+/// The AQS stage in `dir` and its number of samples: its `summary.json`, or where the stage
+/// holds several finished samples, one directory each (the resolution campaign's
+/// `aqs/seed=K`, #33 item 4), the first one's summary (by directory name) with sigma_Y the
+/// mean over the samples and its standard error sd / sqrt(n) (docs/model.md §4.2). None
+/// without a finished sample.
+fn read_aqs(dir: &Path) -> Result<(Option<aqs::AqsSummary>, usize), Error> {
+    if let Ok(s) = read_json::<aqs::AqsSummary>(&dir.join(SUMMARY)) {
+        return Ok((Some(s), 1));
+    }
+    let Ok(entries) = std::fs::read_dir(dir) else { return Ok((None, 0)) };
+    let mut samples: Vec<std::path::PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path().join(SUMMARY)))
+        .filter(|p| p.exists())
+        .collect();
+    samples.sort();
+    let all: Vec<aqs::AqsSummary> =
+        samples.iter().map(|p| read_json(p)).collect::<Result<_, _>>()?;
+    let Some(first) = all.first() else { return Ok((None, 0)) };
+    let mut s = first.clone();
+    if all.len() > 1 {
+        let v: Vec<f64> = all.iter().map(|a| a.sigma_y.mean).collect();
+        s.sigma_y = crate::stats::Estimate::of_samples(&v);
+    }
+    Ok((Some(s), all.len()))
+}
+
 /// The finished stages of the reproduction in `out`, collected.
 pub(super) fn load(out: &Path) -> Result<Data, Error> {
     let plan: Plan = read_json(&out.join("plan.json"))?;
@@ -103,7 +131,7 @@ pub(super) fn load(out: &Path) -> Result<Data, Error> {
         });
     }
     let jam: Option<jamming::JammingSummary> = read_json(&out.join("jamming").join(SUMMARY)).ok();
-    let aqs: Option<aqs::AqsSummary> = read_json(&out.join("aqs").join(SUMMARY)).ok();
+    let (aqs, aqs_samples) = read_aqs(&out.join("aqs"))?;
     let rates = sorted(col.ensemble.iter().map(|r| r.rate));
     let phis = sorted(col.ensemble.iter().map(|r| r.phi));
     let pdf = read_rows(&sdir.join(collect::OUT).join("pdf.csv"))?;
@@ -154,6 +182,7 @@ pub(super) fn load(out: &Path) -> Result<Data, Error> {
         phis,
         jam,
         aqs,
+        aqs_samples,
         pdf,
         curves,
         flow_phi,
@@ -161,4 +190,36 @@ pub(super) fn load(out: &Path) -> Result<Data, Error> {
         hb_free,
         window,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::read_aqs;
+
+    /// The resolution campaign's AQS stage: the committed samples of seeds 1 and 2 (results/
+    /// lowrate/aqs, results/resolution/aqs/seed=2) as one stage of two samples.
+    #[test]
+    fn several_aqs_samples_give_their_mean_and_its_standard_error() {
+        let tmp = tempfile::tempdir().unwrap();
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("results");
+        let mut y = Vec::new();
+        for (k, dir) in ["lowrate/aqs", "resolution/aqs/seed=2"].iter().enumerate() {
+            let d = tmp.path().join(format!("sample={}", k + 1));
+            std::fs::create_dir_all(&d).unwrap();
+            std::fs::copy(root.join(dir).join("summary.json"), d.join("summary.json")).unwrap();
+            let s: crate::run::aqs::AqsSummary =
+                crate::io::read_json(&d.join("summary.json")).unwrap();
+            y.push(s.sigma_y.mean);
+        }
+        let (s, n) = read_aqs(tmp.path()).unwrap();
+        let s = s.unwrap();
+        assert_eq!((n, s.seed), (2, 1));
+        assert!((s.sigma_y.mean - 0.5 * (y[0] + y[1])).abs() < 1e-18);
+        // Two samples: sd / sqrt(2) = |y1 - y2| / 2.
+        assert!((s.sigma_y.se - 0.5 * (y[0] - y[1]).abs()).abs() < 1e-18);
+        // One stage summary is read as it is; no sample at all is no stage.
+        let (one, n1) = read_aqs(&root.join("lowrate/aqs")).unwrap();
+        assert_eq!((n1, one.unwrap().sigma_y.mean), (1, y[0]));
+        assert_eq!(read_aqs(&tmp.path().join("none")).unwrap().1, 0);
+    }
 }

@@ -403,8 +403,13 @@ fn aqs_limit(d: &Data) -> Claim {
         return claim(c, crit, "no point at the AQS phi".into(), Verdict::NotRun, "");
     };
     let rel = (r.sigma_el.mean - a.sigma_y.mean) / a.sigma_y.mean;
+    let over = if d.aqs_samples > 1 {
+        format!(" over {} AQS samples", d.aqs_samples)
+    } else {
+        String::new()
+    };
     let measured = format!(
-        "phi = {}: ⟨sigma⟩(1e-6) = {:.3e} ± {:.1e}, sigma_Y = {:.3e} ± {:.1e} ({:+.1} %)",
+        "phi = {}: ⟨sigma⟩(1e-6) = {:.3e} ± {:.1e}, sigma_Y = {:.3e} ± {:.1e}{over} ({:+.1} %)",
         d.flow_phi,
         r.sigma_el.mean,
         r.sigma_el.se,
