@@ -65,6 +65,28 @@ pub struct Chart {
     pub hlines: Vec<(f64, String)>,
 }
 
+impl Chart {
+    /// A chart against φ on a linear axis, the form of every ensemble and susceptibility
+    /// figure: `vlines` mark φ_J or the fitted peaks.
+    pub fn against_phi(
+        title: impl Into<String>,
+        ylabel: &str,
+        ylog: bool,
+        series: Vec<Series>,
+        vlines: Vec<(f64, String)>,
+    ) -> Self {
+        Chart {
+            title: title.into(),
+            xlabel: notation::PHI.into(),
+            ylabel: ylabel.into(),
+            ylog,
+            series,
+            vlines,
+            ..Default::default()
+        }
+    }
+}
+
 fn tx(v: f64, log: bool) -> Option<f64> {
     if log {
         (v > 0.0).then(|| v.log10())

@@ -114,15 +114,13 @@ pub(super) fn ensemble_figures(d: &Data) -> Vec<Figure> {
             name: name.into(),
             section,
             caption: caption.into(),
-            chart: Chart {
-                title: caption.split(':').next().unwrap_or(caption).to_string(),
-                xlabel: tex::PHI.into(),
-                ylabel: ylabel.into(),
+            chart: Chart::against_phi(
+                caption.split(':').next().unwrap_or(caption),
+                ylabel,
                 ylog,
-                series: per_rate_series(d, f, None, 1),
-                vlines: phi_j_lines(d),
-                ..Default::default()
-            },
+                per_rate_series(d, f, None, 1),
+                phi_j_lines(d),
+            ),
         })
         .collect()
 }
@@ -185,15 +183,13 @@ pub(super) fn peak_figures(d: &Data) -> Vec<Figure> {
                     "{title}, the refined grid: {ylabel} vs φ over [{a:.3}, {b:.3}] with each \
                      rate's fitted peak (dotted)"
                 ),
-                chart: Chart {
-                    title: format!("{title}, φ in [{a:.3}, {b:.3}]"),
-                    xlabel: tex::PHI.into(),
-                    ylabel: ylabel.into(),
+                chart: Chart::against_phi(
+                    format!("{title}, φ in [{a:.3}, {b:.3}]"),
+                    ylabel,
                     ylog,
                     series,
                     vlines,
-                    ..Default::default()
-                },
+                ),
             }
         })
         .collect()
@@ -229,14 +225,7 @@ pub(super) fn xi_figure(d: &Data) -> Option<Figure> {
         name: "xi".into(),
         section: "Beyond",
         caption: caption.into(),
-        chart: Chart {
-            title: "velocity-correlation length".into(),
-            xlabel: tex::PHI.into(),
-            ylabel: tex::XI.into(),
-            series,
-            vlines: peaks,
-            ..Default::default()
-        },
+        chart: Chart::against_phi("velocity-correlation length", tex::XI, false, series, peaks),
     })
 }
 

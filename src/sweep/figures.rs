@@ -47,7 +47,7 @@ pub fn draw(c: &Collected, out: &Path) -> Result<Vec<PathBuf>, Error> {
         rows.sort_by(|a, b| a.phi.total_cmp(&b.phi));
     }
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
-    let mut drawn = Vec::new();
+    let mut charts = Vec::new();
     for (stem, ylabel, ylog, f, peaks) in FIGURES {
         let series: Vec<Series> = curves
             .iter()
@@ -73,20 +73,14 @@ pub fn draw(c: &Collected, out: &Path) -> Result<Vec<PathBuf>, Error> {
                 .map(|w| (w.point.phi_peak, format!("peak, {}", tex::curve(&w.curve))))
                 .collect()
         });
-        let chart = Chart {
-            title: format!("{ylabel} vs φ"),
-            xlabel: tex::PHI.into(),
-            ylabel: ylabel.into(),
-            ylog,
-            series,
-            vlines,
-            ..Default::default()
-        };
-        let path = out.join(stem);
-        plot::render(&chart, &path)?;
-        drawn.push(path);
+        charts.push((
+            stem,
+            Chart::against_phi(format!("{ylabel} vs φ"), ylabel, ylog, series, vlines),
+        ));
     }
-    for (stem, chart) in finite_size(&c.widom) {
+    charts.extend(finite_size(&c.widom));
+    let mut drawn = Vec::new();
+    for (stem, chart) in charts {
         let path = out.join(stem);
         plot::render(&chart, &path)?;
         drawn.push(path);
