@@ -21,6 +21,10 @@ repository as the committed form of that directory, and rebuilds the work direct
     --skip-in OTHER (with sync, repeatable): leave out the sweep tasks that OTHER (another
     committed campaign whose finished tasks this sweep shares, as results/resolution shares
     results/lowrate's) already holds finished, so that no task is committed twice.
+    --no-series (with sync): a finished task without its series (config.toml and summary.json
+    only), for a sweep no stress-strain figure draws (the N series: `sweep collect` keeps such
+    a task in the ensemble and the peaks and leaves it out of P(sigma)); checkpointed tasks
+    keep theirs, which a resume needs.
 
 What `sync` commits per task directory of the sweep:
 - finished (summary.json present): config.toml, summary.json and timeseries.csv.gz, the
@@ -64,13 +68,13 @@ def reduced_series(text: str) -> bytes:
     return ("\n".join(out) + "\n").encode()
 
 
-def sync_task(src: Path, dst: Path, checkpoints: bool) -> str:
+def sync_task(src: Path, dst: Path, checkpoints: bool, series_too: bool = True) -> str:
     if (src / "summary.json").exists():
         dst.mkdir(parents=True, exist_ok=True)
         for name in ("config.toml", "summary.json"):
             shutil.copyfile(src / name, dst / name)
         series = src / "timeseries.csv"
-        if series.exists():
+        if series.exists() and series_too:
             write_gz(dst / "timeseries.csv.gz", reduced_series(series.read_text()))
         for stale in ("checkpoint.json.gz", "timeseries.partial.csv.gz"):
             (dst / stale).unlink(missing_ok=True)
@@ -86,7 +90,7 @@ def sync_task(src: Path, dst: Path, checkpoints: bool) -> str:
     return "pending"
 
 
-def sync(work: Path, results: Path, checkpoints: bool, skip_in: list) -> None:
+def sync(work: Path, results: Path, checkpoints: bool, skip_in: list, series_too: bool = True) -> None:
     counts = {"done": 0, "checkpointed": 0, "running": 0, "pending": 0}
     for p in sorted(work.rglob("*")):
         rel = p.relative_to(work)
@@ -111,7 +115,7 @@ def sync(work: Path, results: Path, checkpoints: bool, skip_in: list) -> None:
     for t in sorted(tasks.iterdir()) if tasks.exists() else []:
         if any((o / "sweep" / "tasks" / t.name / "summary.json").exists() for o in skip_in):
             continue
-        counts[sync_task(t, results / "sweep" / "tasks" / t.name, checkpoints)] += 1
+        counts[sync_task(t, results / "sweep" / "tasks" / t.name, checkpoints, series_too)] += 1
     print(", ".join(f"{v} {k}" for k, v in counts.items()))
 
 
@@ -225,12 +229,12 @@ if __name__ == "__main__":
               [Path(d) for d in opts["--task-dirs"]],
               {k: [Path(p) for p in v.split(",")] for k, v in stages.items()})
         sys.exit(0)
-    args = [a for a in argv if a != "--checkpoints"]
+    args = [a for a in argv if a not in ("--checkpoints", "--no-series")]
     if len(args) != 3 or args[0] not in ("sync", "restore", "adopt"):
         sys.exit(__doc__)
     a, b = Path(args[1]), Path(args[2])
     if args[0] == "sync":
-        sync(a, b, "--checkpoints" in argv, skip_in)
+        sync(a, b, "--checkpoints" in argv, skip_in, "--no-series" not in argv)
     elif args[0] == "adopt":
         adopt(a, b)
     else:

@@ -129,6 +129,17 @@ fn local_sweep_killed_and_resumed_collects_identical_tables() {
         assert_eq!(read(&whole, f), read(&parts, f), "{f}");
     }
     recompute_ensemble(&whole, &a);
+    // A task kept without its series (as a campaign commits one no figure draws) stays in
+    // the ensemble and the Widom points and leaves P(sigma).
+    let t0 = &sweep::load(&parts).unwrap().tasks[0];
+    let d0 = sweep::task_dir(&parts, t0);
+    for f in ["timeseries.csv", "timeseries.csv.gz"] {
+        let _ = std::fs::remove_file(d0.join(f));
+    }
+    let c = collect::collect(&parts).unwrap();
+    assert_eq!((&c.ensemble, &c.widom), (&a.ensemble, &a.widom));
+    assert_eq!(c.without_series, [t0.name.clone()]);
+    assert_ne!(read(&parts, "pdf.csv"), read(&whole, "pdf.csv"));
     // 2 phi x 2 rates, 2 samples each; a Widom point per rate and observable.
     assert_eq!(a.ensemble.len(), 4);
     assert!(a.ensemble.iter().all(|r| r.samples == 2));

@@ -4,7 +4,7 @@ pub mod gsd;
 pub mod table;
 pub mod xyz;
 
-pub use table::{csv_err, read_rows, read_series, SeriesRow, Table, SERIES};
+pub use table::{csv_err, has_series, read_rows, read_series, SeriesRow, Table, SERIES};
 
 use crate::error::Error;
 use std::io::Write;

@@ -106,6 +106,11 @@ pub struct SeriesRow {
 /// The series of the run directory `dir`: `timeseries.csv`, or else `timeseries.csv.gz` (the
 /// gzipped form committed for finished campaign tasks, which may keep only the columns of
 /// [`SeriesRow`]).
+/// Whether `dir` holds a time series, plain or gzipped, for [`read_series`].
+pub fn has_series(dir: &Path) -> bool {
+    dir.join(SERIES).exists() || dir.join(format!("{}.gz", SERIES)).exists()
+}
+
 pub fn read_series(dir: &Path) -> Result<Vec<SeriesRow>, Error> {
     let plain = dir.join(SERIES);
     if plain.exists() {

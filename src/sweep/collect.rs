@@ -19,7 +19,7 @@
 use super::{load, state_of, task_dir, Task, TaskState};
 use crate::error::Error;
 use crate::io;
-use crate::io::{csv_err, read_json, read_series};
+use crate::io::{csv_err, has_series, read_json, read_series};
 use crate::rng::Stream;
 use crate::run::Summary;
 use crate::stats::{Block, Estimate};
@@ -135,6 +135,11 @@ pub struct Collected {
     /// finite statistics): reported, never fatal to the rest.
     #[serde(default)]
     pub skipped: Vec<(String, String)>,
+    /// Finished tasks kept without their time series (a campaign commits only the summaries of
+    /// a series no figure draws, results/README.md): in the ensemble and the Widom points, left
+    /// out of P(sigma).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub without_series: Vec<String>,
 }
 
 /// Whether a finished task has the statistics an ensemble needs.
@@ -257,6 +262,7 @@ pub fn collect(dir: &Path) -> Result<Collected, Error> {
     let mut groups: BTreeMap<String, Vec<(&Task, Summary)>> = BTreeMap::new();
     let mut done = 0;
     let mut skipped = Vec::new();
+    let mut without_series = Vec::new();
     for t in &table.tasks {
         if state_of(dir, t) != TaskState::Done {
             continue;
@@ -288,6 +294,10 @@ pub fn collect(dir: &Path) -> Result<Collected, Error> {
         let mut sig = Vec::new();
         for (t, s) in members {
             let [lo, hi] = s.config.shear.window;
+            if !has_series(&task_dir(dir, t)) {
+                without_series.push(t.name.clone());
+                continue;
+            }
             let rows = read_series(&task_dir(dir, t))?;
             sig.extend(
                 rows.iter()
@@ -315,6 +325,7 @@ pub fn collect(dir: &Path) -> Result<Collected, Error> {
         ensemble: rows,
         widom,
         skipped,
+        without_series,
     };
     io::write_json(&out.join("ensemble.json"), &c)?;
     Ok(c)

@@ -277,6 +277,12 @@ fn cmd_sweep(c: SweepCmd) -> Result<i32> {
             for (task, why) in &c.skipped {
                 println!("skipped {task}: {why}");
             }
+            if !c.without_series.is_empty() {
+                println!(
+                    "{} tasks without their time series: in the ensemble, not in P(sigma)",
+                    c.without_series.len()
+                );
+            }
         }
     }
     Ok(0)
