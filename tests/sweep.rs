@@ -138,7 +138,7 @@ fn local_sweep_killed_and_resumed_collects_identical_tables() {
     }
     let c = collect::collect(&parts).unwrap();
     assert_eq!((&c.ensemble, &c.widom), (&a.ensemble, &a.widom));
-    assert_eq!(c.without_series, [t0.name.clone()]);
+    assert_eq!(c.without_series, std::slice::from_ref(&t0.name));
     assert_ne!(read(&parts, "pdf.csv"), read(&whole, "pdf.csv"));
     // 2 phi x 2 rates, 2 samples each; a Widom point per rate and observable.
     assert_eq!(a.ensemble.len(), 4);
