@@ -95,6 +95,11 @@ fn tiny_reproduction_draws_every_figure_and_reports() {
     assert!(fig1 < img && img < fig3, "the first figure sits in its section");
     // The scorecard has a verdict for every claim.
     assert!(h.scorecard.len() >= 14);
+    // "No peak in [0.62, 0.65] at 1e-2" is judged on the grid inside that range: the tiny
+    // grid has 0.62 and 0.64 there (0.66 is outside), too few for a peak.
+    let fast = h.scorecard.iter().find(|c| c.key == "no_peak_fast").unwrap();
+    assert_eq!(fast.verdict, softshear::reproduce::scorecard::Verdict::NotRun);
+    assert!(fast.measured.starts_with("fewer than three grid points"), "{}", fast.measured);
     for c in &h.scorecard {
         assert!(
             html.contains(&c.claim.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")),

@@ -180,13 +180,17 @@ fn no_peak_fast(d: &Data) -> Claim {
     let [lo, hi] = d.reference.phi_range;
     let c = &format!("No chi_sigma peak in [{lo}, {hi}] at rate 1e-2");
     let crit = "bootstrap probability of an interior maximum <= 0.1 (>= 0.9: a peak)";
-    let Some(p) =
-        rate_near(d, 1e-2).filter(|g| gridded(d).contains(g)).and_then(|g| d.peak(g, "chi_sigma"))
-    else {
+    let Some(g) = rate_near(d, 1e-2).filter(|g| gridded(d).contains(g)) else {
         return claim(c, crit, "rate 1e-2 not run".into(), Verdict::NotRun, "");
     };
-    let measured =
-        format!("P(interior) = {:.2}, grid maximum at phi = {}", p.p_interior, p.phi_max);
+    let Some(p) = peak_in_range(d, g, [lo, hi]) else {
+        let m = format!("fewer than three grid points in [{lo}, {hi}] at rate 1e-2");
+        return claim(c, crit, m, Verdict::NotRun, "");
+    };
+    let measured = format!(
+        "P(interior) = {:.2} over the grid in [{lo}, {hi}], its maximum at phi = {}",
+        p.p_interior, p.phi_max
+    );
     let v = no_peak_verdict(p.p_interior);
     claim(
         c,
@@ -195,6 +199,28 @@ fn no_peak_fast(d: &Data) -> Claim {
         v,
         if v == Verdict::Inconclusive { "decided by noise at these samples" } else { "" },
     )
+}
+
+/// The bootstrap stream of [`peak_in_range`].
+const RANGE_BOOTSTRAP_SEED: u64 = 0x5eed_0002;
+
+/// The chi_sigma peak at rate `g` over the grid points in `[lo, hi]` only: a claim about that
+/// range is not decided by points outside it (#33 item 5 added phi = 0.60-0.615 below the
+/// paper's range, where the fast-rate maxima are). Where the grid lies inside the range it is
+/// the collected peak itself; None with fewer than three points inside.
+fn peak_in_range(d: &Data, g: f64, [lo, hi]: [f64; 2]) -> Option<WidomPoint> {
+    let rows = d.by_rate(g);
+    let inside = |phi: f64| phi >= lo - 1e-9 && phi <= hi + 1e-9;
+    if rows.iter().all(|r| inside(r.phi)) {
+        return d.peak(g, "chi_sigma").copied();
+    }
+    let rows: Vec<_> = rows.into_iter().filter(|r| inside(r.phi)).collect();
+    if rows.len() < 3 {
+        return None; // an interior maximum needs three points
+    }
+    let phi: Vec<f64> = rows.iter().map(|r| r.phi).collect();
+    let chi: Vec<Vec<f64>> = rows.iter().map(|r| r.chi_sigma_samples.clone()).collect();
+    crate::widom::widom_bootstrap(&phi, &chi, &mut crate::rng::Stream::new(RANGE_BOOTSTRAP_SEED))
 }
 
 /// No peak at the fastest rate, from the bootstrap probability of an interior maximum.
