@@ -207,7 +207,7 @@ const RANGE_BOOTSTRAP_SEED: u64 = 0x5eed_0002;
 /// The chi_sigma peak at rate `g` over the grid points in `[lo, hi]` only: a claim about that
 /// range is not decided by points outside it (#33 item 5 added phi = 0.60-0.615 below the
 /// paper's range, where the fast-rate maxima are). Where the grid lies inside the range it is
-/// the collected peak itself; None with fewer than three points inside.
+/// the collected peak itself; None with fewer than three points inside (docs/model.md §9).
 fn peak_in_range(d: &Data, g: f64, [lo, hi]: [f64; 2]) -> Option<WidomPoint> {
     let rows = d.by_rate(g);
     let inside = |phi: f64| phi >= lo - 1e-9 && phi <= hi + 1e-9;
