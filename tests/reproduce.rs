@@ -142,6 +142,19 @@ fn tiny_reproduction_draws_every_figure_and_reports() {
     // Redrawing from the collected data alone works and gives the same headline.
     let again = reproduce::figures_and_report(out, None).unwrap();
     assert_eq!(serde_json::to_string(&again).unwrap(), serde_json::to_string(&*h).unwrap());
+    // Without the tasks' series (results/quick keeps summaries only) the redraw still works:
+    // the per-rate stress-strain figures are left out, the rest is as it was.
+    for t in softshear::sweep::load(&out.join("sweep")).unwrap().tasks {
+        std::fs::remove_file(out.join("sweep/tasks").join(&t.name).join("timeseries.csv")).unwrap();
+    }
+    let bare = reproduce::figures_and_report(out, None).unwrap();
+    assert_eq!(
+        serde_json::to_string(&bare.peaks).unwrap(),
+        serde_json::to_string(&h.peaks).unwrap()
+    );
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("figures/fig1b_chi_sigma.png"));
+    assert!(!report.contains("fig2_stress_strain_rate_"), "a stress-strain figure without data");
 }
 
 #[test]

@@ -30,6 +30,16 @@ pub fn rate(g: f64) -> String {
     }
 }
 
+/// The symbol of a susceptibility as the Widom rows name it (`chi_sigma` → χ_σ, `chi_z` →
+/// χ_z); any other name as written.
+pub fn observable(name: &str) -> &str {
+    match name {
+        "chi_sigma" => CHI_SIGMA,
+        "chi_z" => CHI_Z,
+        o => o,
+    }
+}
+
 /// `φ = 0.64`: a legend entry for a packing fraction.
 pub fn phi(p: f64) -> String {
     format!("φ = {p}")
@@ -59,6 +69,9 @@ mod tests {
         assert_eq!(rate(1e-2), "γ̇ = 10⁻²");
         assert_eq!(rate(3e-4), "γ̇ = 3e-4");
         assert_eq!(phi(0.641), "φ = 0.641");
+        assert_eq!(observable("chi_sigma"), "χ_σ");
+        assert_eq!(observable("chi_z"), "χ_z");
+        assert_eq!(observable("xi"), "xi");
         assert_eq!(curve("contact.friction=0.1 shear.rate=0.0001"), "μ = 0.1, γ̇ = 10⁻⁴");
         assert_eq!(curve("shear.dynamics=sllod"), "shear.dynamics=sllod");
     }

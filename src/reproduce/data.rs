@@ -4,7 +4,7 @@
 use super::plan::{Plan, Reference};
 use crate::error::Error;
 use crate::fit::{herschel_bulkley_fixed, herschel_bulkley_free, HerschelBulkley};
-use crate::io::{read_json, read_rows, read_series, SeriesRow};
+use crate::io::{has_series, read_json, read_rows, read_series, SeriesRow};
 use crate::run::{aqs, jamming, SUMMARY};
 use crate::sweep::{self, collect};
 use serde::Deserialize;
@@ -38,7 +38,8 @@ pub struct Data {
     pub aqs_samples: usize,
     pub pdf: Vec<PdfRow>,
     /// (rate, phi, first seed's series) of the stress-strain cases: the lowest phi, the
-    /// chi_sigma peak's grid point and the highest phi at each rate.
+    /// chi_sigma peak's grid point and the highest phi at each rate, from the first finished
+    /// task there that kept its series (a case without one is left out).
     pub curves: Vec<(f64, f64, Vec<SeriesRow>)>,
     /// The phi of the flow curve (nearest the AQS phi) and its fits.
     pub flow_phi: f64,
@@ -149,6 +150,7 @@ pub(super) fn load(out: &Path) -> Result<Data, Error> {
                 t.config.system.phi == phi
                     && t.config.shear.rate == g
                     && sweep::state_of(&sdir, t) == sweep::TaskState::Done
+                    && has_series(&sweep::task_dir(&sdir, t))
             });
             if let Some(t) = t {
                 curves.push((g, phi, read_series(&sweep::task_dir(&sdir, t))?));

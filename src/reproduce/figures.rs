@@ -84,11 +84,11 @@ const ENSEMBLE: [(&str, &str, &str, &str, bool, StatOf); 4] = [
 ];
 
 /// One series per rate of statistic `f` against φ, with standard-error bars, over the rows
-/// with φ in `window` (every row when None); a rate with fewer than `min_points` there is left
-/// out.
+/// with φ in `window` (every row when None) where `f` has a value; a rate with fewer than
+/// `min_points` such rows is left out.
 fn per_rate_series(
     d: &Data,
-    f: StatOf,
+    f: impl Fn(&collect::EnsembleRow) -> Option<collect::Stat>,
     window: Option<(f64, f64)>,
     min_points: usize,
 ) -> Vec<Series> {
@@ -96,12 +96,15 @@ fn per_rate_series(
     d.rates
         .iter()
         .filter_map(|&g| {
-            let rows: Vec<_> = d.by_rate(g).into_iter().filter(|r| inside(r.phi)).collect();
+            let rows: Vec<(f64, collect::Stat)> = d
+                .by_rate(g)
+                .into_iter()
+                .filter(|r| inside(r.phi))
+                .filter_map(|r| f(r).map(|s| (r.phi, s)))
+                .collect();
             (rows.len() >= min_points).then(|| {
-                Series::markers(tex::rate(g), rows.iter().map(|r| (r.phi, f(r).mean)).collect())
-                    .with_bars(
-                        rows.iter().map(|r| (f(r).mean - f(r).se, f(r).mean + f(r).se)).collect(),
-                    )
+                Series::markers(tex::rate(g), rows.iter().map(|(phi, s)| (*phi, s.mean)).collect())
+                    .with_bars(rows.iter().map(|(_, s)| (s.mean - s.se, s.mean + s.se)).collect())
             })
         })
         .collect()
@@ -118,7 +121,7 @@ pub(super) fn ensemble_figures(d: &Data) -> Vec<Figure> {
                 caption.split(':').next().unwrap_or(caption),
                 ylabel,
                 ylog,
-                per_rate_series(d, f, None, 1),
+                per_rate_series(d, |r| Some(f(r)), None, 1),
                 phi_j_lines(d),
             ),
         })
@@ -166,7 +169,7 @@ pub(super) fn peak_figures(d: &Data) -> Vec<Figure> {
                 .filter(|w| w.observable == observable && !w.point.at_edge)
                 .filter(|w| (a..=b).contains(&w.point.phi_peak))
                 .collect();
-            let series = per_rate_series(d, f, Some((a, b)), 3)
+            let series = per_rate_series(d, |r| Some(f(r)), Some((a, b)), 3)
                 .into_iter()
                 .filter(|s| peaks.iter().any(|w| s.label == tex::rate(w.rate)))
                 .collect();
@@ -202,16 +205,7 @@ pub(super) fn xi_figure(d: &Data) -> Option<Figure> {
     if !d.col.ensemble.iter().any(|r| r.xi.is_some()) {
         return None;
     }
-    let series = d
-        .rates
-        .iter()
-        .map(|&g| {
-            let rows: Vec<(f64, collect::Stat)> =
-                d.by_rate(g).iter().filter_map(|r| r.xi.map(|x| (r.phi, x))).collect();
-            Series::markers(tex::rate(g), rows.iter().map(|(phi, x)| (*phi, x.mean)).collect())
-                .with_bars(rows.iter().map(|(_, x)| (x.mean - x.se, x.mean + x.se)).collect())
-        })
-        .collect();
+    let series = per_rate_series(d, |r| r.xi, None, 1);
     let caption = "ξ vs φ per rate: the first minimum of the transverse velocity \
                    correlation along the flow (dotted: the χ_σ peaks)";
     let peaks = d
@@ -230,11 +224,14 @@ pub(super) fn xi_figure(d: &Data) -> Option<Figure> {
 }
 
 pub(super) fn widom_figure(d: &Data) -> Figure {
-    let series = |obs: &str, label: &str| {
+    let series = |obs: &str| {
         let pts: Vec<&collect::WidomRow> =
             d.col.widom.iter().filter(|w| w.observable == obs).collect();
-        Series::markers(label, pts.iter().map(|w| (w.rate, w.point.phi_peak)).collect())
-            .with_bars(pts.iter().map(|w| (w.point.phi_lo, w.point.phi_hi)).collect())
+        Series::markers(
+            tex::observable(obs),
+            pts.iter().map(|w| (w.rate, w.point.phi_peak)).collect(),
+        )
+        .with_bars(pts.iter().map(|w| (w.point.phi_lo, w.point.phi_hi)).collect())
     };
     Figure {
         name: "fig3_widom".into(),
@@ -246,14 +243,15 @@ pub(super) fn widom_figure(d: &Data) -> Figure {
             xlabel: tex::RATE.into(),
             ylabel: "φ at the χ maximum".into(),
             xlog: true,
-            series: vec![series("chi_sigma", tex::CHI_SIGMA), series("chi_z", tex::CHI_Z)],
+            series: vec![series("chi_sigma"), series("chi_z")],
             hlines: phi_j_lines(d),
             ..Default::default()
         },
     }
 }
 
-/// Fig. 2, A3, A4 at each rate: stress-strain curves (log and linear) and P(sigma).
+/// Fig. 2, A3, A4 at each rate: stress-strain curves (log and linear) and P(sigma); none at a
+/// rate where no task has its series.
 pub(super) fn per_rate_figures(d: &Data) -> Vec<Figure> {
     let mut v = Vec::new();
     for &g in &d.rates {
@@ -266,6 +264,10 @@ pub(super) fn per_rate_figures(d: &Data) -> Vec<Figure> {
                 Series::line(tex::phi(*phi), rows.iter().map(|r| (r.strain, r.sigma_el)).collect())
             })
             .collect();
+        // No task of this rate kept its series (results/ may hold summaries only).
+        if curves.is_empty() {
+            continue;
+        }
         let pdfs: Vec<Series> = d
             .curves
             .iter()

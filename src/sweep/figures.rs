@@ -110,18 +110,13 @@ fn finite_size(widom: &[WidomRow]) -> Vec<(&'static str, Chart)> {
     if series.is_empty() {
         return Vec::new();
     }
-    let symbol = |obs: &str| match obs {
-        "chi_sigma" => tex::CHI_SIGMA.to_string(),
-        "chi_z" => tex::CHI_Z.to_string(),
-        o => o.to_string(),
-    };
     let lines = |value: fn(&WidomRow) -> (f64, [f64; 2])| -> Vec<Series> {
         series
             .iter()
             .map(|((obs, curve), pts)| {
                 let mut pts = pts.clone();
                 pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-                let label = format!("{}, {}", symbol(obs), tex::curve(curve));
+                let label = format!("{}, {}", tex::observable(obs), tex::curve(curve));
                 Series::markers(label, pts.iter().map(|(n, w)| (*n, value(w).0)).collect())
                     .with_bars(pts.iter().map(|(_, w)| (value(w).1[0], value(w).1[1])).collect())
             })
