@@ -351,6 +351,9 @@ pub fn thread_scaling(case: &Case, base: &Config, threads: usize) -> Result<Scal
     let many = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("thread pool");
     let run = one.install(|| prepared(case, base))?;
     let (mut a, mut b) = (run.clone(), run);
+    // The warm-up on one thread left the governor's choice in b (a probe of a one-thread pool,
+    // where either way may win); on the pool of `threads` it probes afresh.
+    b.retime();
     let (builds0, t_a, t_b) = (a.nl.builds, a.timers, b.timers);
     let (mut alone, mut together) = (Vec::new(), Vec::new());
     for _ in 0..case.repeats {

@@ -223,6 +223,13 @@ impl ShearRun {
         }
     }
 
+    /// Forget the governor's timings, as a run resumed from its checkpoint does (they are not
+    /// part of the state): for a run prepared on one thread pool and continued on another,
+    /// whose timings on the first say nothing about the second.
+    pub fn retime(&mut self) {
+        self.governor = Default::default();
+    }
+
     pub fn done(&self) -> bool {
         self.at().done()
     }
