@@ -14,6 +14,14 @@ impl Stream {
         Self(Xoshiro256PlusPlus::seed_from_u64(seed))
     }
 
+    /// The stream of one named item among many that an analysis resamples (a point, a curve and
+    /// its observable): `seed` mixed with the 64-bit FNV-1a hash of `name`. Each item draws
+    /// from its own stream, so adding or dropping another item never changes its resamples, as
+    /// one stream shared in the items' order did (docs/model.md §6.5, "Bootstrap streams").
+    pub fn named(seed: u64, name: &str) -> Self {
+        Self::new(seed ^ fnv1a(name.as_bytes()))
+    }
+
     pub fn next_u64(&mut self) -> u64 {
         self.0.next_u64()
     }
@@ -27,6 +35,12 @@ impl Stream {
     pub fn symmetric(&mut self) -> f64 {
         2.0 * self.uniform() - 1.0
     }
+}
+
+/// 64-bit FNV-1a (Fowler, Noll & Vo; offset basis and prime from the IETF draft
+/// draft-eastlake-fnv): stable across platforms and releases, unlike `std`'s hasher.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ b as u64).wrapping_mul(0x0100_0000_01b3))
 }
 
 #[cfg(test)]
@@ -43,6 +57,19 @@ mod tests {
         let mut s = Stream::new(42);
         let u = s.uniform();
         assert_eq!(u, (GOLDEN_U64[0] >> 11) as f64 / 9007199254740992.0);
+    }
+
+    /// FNV-1a golden values from the test vectors of draft-eastlake-fnv ("" is the offset
+    /// basis, "a" and "foobar" its listed 64-bit hashes).
+    #[test]
+    fn named_streams_hash_their_names_with_fnv1a() {
+        assert_eq!(fnv1a(b""), 0xcbf29ce484222325);
+        assert_eq!(fnv1a(b"a"), 0xaf63dc4c8601ec8c);
+        assert_eq!(fnv1a(b"foobar"), 0x85944171f73967e8);
+        let first = |seed, name| Stream::named(seed, name).next_u64();
+        assert_eq!(first(7, "rate=1e-6/chi_z"), first(7, "rate=1e-6/chi_z"));
+        assert_ne!(first(7, "rate=1e-6/chi_z"), first(7, "rate=1e-6/chi_sigma"));
+        assert_eq!(first(7, "a"), Stream::new(7 ^ 0xaf63dc4c8601ec8c).next_u64());
     }
 
     const GOLDEN_U64: [u64; 3] = [15021278609987233951, 5881210131331364753, 18149643915985481100];

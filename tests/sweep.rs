@@ -166,6 +166,38 @@ fn local_sweep_killed_and_resumed_collects_identical_tables() {
 }
 
 #[test]
+fn a_curves_bootstrap_does_not_move_when_another_curve_changes() {
+    // Regression: every point and curve drew its resamples from one stream in the sorted
+    // order, so the tasks of one rate moved the intervals (and a borderline interior verdict)
+    // of another. Four seeds and three phi, so that the resamples matter (with two seeds the
+    // 95 % interval is the two values whatever the stream).
+    let tmp = tempfile::tempdir().unwrap();
+    let (plan, dir) = (tmp.path().join("s.toml"), tmp.path().join("s"));
+    let text = std::fs::read_to_string(fixture("sweeps/tiny.toml")).unwrap();
+    let text = text
+        .replace("[0.60, 0.66]", "[0.60, 0.63, 0.66]")
+        .replace("count = 2", "count = 4")
+        .replace("\"shear.strain\" = 0.3", "\"shear.strain\" = 0.2")
+        .replace("[0.1, 0.3]", "[0.05, 0.2]");
+    std::fs::write(&plan, text).unwrap();
+    let t = sweep::create(&plan, &dir).unwrap();
+    assert_eq!(t.tasks.len(), 24);
+    assert_eq!(sweep::run_local(&dir, 2, &AtomicBool::new(false), &|_| {}).unwrap().done, 24);
+    let all = collect::collect(&dir).unwrap();
+    // The rate whose first point sorts first: with it gone the other's stream would start afresh.
+    let first = all.ensemble[0].rate;
+    for x in t.tasks.iter().filter(|x| x.config.shear.rate == first) {
+        std::fs::remove_file(sweep::task_dir(&dir, x).join("summary.json")).unwrap();
+    }
+    let rest = collect::collect(&dir).unwrap();
+    let other = |r: f64| r != first;
+    let kept: Vec<_> = all.ensemble.iter().filter(|r| other(r.rate)).cloned().collect();
+    assert_eq!(rest.ensemble, kept);
+    let kept: Vec<_> = all.widom.iter().filter(|w| other(w.rate)).cloned().collect();
+    assert_eq!((rest.widom.len(), &rest.widom), (2, &kept));
+}
+
+#[test]
 fn sbatch_scripts_match_the_snapshot() {
     let table = sweep::plan(&fixture("sweeps/tiny.toml")).unwrap();
     let o = slurm::SlurmOptions {

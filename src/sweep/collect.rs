@@ -29,7 +29,8 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 pub const OUT: &str = "collect";
-/// Bootstrap resamples and the seed of their stream.
+/// Bootstrap resamples, and the seed that each point's and each curve's own stream mixes with
+/// its name (`Stream::named`; docs/model.md §6.5, "Bootstrap streams").
 pub const BOOTSTRAP: usize = 1000;
 const BOOTSTRAP_SEED: u64 = 0x5eed;
 /// Bins of each PDF.
@@ -180,8 +181,9 @@ fn values_of(keys: &[String], params: &[(String, String)]) -> Vec<String> {
 }
 
 /// The ensemble row of one point from its finished samples: bootstrap statistics over the
-/// samples (drawn from `rng` in a fixed order) and chi of the pooled windows.
-fn ensemble_row(point: &str, members: &[(&Task, Summary)], rng: &mut Stream) -> EnsembleRow {
+/// samples (drawn in a fixed order from the point's own stream) and chi of the pooled windows.
+fn ensemble_row(point: &str, members: &[(&Task, Summary)]) -> EnsembleRow {
+    let rng = &mut Stream::named(BOOTSTRAP_SEED, point);
     let cfg = &members[0].1.config;
     let n = members[0].1.preparation.n;
     let col = |f: fn(&Summary) -> f64| members.iter().map(|(_, s)| f(s)).collect::<Vec<f64>>();
@@ -218,7 +220,7 @@ fn ensemble_row(point: &str, members: &[(&Task, Summary)], rng: &mut Stream) -> 
 }
 
 /// The Widom points (docs/model.md §6.5): one curve per everything-but-phi, a peak per
-/// susceptibility with its own bootstrap stream.
+/// susceptibility with its own bootstrap stream, named by the curve and the observable.
 fn widom_rows(
     rows: &[EnsembleRow],
     groups: &BTreeMap<String, Vec<(&Task, Summary)>>,
@@ -228,13 +230,13 @@ fn widom_rows(
         curves.entry(point_key(members[0].0, &["system.seed", "system.phi"])).or_default().push(r);
     }
     let mut widom = Vec::new();
-    let mut rng = Stream::new(BOOTSTRAP_SEED);
     for (curve, pts) in &curves {
         let phi: Vec<f64> = pts.iter().map(|r| r.phi).collect();
         for (name, chi) in [
             ("chi_sigma", pts.iter().map(|r| r.chi_sigma_samples.clone()).collect::<Vec<_>>()),
             ("chi_z", pts.iter().map(|r| r.chi_z_samples.clone()).collect::<Vec<_>>()),
         ] {
+            let mut rng = Stream::named(BOOTSTRAP_SEED, &format!("{curve}/{name}"));
             if let Some(point) = widom_bootstrap(&phi, &chi, &mut rng) {
                 widom.push(WidomRow {
                     curve: curve.clone(),
@@ -276,7 +278,6 @@ pub fn collect(dir: &Path) -> Result<Collected, Error> {
             Err(e) => skipped.push((t.name.clone(), e.to_string())),
         }
     }
-    let mut rng = Stream::new(BOOTSTRAP_SEED);
     let mut rows = Vec::new();
     let keys = swept_keys(&table.tasks);
     // pdf.csv is keyed by every swept key: keyed by (phi, rate) alone, a sweep over another
@@ -289,7 +290,7 @@ pub fn collect(dir: &Path) -> Result<Collected, Error> {
         .map_err(|e| csv_err(&out, e))?;
     for (point, members) in &groups {
         let cfg = &members[0].1.config;
-        rows.push(ensemble_row(point, members, &mut rng));
+        rows.push(ensemble_row(point, members));
         // Steady-state sigma_el series of all samples of this point.
         let mut sig = Vec::new();
         for (t, s) in members {
