@@ -231,6 +231,23 @@ pub fn herschel_bulkley_free(
     })
 }
 
+/// Least-squares slope of log y against log x (a power law's exponent), with its standard
+/// error (NaN with two points); None with fewer than two positive points.
+pub fn log_slope(pts: &[(f64, f64)]) -> Option<(f64, f64)> {
+    let v: Vec<(f64, f64)> =
+        pts.iter().filter(|p| p.1 > 0.0).map(|p| (p.0.log10(), p.1.log10())).collect();
+    if v.len() < 2 {
+        return None;
+    }
+    let n = v.len() as f64;
+    let (mx, my) = (v.iter().map(|p| p.0).sum::<f64>() / n, v.iter().map(|p| p.1).sum::<f64>() / n);
+    let sxx: f64 = v.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let b = v.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>() / sxx;
+    let res: f64 = v.iter().map(|p| (p.1 - my - b * (p.0 - mx)).powi(2)).sum();
+    let se = if v.len() > 2 { (res / (n - 2.0) / sxx).sqrt() } else { f64::NAN };
+    Some((b, se))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

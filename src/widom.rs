@@ -224,6 +224,18 @@ pub fn widom_bootstrap(phi: &[f64], samples: &[Vec<f64>], rng: &mut Stream) -> O
     Some(w)
 }
 
+/// Two 90 % intervals compared: a above b (1), below (-1), or overlapping (0). A difference
+/// of peaks counts only when their intervals are disjoint (docs/model.md §6.5).
+pub fn interval_order(a: [f64; 2], b: [f64; 2]) -> i32 {
+    if a[0] > b[1] {
+        1
+    } else if a[1] < b[0] {
+        -1
+    } else {
+        0
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -155,6 +155,43 @@ fn tiny_reproduction_draws_every_figure_and_reports() {
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("figures/fig1b_chi_sigma.png"));
     assert!(!report.contains("fig2_stress_strain_rate_"), "a stress-strain figure without data");
+    assert!(bare.finite_size.is_empty() && !report.contains("Finite size (ours)"));
+    // A finite-size stage (a sweep over N in `sizes/`) adds its peaks against N to the
+    // headline and a section to the report; the paper's scorecard is left as it was.
+    let plan = out.join("sizes.toml");
+    let tiny = std::fs::read_to_string("tests/sweeps/tiny.toml").unwrap();
+    let sizes = tiny
+        .replace("\"system.n\" = 64\n", "")
+        .replace("[grid]\n", "[grid]\n\"system.n\" = [64, 96]\n")
+        .replace("[0.60, 0.66]", "[0.60, 0.63, 0.66]")
+        .replace("[1e-2, 3e-3]", "[1e-2]");
+    std::fs::write(&plan, sizes).unwrap();
+    let sdir = out.join(reproduce::SIZES);
+    softshear::sweep::create(&plan, &sdir).unwrap();
+    let none = AtomicBool::new(false);
+    assert_eq!(softshear::sweep::run_local(&sdir, 2, &none, &|_| {}).unwrap().done, 12);
+    let with = reproduce::figures_and_report(out, None).unwrap();
+    let widom = softshear::sweep::collect::collect(&sdir).unwrap().widom;
+    assert_eq!(widom.len(), 4, "a curve per N and observable");
+    let rows = softshear::sweep::finite_size::rows(&widom);
+    assert_eq!(
+        serde_json::to_value(&with.finite_size).unwrap(),
+        serde_json::to_value(&rows).unwrap()
+    );
+    assert_eq!(
+        serde_json::to_string(&with.scorecard).unwrap(),
+        serde_json::to_string(&bare.scorecard).unwrap()
+    );
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("## Finite size (ours)") && report.contains("12 of 12 tasks finished"));
+    if rows.is_empty() {
+        assert!(report.contains("No curve has interior peaks at two N yet."));
+    } else {
+        assert!(report.contains("figures/finite_size_chi.png"));
+        for r in &rows {
+            assert!(report.contains(r.height.text()), "{r:?}");
+        }
+    }
 }
 
 #[test]

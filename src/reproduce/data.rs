@@ -47,7 +47,14 @@ pub struct Data {
     pub hb_free: Option<HerschelBulkley>,
     /// The steady-state window of the sweep's shear runs.
     pub window: [f64; 2],
+    /// The finite-size stage ([`SIZES`]): a sweep over N, collected; None without one.
+    pub sizes: Option<collect::Collected>,
 }
+
+/// The directory of the finite-size stage, a sweep over `system.n` at some rates (#33 item 6;
+/// the resolution campaign's `resolution_n`): its peaks against N are our own finding, beside
+/// the paper's claims (docs/model.md §6.5, "Finite size").
+pub const SIZES: &str = "sizes";
 
 impl Data {
     /// (rate, <sigma_el>) at `phi`, slowest first.
@@ -176,6 +183,11 @@ pub(super) fn load(out: &Path) -> Result<Data, Error> {
     let hb_free = herschel_bulkley_free(&fr, &fs, &fe, sigma_y.map_or(0.5 * fs[0], |y| y.mean));
     let window = table.tasks.first().map_or([0.0, f64::INFINITY], |t| t.config.shear.window);
     let reference = plan.reference();
+    let ndir = out.join(SIZES);
+    let sizes = match ndir.join(sweep::TASKS).exists() {
+        true => Some(collect::collect(&ndir)?),
+        false => None,
+    };
     Ok(Data {
         plan,
         reference,
@@ -191,6 +203,7 @@ pub(super) fn load(out: &Path) -> Result<Data, Error> {
         hb_fixed,
         hb_free,
         window,
+        sizes,
     })
 }
 

@@ -223,6 +223,21 @@ pub(super) fn xi_figure(d: &Data) -> Option<Figure> {
     })
 }
 
+/// The finite-size stage's peaks against N (height and position), when it has a curve with
+/// interior peaks at two N.
+pub(super) fn size_figures(d: &Data) -> Vec<Figure> {
+    let Some(sizes) = &d.sizes else { return Vec::new() };
+    crate::sweep::figures::finite_size(&sizes.widom)
+        .into_iter()
+        .map(|(stem, chart)| Figure {
+            name: stem.into(),
+            section: "Finite size",
+            caption: format!("{} (the finite-size stage, {}/)", chart.title, super::data::SIZES),
+            chart,
+        })
+        .collect()
+}
+
 pub(super) fn widom_figure(d: &Data) -> Figure {
     let series = |obs: &str| {
         let pts: Vec<&collect::WidomRow> =

@@ -6,6 +6,7 @@ use super::{refine, scorecard};
 use crate::fit::HerschelBulkley;
 use crate::stats::Estimate;
 use crate::sweep::collect;
+use crate::sweep::finite_size::SizeRow;
 use serde::{Deserialize, Serialize};
 
 /// Headline numbers next to the paper's.
@@ -27,6 +28,9 @@ pub struct Headline {
     /// What the claims were judged against (the paper's in a headline written before 2D).
     #[serde(default = "Reference::paper")]
     pub reference: Reference,
+    /// The peaks against N of the finite-size stage (ours; empty, and not written, without one).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub finite_size: Vec<SizeRow>,
 }
 
 impl Headline {
@@ -50,6 +54,17 @@ impl Headline {
         v.extend(
             self.scorecard.iter().map(|c| format!("claim: {}: {}", c.claim, c.verdict.text())),
         );
+        v.extend(self.finite_size.iter().map(|r| {
+            format!(
+                "finite size (ours): {} at {}: height {} (exponent {:.2} ± {:.2}) over N = {}",
+                r.observable,
+                r.curve,
+                r.height.text(),
+                r.height_exponent[0],
+                r.height_exponent[1],
+                r.peaks.iter().map(|p| p.n.to_string()).collect::<Vec<_>>().join(", ")
+            )
+        }));
         v
     }
 }

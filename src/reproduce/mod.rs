@@ -13,6 +13,7 @@ mod report;
 pub mod scorecard;
 mod stage;
 
+pub use data::SIZES;
 pub use headline::Headline;
 pub use plan::{
     plan, Plan, Preset, Reference, FLOW_PHI_2D, LOWRATE_PHIS, LOWRATE_PHIS_2D, PAPER_HB_N,
@@ -24,7 +25,7 @@ pub use stage::{estimate_cost, stage_slurm, CostEstimate};
 
 use crate::error::Error;
 use crate::run::{self, aqs, jamming, Control, Outcome};
-use crate::sweep;
+use crate::sweep::{self, finite_size};
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
@@ -122,6 +123,7 @@ pub fn figures_and_report(out: &Path, beside: Option<&Path>) -> Result<Headline,
     figs.extend(figures::jamming_figure(&d, out)?);
     figs.extend(figures::ising_figures());
     figs.extend(figures::xi_figure(&d));
+    figs.extend(figures::size_figures(&d));
     let dir = out.join("figures");
     std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
     for f in &figs {
@@ -146,6 +148,7 @@ pub fn figures_and_report(out: &Path, beside: Option<&Path>) -> Result<Headline,
         scorecard: scorecard::score(&d),
         refinements: refine::suggest(&d),
         reference: d.reference.clone(),
+        finite_size: d.sizes.as_ref().map_or_else(Vec::new, |c| finite_size::rows(&c.widom)),
     };
     crate::io::write_json(&out.join(HEADLINE), &h)?;
     report::write(out, &d, &h, beside.as_ref(), &figs)?;

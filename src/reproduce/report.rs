@@ -11,7 +11,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 /// Report sections with figures, in order, and their headings.
-const SECTIONS: [(&str, &str); 10] = [
+const SECTIONS: [(&str, &str); 11] = [
     ("Fig. 1", "Fig. 1: stress and its susceptibility"),
     ("Fig. 2", "Fig. 2: stress-strain curves"),
     ("Fig. 3", "Fig. 3: Widom lines"),
@@ -22,6 +22,7 @@ const SECTIONS: [(&str, &str); 10] = [
     ("Fig. A4", "Fig. A4: stress distributions"),
     ("Fig. A5", "Fig. A5: the mean-field Ising model"),
     ("Beyond", "Beyond the paper: the velocity-correlation length"),
+    ("Finite size", "Beyond the paper: the peaks against N"),
 ];
 
 fn fnum(v: f64) -> String {
@@ -157,6 +158,55 @@ fn refinement_table(md: &mut String, h: &Headline) {
     }
 }
 
+/// The finite-size stage's findings (ours, not the paper's claims): each observable and curve
+/// with interior peaks at two N or more, the peak per N and what the height and position do.
+fn size_table(md: &mut String, d: &Data, h: &Headline) {
+    let Some(sizes) = &d.sizes else { return };
+    let _ = writeln!(md, "\n## Finite size (ours)\n");
+    let _ = writeln!(
+        md,
+        "The finite-size stage (`{}/`, {} of {} tasks finished) sweeps N. A height grows when the largest N's union interval lies above the smallest's and above the next largest's, with no step down between disjoint intervals; it saturates when it grew but the two largest N overlap (three N at least); the exponent is the least-squares slope of ln χ against ln N. The position moves when the smallest and largest N's intervals are disjoint.\n",
+        super::data::SIZES,
+        sizes.tasks_done,
+        sizes.tasks_total
+    );
+    if h.finite_size.is_empty() {
+        let _ = writeln!(md, "No curve has interior peaks at two N yet.");
+        return;
+    }
+    let _ = writeln!(md, "| observable | curve | N: peak phi [union]; height [union] | height | d ln chi / d ln N | position |\n|---|---|---|---|---|---|");
+    for r in &h.finite_size {
+        let peaks: Vec<String> = r
+            .peaks
+            .iter()
+            .map(|p| {
+                format!(
+                    "{}: {:.4} [{:.4}, {:.4}]; {:.1} [{:.1}, {:.1}]",
+                    p.n,
+                    p.phi_peak,
+                    p.phi_union[0],
+                    p.phi_union[1],
+                    p.chi_peak,
+                    p.chi_union[0],
+                    p.chi_union[1]
+                )
+            })
+            .collect();
+        let position = ["moves down", "stays within the intervals", "moves up"];
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {:.2} ± {:.2} | {} |",
+            r.observable,
+            r.curve,
+            peaks.join("<br>"),
+            r.height.text(),
+            r.height_exponent[0],
+            r.height_exponent[1],
+            position[(r.position + 1) as usize]
+        );
+    }
+}
+
 /// The Markdown of the report; `image(name)` gives the source of figure `name`'s picture.
 fn markdown(
     d: &Data,
@@ -213,6 +263,7 @@ fn markdown(
     }
     peaks_table(&mut md, h);
     refinement_table(&mut md, h);
+    size_table(&mut md, d, h);
     let _ = writeln!(md, "\nLowest phi, Newtonian (sigma/rate constant) vs Bagnold (sigma/rate² constant):\n\n| rate | sigma/rate | sigma/rate² |\n|---|---|---|");
     for (g, a, b) in &h.low_phi_scaling {
         let _ = writeln!(md, "| {g:e} | {} | {} |", fnum(*a), fnum(*b));

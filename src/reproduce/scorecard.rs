@@ -5,8 +5,9 @@
 
 use super::data::Data;
 use super::plan::{FiniteSize, Reference, PAPER_HB_N, PAPER_HB_N_TOL};
+use crate::fit::log_slope;
 use crate::stats::Estimate;
-use crate::widom::WidomPoint;
+use crate::widom::{interval_order as order, WidomPoint};
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -67,17 +68,6 @@ fn rate_near(d: &Data, target: f64) -> Option<f64> {
     d.rates.iter().copied().find(|&g| (g / target).log10().abs() < 0.3)
 }
 
-/// Disjoint 90 % intervals: a above b (1), below (-1), or overlapping (0).
-fn order(a: [f64; 2], b: [f64; 2]) -> i32 {
-    if a[0] > b[1] {
-        1
-    } else if a[1] < b[0] {
-        -1
-    } else {
-        0
-    }
-}
-
 /// A peak's position with its bootstrap interval and the union over the estimators (what the
 /// verdicts compare).
 fn show_peak(g: f64, p: &WidomPoint) -> String {
@@ -88,22 +78,6 @@ fn show_peak(g: f64, p: &WidomPoint) -> String {
 fn show_height(g: f64, p: &WidomPoint) -> String {
     let (c, u) = (p.chi_peak_ci, p.chi_union);
     format!("{g:e}: {:.2} [{:.2}, {:.2}; union {:.2}, {:.2}]", p.chi_peak, c[0], c[1], u[0], u[1])
-}
-
-/// Least-squares slope of log sigma against log rate, with its standard error.
-fn log_slope(pts: &[(f64, f64)]) -> Option<(f64, f64)> {
-    let v: Vec<(f64, f64)> =
-        pts.iter().filter(|p| p.1 > 0.0).map(|p| (p.0.log10(), p.1.log10())).collect();
-    if v.len() < 2 {
-        return None;
-    }
-    let n = v.len() as f64;
-    let (mx, my) = (v.iter().map(|p| p.0).sum::<f64>() / n, v.iter().map(|p| p.1).sum::<f64>() / n);
-    let sxx: f64 = v.iter().map(|p| (p.0 - mx).powi(2)).sum();
-    let b = v.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>() / sxx;
-    let res: f64 = v.iter().map(|p| (p.1 - my - b * (p.0 - mx)).powi(2)).sum();
-    let se = if v.len() > 2 { (res / (n - 2.0) / sxx).sqrt() } else { f64::NAN };
-    Some((b, se))
 }
 
 fn low_phi_rate_law(d: &Data) -> Claim {

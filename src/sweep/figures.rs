@@ -88,25 +88,12 @@ pub fn draw(c: &Collected, out: &Path) -> Result<Vec<PathBuf>, Error> {
     Ok(drawn)
 }
 
-/// The swept particle number's key.
-const N_KEY: &str = "system.n";
-
-/// The peaks against N where the sweep sweeps [`N_KEY`] (#33 item 6; docs/model.md §6.5): the
+/// The peaks against N where the sweep sweeps `system.n` (#33 item 6; docs/model.md §6.5): the
 /// fitted peak height (`finite_size_chi`, log-log) and position (`finite_size_phi`, log N), one
-/// series per observable and curve without N, with the union of the estimators' intervals as
-/// bars. None when no curve has two N; an edge peak is left out (it is the grid's, not χ's).
-fn finite_size(widom: &[WidomRow]) -> Vec<(&'static str, Chart)> {
-    let mut series: BTreeMap<(String, String), Vec<(f64, &WidomRow)>> = BTreeMap::new();
-    for w in widom.iter().filter(|w| !w.point.at_edge) {
-        let Some(n) = w.params.iter().find(|(k, _)| k == N_KEY).and_then(|p| p.1.parse().ok())
-        else {
-            continue;
-        };
-        let rest: Vec<String> =
-            w.params.iter().filter(|(k, _)| k != N_KEY).map(|(k, v)| format!("{k}={v}")).collect();
-        series.entry((w.observable.clone(), rest.join(" "))).or_default().push((n, w));
-    }
-    series.retain(|_, v| v.len() >= 2);
+/// series per observable and curve without N ([`finite_size::by_size`]: interior peaks at two
+/// N or more), with the union of the estimators' intervals as bars. None when no curve has two N.
+pub fn finite_size(widom: &[WidomRow]) -> Vec<(&'static str, Chart)> {
+    let series = super::finite_size::by_size(widom);
     if series.is_empty() {
         return Vec::new();
     }
@@ -114,8 +101,6 @@ fn finite_size(widom: &[WidomRow]) -> Vec<(&'static str, Chart)> {
         series
             .iter()
             .map(|((obs, curve), pts)| {
-                let mut pts = pts.clone();
-                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
                 let label = format!("{}, {}", tex::observable(obs), tex::curve(curve));
                 Series::markers(label, pts.iter().map(|(n, w)| (*n, value(w).0)).collect())
                     .with_bars(pts.iter().map(|(_, w)| (value(w).1[0], value(w).1[1])).collect())
@@ -160,7 +145,7 @@ mod tests {
             flat: false,
             phi_peak_ci: [phi - 0.001, phi + 0.001],
             chi_peak_ci: [0.9 * chi, 1.1 * chi],
-            p_interior: 1.0,
+            p_interior: if at_edge { 0.0 } else { 1.0 },
             phi_estimates: [phi; 3],
             chi_estimates: [chi; 3],
             phi_union: [phi - 0.001, phi + 0.001],
@@ -177,7 +162,7 @@ mod tests {
             w.push(row(n, "0.00001", "chi_sigma", 0.640, chi, false));
             w.push(row(n, "0.00001", "chi_z", 0.641, 2.0 * chi, false));
         }
-        // One N only at 1e-4, and an edge peak at 1e-4: no series of their own.
+        // One N only at 1e-4, and an edge peak (not interior) at 1e-4: no series of their own.
         w.push(row("500", "0.0001", "chi_sigma", 0.635, 40.0, false));
         w.push(row("1000", "0.0001", "chi_sigma", 0.62, 30.0, true));
         let figs = finite_size(&w);

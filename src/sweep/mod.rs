@@ -28,6 +28,7 @@
 
 pub mod collect;
 pub mod figures;
+pub mod finite_size;
 pub mod slurm;
 
 use crate::config::Config;
