@@ -129,31 +129,7 @@ pub fn finite_size(widom: &[WidomRow]) -> Vec<(&'static str, Chart)> {
 mod tests {
     use super::{curve_of, finite_size};
     use crate::sweep::collect::WidomRow;
-    use crate::widom::WidomPoint;
-
-    fn row(n: &str, rate: &str, obs: &str, phi: f64, chi: f64, at_edge: bool) -> WidomRow {
-        let params =
-            vec![("shear.rate".to_string(), rate.to_string()), ("system.n".into(), n.into())];
-        let point = WidomPoint {
-            phi_max: phi,
-            chi_max: chi,
-            phi_peak: phi,
-            chi_peak: chi,
-            phi_lo: phi - 0.002,
-            phi_hi: phi + 0.002,
-            at_edge,
-            flat: false,
-            phi_peak_ci: [phi - 0.001, phi + 0.001],
-            chi_peak_ci: [0.9 * chi, 1.1 * chi],
-            p_interior: if at_edge { 0.0 } else { 1.0 },
-            phi_estimates: [phi; 3],
-            chi_estimates: [chi; 3],
-            phi_union: [phi - 0.001, phi + 0.001],
-            chi_union: [0.8 * chi, 1.2 * chi],
-        };
-        let curve = params.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(" ");
-        WidomRow { curve, params, rate: rate.parse().unwrap(), observable: obs.into(), point }
-    }
+    use crate::sweep::finite_size::peak_row as row;
 
     #[test]
     fn peaks_are_drawn_against_n_per_observable_and_rate() {

@@ -140,6 +140,40 @@ pub fn rows(widom: &[WidomRow]) -> Vec<SizeRow> {
         .collect()
 }
 
+/// A Widom row of a sweep over N for tests: the peak at (phi, chi) of N = `n` at `rate`, its
+/// position's union interval phi ± 0.001 and its height's chi ± 20 %; an edge peak is not
+/// interior.
+#[cfg(test)]
+pub(crate) fn peak_row(
+    n: &str,
+    rate: &str,
+    obs: &str,
+    phi: f64,
+    chi: f64,
+    at_edge: bool,
+) -> WidomRow {
+    let params = vec![("shear.rate".to_string(), rate.to_string()), (N_KEY.into(), n.into())];
+    let point = WidomPoint {
+        phi_max: phi,
+        chi_max: chi,
+        phi_peak: phi,
+        chi_peak: chi,
+        phi_lo: phi - 0.002,
+        phi_hi: phi + 0.002,
+        at_edge,
+        flat: false,
+        phi_peak_ci: [phi - 0.001, phi + 0.001],
+        chi_peak_ci: [0.9 * chi, 1.1 * chi],
+        p_interior: if at_edge { 0.0 } else { 1.0 },
+        phi_estimates: [phi; 3],
+        chi_estimates: [chi; 3],
+        phi_union: [phi - 0.001, phi + 0.001],
+        chi_union: [0.8 * chi, 1.2 * chi],
+    };
+    let curve = params.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(" ");
+    WidomRow { curve, params, rate: rate.parse().unwrap(), observable: obs.into(), point }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -169,37 +203,14 @@ mod tests {
         assert_eq!(height_trend(&[u(40., 60.)]), Height::Undecided);
     }
 
-    fn row(n: &str, obs: &str, phi: f64, chi: f64, at_edge: bool) -> WidomRow {
-        let params = vec![("shear.rate".to_string(), "0.00001".into()), (N_KEY.into(), n.into())];
-        let point = WidomPoint {
-            phi_max: phi,
-            chi_max: chi,
-            phi_peak: phi,
-            chi_peak: chi,
-            phi_lo: phi - 0.002,
-            phi_hi: phi + 0.002,
-            at_edge,
-            flat: false,
-            phi_peak_ci: [phi - 0.001, phi + 0.001],
-            chi_peak_ci: [0.95 * chi, 1.05 * chi],
-            p_interior: if at_edge { 0.0 } else { 1.0 },
-            phi_estimates: [phi; 3],
-            chi_estimates: [chi; 3],
-            phi_union: [phi - 0.0005, phi + 0.0005],
-            chi_union: [0.9 * chi, 1.1 * chi],
-        };
-        let curve = params.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(" ");
-        WidomRow { curve, params, rate: 1e-5, observable: obs.into(), point }
-    }
-
     #[test]
     fn rows_follow_each_observable_against_n_and_fit_the_exponent() {
-        // chi_sigma ~ N^0.5 with its peak moving up; chi_z flat; an edge peak left out.
+        // chi_sigma ~ N with its peak moving up; chi_z flat; an edge peak left out.
         let mut w = Vec::new();
         for (n, k) in [("2000", 2.0), ("500", 0.0), ("1000", 1.0), ("4000", 3.0)] {
-            let chi = 50.0 * 2f64.powf(0.5 * k);
-            w.push(row(n, "chi_sigma", 0.638 + 0.002 * k, chi, false));
-            w.push(row(n, "chi_z", 0.641, 100.0, n == "4000"));
+            let chi = 50.0 * 2f64.powf(k);
+            w.push(peak_row(n, "0.00001", "chi_sigma", 0.638 + 0.002 * k, chi, false));
+            w.push(peak_row(n, "0.00001", "chi_z", 0.641, 100.0, n == "4000"));
         }
         let r = rows(&w);
         assert_eq!(r.len(), 2);
@@ -210,7 +221,7 @@ mod tests {
             [500.0, 1000.0, 2000.0, 4000.0]
         );
         assert_eq!((s.height, s.position), (Height::Grows, 1));
-        assert!((s.height_exponent[0] - 0.5).abs() < 1e-12, "{:?}", s.height_exponent);
+        assert!((s.height_exponent[0] - 1.0).abs() < 1e-12, "{:?}", s.height_exponent);
         assert!(s.height_exponent[1] < 1e-9);
         assert_eq!((z.height, z.position, z.peaks.len()), (Height::Stays, 0, 3));
         // One N left per curve: nothing to say.
