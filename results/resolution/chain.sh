@@ -1,5 +1,5 @@
 #!/bin/bash
-# Session 26 on: the 1e-6 grid of the order file first, then #33 item 4's AQS samples (seeds 3-4).
+# Session 26 on: the 1e-6 grid of the order file first, then #33 item 4's AQS samples (seeds 2-4; a finished one is skipped).
 cd /work/campaign
 B=/work/campaign/bin/softshear
 /work/main/scripts/run_ids.sh /work/campaign/resolution/sweep $(cat /work/campaign/order.txt) || exit $?
