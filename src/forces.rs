@@ -252,7 +252,7 @@ fn evaluate_law<const LEVEL: u8, L: ContactLaw>(
     }
     let history =
         if has_history::<L>() { std::mem::take(&mut state.history) } else { Default::default() };
-    let lookup = has_history::<L>().then(|| Lookup::new(&history, nl.builds));
+    let lookup = has_history::<L>().then(|| Lookup::new(&history, nl.builds, &state.id));
     let ctx = Pairs {
         pos: &state.pos,
         vel: &state.vel,
@@ -290,14 +290,14 @@ type Met<H> = (usize, Contact<H>, (u32, u32), f64);
 
 /// The blocks' stored contacts, in block (= row) order, as the history table: the first
 /// block's columns taken whole (the only block below the parallel threshold), the others'
-/// appended.
+/// appended, on all threads, into the room the first block reserved for them ([`Pairs::block`]).
 fn history_of(parts: Vec<ContactHistory>, builds: u64) -> ContactHistory {
     let mut parts = parts.into_iter();
     let mut h = parts.next().unwrap_or_default();
     for p in parts {
-        h.keys.extend(p.keys);
-        h.rows.extend(p.rows);
-        h.xi.extend(p.xi);
+        h.keys.par_extend(p.keys.par_iter().copied());
+        h.rows.par_extend(p.rows.par_iter().copied());
+        h.xi.par_extend(p.xi.par_iter().copied());
     }
     h.list_builds = builds;
     h
@@ -571,9 +571,11 @@ impl<L: ContactLaw> Pairs<'_, L> {
         let keep = has_history::<L>() && self.drive.dt > 0.0;
         let mut stored = ContactHistory::default();
         if keep {
-            // The block's share of the last evaluation's contacts, and some room to grow.
+            // The block's share of the last evaluation's contacts, and some room to grow; the
+            // first block's columns become the table, so it reserves room for every block's
+            // (the copy into a new allocation was the threaded loop's largest serial part).
             let last = pairs.lookup.map_or(0, |l| l.contacts());
-            let rows = b1 - b0;
+            let rows = if b0 == 0 { self.pos.len() } else { b1 - b0 };
             let hint = last * rows / self.pos.len().max(1) + rows / 8;
             stored.keys.reserve(hint);
             stored.rows.reserve(hint);

@@ -31,6 +31,7 @@ use crate::contact::{
 use crate::space::LeesEdwardsBox;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
 
 /// k_t / k = 2/7: the tangential and normal oscillations of two solid spheres then have the
 /// same period (Silbert et al. 2001; LAMMPS's default for `Kt NULL`).
@@ -86,28 +87,30 @@ impl SpringDashpot {
 }
 
 /// Lookups of one evaluation in the history of the last, shared by the blocks of the pair
-/// loop. On the same list build the rows are valid and sorted: the stored contacts of row i
-/// follow those of earlier rows, so a block walks its rows with a [`Cursor`], and a pair seen
-/// from a later block (a cross pair) finds its row by bisection. After a build (particles
-/// re-sorted), a binary search by key in an index sorted once.
+/// loop. The stored contacts are in row order (those of row i after those of earlier rows),
+/// so a block walks its rows with a [`Cursor`], and a pair seen from a later block (a cross
+/// pair) finds its row by bisection. On the list build that wrote them the stored rows are
+/// the loop's; after a build (particles re-sorted) the contacts are first put in the new
+/// rows ([`ContactHistory::in_rows_of`], one pass), which gives the same values as a search by
+/// key at a fraction of its cost: the step after a build no longer pays a bisection per
+/// contact, nor the serial sort of the keys before it (docs/performance.md, "The history in
+/// the rows of a new list").
 pub struct Lookup<'a> {
-    history: &'a ContactHistory,
-    walk: bool,
-    sorted: Vec<u32>,
+    history: Cow<'a, ContactHistory>,
 }
 
 /// A block's walk along the stored rows.
 pub struct Cursor(usize);
 
 impl<'a> Lookup<'a> {
-    pub fn new(history: &'a ContactHistory, list_builds: u64) -> Self {
-        let walk = history.list_builds == list_builds && history.rows.len() == history.keys.len();
-        let mut sorted = Vec::new();
-        if !walk {
-            sorted = (0..history.keys.len() as u32).collect();
-            sorted.sort_unstable_by_key(|&k| history.keys[k as usize]);
-        }
-        Self { history, walk, sorted }
+    /// The lookups in `history` for an evaluation on list build `list_builds`, whose slots hold
+    /// the particles `id`.
+    pub fn new(history: &'a ContactHistory, list_builds: u64, id: &[u32]) -> Self {
+        let current =
+            history.list_builds == list_builds && history.rows.len() == history.keys.len();
+        let history =
+            if current { Cow::Borrowed(history) } else { Cow::Owned(history.in_rows_of(id)) };
+        Self { history }
     }
 
     /// Contacts in the history looked up.
@@ -117,31 +120,25 @@ impl<'a> Lookup<'a> {
 
     /// A cursor at the first stored contact of row `row` or later.
     pub fn cursor(&self, row: u32) -> Cursor {
-        Cursor(if self.walk { self.history.rows.partition_point(|&r| r < row) } else { 0 })
+        Cursor(self.history.rows.partition_point(|&r| r < row))
     }
 
     /// The stored displacement of `key` met in row `row`; rows asked through one cursor must
     /// not decrease.
     #[inline]
     pub fn get(&self, cursor: &mut Cursor, row: u32, key: (u32, u32)) -> DVec3 {
-        let h = self.history;
-        if self.walk {
-            while h.rows.get(cursor.0).is_some_and(|&r| r < row) {
-                cursor.0 += 1;
-            }
-            let mut k = cursor.0;
-            while h.rows.get(k) == Some(&row) {
-                if h.keys[k] == key {
-                    return h.xi[k];
-                }
-                k += 1;
-            }
-            return DVec3::ZERO;
+        let h = &*self.history;
+        while h.rows.get(cursor.0).is_some_and(|&r| r < row) {
+            cursor.0 += 1;
         }
-        match self.sorted.binary_search_by_key(&key, |&k| h.keys[k as usize]) {
-            Ok(p) => h.xi[self.sorted[p] as usize],
-            Err(_) => DVec3::ZERO,
+        let mut k = cursor.0;
+        while h.rows.get(k) == Some(&row) {
+            if h.keys[k] == key {
+                return h.xi[k];
+            }
+            k += 1;
         }
+        DVec3::ZERO
     }
 
     /// [`Lookup::get`] for a pair met out of row order (a cross pair).
@@ -149,6 +146,15 @@ impl<'a> Lookup<'a> {
     pub fn get_any(&self, row: u32, key: (u32, u32)) -> DVec3 {
         self.get(&mut self.cursor(row), row, key)
     }
+}
+
+/// The slot of each particle id, from the id of each slot (a permutation of 0..N).
+fn slots_of(id: &[u32]) -> Vec<u32> {
+    let mut slot = vec![0u32; id.len()];
+    for (k, &i) in id.iter().enumerate() {
+        slot[i as usize] = k as u32;
+    }
+    slot
 }
 
 /// Moment of inertia of a sphere of mass m and radius R.
@@ -190,6 +196,33 @@ impl ContactHistory {
         self.xi.iter().map(|x| 0.5 * stiffness * x.length_squared()).sum()
     }
 
+    /// The same contacts in the rows of a half list on the slots `id`: a pair is in the row of
+    /// its lower slot, the rows ascending, and within a row the stored order kept (a counting
+    /// sort by row).
+    pub fn in_rows_of(&self, id: &[u32]) -> ContactHistory {
+        let slot = slots_of(id);
+        let row: Vec<u32> =
+            self.keys.iter().map(|&(a, b)| slot[a as usize].min(slot[b as usize])).collect();
+        let mut next = vec![0usize; id.len() + 1];
+        for &r in &row {
+            next[r as usize + 1] += 1;
+        }
+        for k in 1..next.len() {
+            next[k] += next[k - 1];
+        }
+        let mut order = vec![0usize; row.len()];
+        for (k, &r) in row.iter().enumerate() {
+            order[next[r as usize]] = k;
+            next[r as usize] += 1;
+        }
+        ContactHistory {
+            keys: order.iter().map(|&k| self.keys[k]).collect(),
+            xi: order.iter().map(|&k| self.xi[k]).collect(),
+            rows: order.iter().map(|&k| row[k]).collect(),
+            list_builds: self.list_builds,
+        }
+    }
+
     /// The tangential displacement an affine strain step dgamma (x += dgamma y, AQS) gives each
     /// stored contact: the tangential part of dgamma r_y e_x, r the pair's separation now
     /// (`pos` and `id` by slot, as in `State`).
@@ -197,12 +230,10 @@ impl ContactHistory {
         if self.is_empty() {
             return;
         }
-        let mut slot = vec![0usize; id.len()];
-        for (k, &i) in id.iter().enumerate() {
-            slot[i as usize] = k;
-        }
+        let slot = slots_of(id);
         for (&(a, b), xi) in self.keys.iter().zip(self.xi.iter_mut()) {
-            let d = space.min_image(pos[slot[a as usize]] - pos[slot[b as usize]]);
+            let d =
+                space.min_image(pos[slot[a as usize] as usize] - pos[slot[b as usize] as usize]);
             let n = d.normalize();
             let step = DVec3::new(dgamma * d.y, 0.0, 0.0);
             *xi += step - n * step.dot(n);
@@ -314,5 +345,58 @@ impl<N: NormalLaw> ContactLaw for Frictional<N> {
         };
         let force = nrm * (f_el + f_dis) + ft;
         Some(Contact { force, arm: nrm.cross(ft), terms, history: xi, sliding })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Stream;
+
+    /// After a re-sort of the particles, every stored contact is found by walking the new rows
+    /// with the value stored under its key, and a pair never stored reads zero: what the
+    /// search by key gave before (a brute-force map over the keys is the reference).
+    #[test]
+    fn contacts_put_in_the_rows_of_a_new_list_are_found_by_their_keys() {
+        let n = 200u32;
+        let mut rng = Stream::new(7);
+        let mut history = ContactHistory::default();
+        let mut seen = std::collections::BTreeMap::new();
+        while history.len() < 500 {
+            let (a, b) = (rng.next_u64() as u32 % n, rng.next_u64() as u32 % n);
+            if a == b || seen.contains_key(&(a.min(b), a.max(b))) {
+                continue;
+            }
+            let key = (a.min(b), a.max(b));
+            let xi = DVec3::new(rng.uniform(), rng.uniform(), rng.uniform());
+            seen.insert(key, xi);
+            history.keys.push(key);
+            history.xi.push(xi);
+        }
+        // A permutation of the slots (as a list build's re-sort makes), by a Fisher-Yates shuffle.
+        let mut id: Vec<u32> = (0..n).collect();
+        for k in (1..id.len()).rev() {
+            id.swap(k, (rng.next_u64() % (k as u64 + 1)) as usize);
+        }
+        let slot = slots_of(&id);
+        let lookup = Lookup::new(&history, 1, &id);
+        assert_eq!(lookup.contacts(), history.len());
+        let rows = &lookup.history.rows;
+        assert!(rows.windows(2).all(|w| w[0] <= w[1]), "rows not ascending");
+        // Walk the rows in order with one cursor, as a block does, over every pair of the system.
+        let mut cursor = lookup.cursor(0);
+        let mut found = 0;
+        for row in 0..n {
+            for other in row + 1..n {
+                let (a, b) = (id[row as usize], id[other as usize]);
+                let key = (a.min(b), a.max(b));
+                assert_eq!(slot[a as usize].min(slot[b as usize]), row);
+                let want = seen.get(&key).copied().unwrap_or(DVec3::ZERO);
+                assert_eq!(lookup.get(&mut cursor, row, key), want, "key {key:?}");
+                assert_eq!(lookup.get_any(row, key), want, "key {key:?} out of order");
+                found += seen.contains_key(&key) as usize;
+            }
+        }
+        assert_eq!(found, history.len());
     }
 }
