@@ -573,7 +573,7 @@ impl<L: ContactLaw> Pairs<'_, L> {
         if keep {
             // The block's share of the last evaluation's contacts, and some room to grow; the
             // first block's columns become the table, so it reserves room for every block's
-            // (the copy into a new allocation was the threaded loop's largest serial part).
+            // (else the append reallocates and copies the table on one thread every step).
             let last = pairs.lookup.map_or(0, |l| l.contacts());
             let rows = if b0 == 0 { self.pos.len() } else { b1 - b0 };
             let hint = last * rows / self.pos.len().max(1) + rows / 8;
