@@ -6,7 +6,7 @@
 1. No circle: among the top-level modules of src/, and among the files of one directory
    (siblings), no module imports a module that imports it back. A parent's `mod`/`pub use` of
    its own children is containment, not an import, so a child may use its parent's items.
-2. The engine (space, state, contact, friction, neighbor, forces, integrate, minimize,
+2. The engine (space, state, contact, friction, neighbor, counting_sort, forces, integrate, minimize,
    observe, parallel, isa) imports nothing above it: not config, io, run, protocol, prepare,
    sweep, reproduce or bench.
 3. io imports neither run nor config.
@@ -23,6 +23,7 @@ ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "src")
 # The README's Layout table, top to bottom: a module imports its own layer or those above.
 LAYERS = [
     ("engine", ["space", "state", "contact", "friction", "neighbor", "parallel", "isa", "forces",
+                "counting_sort",
                 "barostat",
                 "integrate", "minimize", "observe", "memory", "error"]),
     ("measurement", ["stats", "correlation", "peak", "widom", "fit", "rng"]),

@@ -130,8 +130,11 @@ def restore(results: Path, work: Path) -> None:
             dst.with_name("checkpoint.json").write_bytes(gzip.decompress(p.read_bytes()))
         elif p.name == "timeseries.partial.csv.gz":
             dst.with_name("timeseries.csv").write_bytes(gzip.decompress(p.read_bytes()))
+        elif p.name == "aqs.partial.csv.gz":
+            dst.with_name("aqs.csv").write_bytes(gzip.decompress(p.read_bytes()))
         else:
-            shutil.copyfile(p, dst)
+            # copy, not copyfile: a script (the chain) keeps its executable bit
+            shutil.copy(p, dst)
     jam = work / "jamming"
     if not jam.exists():
         jam.symlink_to((results / "jamming").resolve())

@@ -28,6 +28,7 @@
 use crate::contact::{
     Contact, ContactLaw, Drive, Geometry, Motion, NormalLaw, SpringDashpot, Terms,
 };
+use crate::counting_sort::group_by;
 use crate::space::LeesEdwardsBox;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -198,27 +199,16 @@ impl ContactHistory {
 
     /// The same contacts in the rows of a half list on the slots `id`: a pair is in the row of
     /// its lower slot, the rows ascending, and within a row the stored order kept (a counting
-    /// sort by row).
+    /// sort by row, [`group_by`]).
     pub fn in_rows_of(&self, id: &[u32]) -> ContactHistory {
         let slot = slots_of(id);
         let row: Vec<u32> =
             self.keys.iter().map(|&(a, b)| slot[a as usize].min(slot[b as usize])).collect();
-        let mut next = vec![0usize; id.len() + 1];
-        for &r in &row {
-            next[r as usize + 1] += 1;
-        }
-        for k in 1..next.len() {
-            next[k] += next[k - 1];
-        }
-        let mut order = vec![0usize; row.len()];
-        for (k, &r) in row.iter().enumerate() {
-            order[next[r as usize]] = k;
-            next[r as usize] += 1;
-        }
+        let order = group_by(row.len(), id.len(), |k| row[k] as usize).order;
         ContactHistory {
-            keys: order.iter().map(|&k| self.keys[k]).collect(),
-            xi: order.iter().map(|&k| self.xi[k]).collect(),
-            rows: order.iter().map(|&k| row[k]).collect(),
+            keys: order.iter().map(|&k| self.keys[k as usize]).collect(),
+            xi: order.iter().map(|&k| self.xi[k as usize]).collect(),
+            rows: order.iter().map(|&k| row[k as usize]).collect(),
             list_builds: self.list_builds,
         }
     }

@@ -31,6 +31,7 @@ pub mod bench;
 pub mod config;
 pub mod contact;
 pub mod correlation;
+pub mod counting_sort;
 pub mod error;
 pub mod fit;
 pub mod forces;

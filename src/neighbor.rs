@@ -26,6 +26,7 @@
 //!
 //! and the list is rebuilt as soon as that fails.
 
+use crate::counting_sort::group_by;
 use crate::error::Error;
 use crate::parallel::{block_bounds, parallel_blocks};
 use crate::space::{image_code, ImageShifts, LeesEdwardsBox};
@@ -500,21 +501,10 @@ impl NeighborList {
 impl PairTable {
     /// For every particle the pairs in which it is the second member, in pair order.
     fn build_incidence(&mut self, n: usize) {
-        let mut count = vec![0u32; n + 1];
-        for &e in &self.entries {
-            count[unpack(e).0 + 1] += 1;
-        }
-        for p in 0..n {
-            count[p + 1] += count[p];
-        }
-        self.inc_start = count.clone();
-        self.incidence.clear();
-        self.incidence.resize(self.entries.len(), 0);
-        for (k, &e) in self.entries.iter().enumerate() {
-            let j = unpack(e).0;
-            self.incidence[count[j] as usize] = k as u32;
-            count[j] += 1;
-        }
+        let entries = &self.entries;
+        let g = group_by(entries.len(), n, |k| unpack(entries[k]).0);
+        self.inc_start = g.start;
+        self.incidence = g.order;
         self.cross = CrossCache::default();
     }
 
@@ -619,23 +609,11 @@ impl CellGrid {
     /// Stable counting sort of particles by cell; fills the grid as a side effect so that
     /// after the permutation slot order equals cell order.
     fn sort_order(&mut self, pos: &[DVec3]) -> Vec<u32> {
-        let ncell = self.nc * self.nc * self.layers;
-        let mut count = vec![0u32; ncell + 1];
         let cells: Vec<usize> = pos.iter().map(|&r| self.cell_of(r)).collect();
-        for &c in &cells {
-            count[c + 1] += 1;
-        }
-        for c in 0..ncell {
-            count[c + 1] += count[c];
-        }
-        self.head = count.clone();
-        let mut perm = vec![0u32; pos.len()];
-        for (k, &c) in cells.iter().enumerate() {
-            perm[count[c] as usize] = k as u32;
-            count[c] += 1;
-        }
+        let g = group_by(cells.len(), self.nc * self.nc * self.layers, |k| cells[k]);
         // After permuting, cell c holds slots head[c]..head[c+1].
-        perm
+        self.head = g.start;
+        g.order
     }
 
     /// Call `f(j)` for every particle j >= `first` in the cells that can hold a neighbour of a
