@@ -3,10 +3,11 @@
 //!
 //! The list is a *half* list in CSR form: row i holds the neighbours j > i, nearest first,
 //! one `u32` per entry with the neighbour index and its image code; an entry's position is the
-//! pair's index. Beside it an *incidence* list gives every particle the pairs in which it is the
-//! second member, in pair order (those where it is the first are its own row), from which
-//! [`CrossPairs`] gives each block of the parallel force loop the pairs that reach into it
-//! from earlier blocks (built once per list and block layout, not per evaluation).
+//! pair's index. Its *incidence* ([`PairTable::incidence`]) gives every particle the pairs in
+//! which it is the second member, in pair order (those where it is the first are its own
+//! row), from which [`CrossPairs`] gives each block of the parallel force loop the pairs that
+//! reach into it from earlier blocks (built once per list and block layout, not per
+//! evaluation, and only when there are several blocks).
 //!
 //! Positions are wrapped only at a build; in between each pair keeps the image it had at the
 //! build, and the force loop translates it with [`crate::space::ImageShifts`]. Because the box
@@ -26,7 +27,7 @@
 //!
 //! and the list is rebuilt as soon as that fails.
 
-use crate::counting_sort::group_by;
+use crate::counting_sort::{group_by, Grouped};
 use crate::error::Error;
 use crate::parallel::{block_bounds, parallel_blocks};
 use crate::space::{image_code, ImageShifts, LeesEdwardsBox};
@@ -121,17 +122,14 @@ impl Default for NeighborConfig {
 }
 
 /// A half list in CSR form (row i holds entries j > i, the position of an entry is its pair
-/// index) with its incidence list.
+/// index). (Checkpoints written before session 30 also hold its incidence, `inc_start` and
+/// `incidence`; reading ignores them, since only the threaded loop needs it, derived.)
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct PairTable {
     /// CSR row starts, N + 1 of them.
     pub start: Vec<u32>,
     /// Half-list entries (j > i); the position is the pair index.
     pub entries: Vec<u32>,
-    /// CSR starts of the incidence list, N + 1 of them.
-    pub inc_start: Vec<u32>,
-    /// Indices of the pairs whose second member is the particle, in pair order.
-    pub incidence: Vec<u32>,
     #[serde(skip)]
     cross: CrossCache,
 }
@@ -170,12 +168,14 @@ pub struct CrossPairs {
 
 impl CrossPairs {
     fn new(nl: &PairTable, bounds: &[usize]) -> Self {
+        let inc = nl.incidence();
         let mut start = vec![0u32];
         let mut pairs = Vec::new();
         for w in bounds[1..].windows(2) {
             let before = nl.start[w[0]];
             for p in w[0]..w[1] {
-                for &pair in nl.incident(p).iter().take_while(|&&q| q < before) {
+                let incident = &inc.order[inc.start[p] as usize..inc.start[p + 1] as usize];
+                for &pair in incident.iter().take_while(|&&q| q < before) {
                     pairs.push((pair, nl.row_of(pair as usize) as u32));
                 }
                 start.push(pairs.len() as u32);
@@ -301,9 +301,8 @@ impl NeighborList {
             for i in b0..b1 {
                 row.clear();
                 let ri = pos[i];
-                let mut consider = |j: usize| {
+                let mut consider = |j: usize, (nx, ny, nz): (i32, i32, i32)| {
                     let d = ri - pos[j];
-                    let (ny, nx, nz) = space.image_of_wrapped(d, offset);
                     let dm = d - space.shift(nx, ny, nz, offset);
                     let rc = radius[i] + radius[j] + skin;
                     if dm.length_squared() < rc * rc {
@@ -313,7 +312,10 @@ impl NeighborList {
                 };
                 match &cells {
                     Some(grid) => grid.for_each_candidate(&space, ri, i + 1, &mut consider),
-                    None => (i + 1..n).for_each(consider),
+                    None => (i + 1..n).for_each(|j| {
+                        let (ny, nx, nz) = space.image_of_wrapped(ri - pos[j], offset);
+                        consider(j, (nx, ny, nz))
+                    }),
                 }
                 // Smallest gap r - R_i - R_j first, ties by index: contacts then
                 // lead each row, so the force loop's contact test is predictable.
@@ -346,7 +348,7 @@ impl NeighborList {
         } else {
             rows(0, n, &mut t.entries, &mut t.start);
         }
-        t.build_incidence(n);
+        t.cross = CrossCache::default();
         self.offset_build = space.offset();
         self.strain_build = space.strain;
         self.disp.clear();
@@ -458,7 +460,7 @@ impl NeighborList {
             }));
             t.start.push(t.entries.len() as u32);
         }
-        t.build_incidence(n);
+        t.cross = CrossCache::default();
         near.disp_ref.clone_from(&self.disp);
         near.strain_ref = state.space.strain;
         near.dilation_ref = self.dilation;
@@ -475,11 +477,6 @@ impl NeighborList {
     /// The half-list row of i: neighbours j > i.
     pub fn neighbors(&self, i: usize) -> &[u32] {
         self.table.neighbors(i)
-    }
-
-    /// Pairs in which `p` is the second member.
-    pub fn incident(&self, p: usize) -> &[u32] {
-        self.table.incident(p)
     }
 
     /// Pairs (i, j, image code) with i < j, in pair-index order.
@@ -499,13 +496,12 @@ impl NeighborList {
 }
 
 impl PairTable {
-    /// For every particle the pairs in which it is the second member, in pair order.
-    fn build_incidence(&mut self, n: usize) {
-        let entries = &self.entries;
-        let g = group_by(entries.len(), n, |k| unpack(entries[k]).0);
-        self.inc_start = g.start;
-        self.incidence = g.order;
-        self.cross = CrossCache::default();
+    /// The incidence: for every particle p the pairs in which it is the second member, in
+    /// pair order, `order[start[p]..start[p + 1]]`. Derived on demand (only the threaded
+    /// loop's [`CrossPairs`] needs it, once per list and block layout).
+    pub fn incidence(&self) -> Grouped {
+        let n = self.start.len().saturating_sub(1);
+        group_by(self.entries.len(), n, |k| unpack(self.entries[k]).0)
     }
 
     /// The row (first member) of pair `pair`.
@@ -525,11 +521,6 @@ impl PairTable {
                 c
             }
         }
-    }
-
-    /// Pairs in which `p` is the second member.
-    pub fn incident(&self, p: usize) -> &[u32] {
-        &self.incidence[self.inc_start[p] as usize..self.inc_start[p + 1] as usize]
     }
 
     /// The half-list row of i: neighbours j > i.
@@ -616,17 +607,24 @@ impl CellGrid {
         g.order
     }
 
-    /// Call `f(j)` for every particle j >= `first` in the cells that can hold a neighbour of a
-    /// particle at `r`: 3 x 3 x 3 cells, with the row across a y boundary shifted by the LE
-    /// offset. After [`Self::sort_order`]'s permutation a slot is the particle's index and
-    /// slots are in cell order, so the bound skips whole cells of a half list's earlier
-    /// particles instead of testing each.
+    /// Call `f(j, (n_x, n_y, n_z))` for every particle j >= `first` in the cells that can
+    /// hold a neighbour of a particle at `r`, with the image of j that the cell stands for
+    /// (`LeesEdwardsBox::shift`): 3 x 3 x 3 cells, with the row across a y boundary shifted
+    /// by the LE offset. After [`Self::sort_order`]'s permutation a slot is the particle's
+    /// index and slots are in cell order, so the bound skips whole cells of a half list's
+    /// earlier particles instead of testing each.
+    ///
+    /// The cell's image is the minimum image of every j within the cutoff: the box edge
+    /// exceeds twice the cutoff (`check_box`) and no lattice vector is shorter than the edge,
+    /// so at most one image of j lies within it, and the stencil meets each cell once. A pair
+    /// kept by the caller's distance test thus gets the image `image_of_wrapped` would give,
+    /// without rounding each candidate's separation (the same list, bit for bit).
     fn for_each_candidate(
         &self,
         space: &LeesEdwardsBox,
         r: DVec3,
         first: usize,
-        f: &mut impl FnMut(usize),
+        f: &mut impl FnMut(usize, (i32, i32, i32)),
     ) {
         let first = first as u32;
         let nc = self.nc as i64;
@@ -643,17 +641,17 @@ impl CellGrid {
             } else {
                 r.x
             };
-            let yc = y.rem_euclid(nc);
+            let (yc, ny) = (y.rem_euclid(nc), y.div_euclid(nc) as i32);
             let x_lo = ((x_centre - self.cutoff) / self.w).floor() as i64;
             let x_hi = ((x_centre + self.cutoff) / self.w).floor() as i64;
             let dz_range = if self.layers == 1 { 0..=0 } else { -1..=1i64 };
             for dz in dz_range {
-                let zc = (cz + dz).rem_euclid(nc);
+                let (zc, nz) = ((cz + dz).rem_euclid(nc), (cz + dz).div_euclid(nc) as i32);
                 for x in x_lo..=x_hi {
-                    let xc = x.rem_euclid(nc);
+                    let (xc, nx) = (x.rem_euclid(nc), x.div_euclid(nc) as i32);
                     let c = ((zc * nc + yc) * nc + xc) as usize;
                     for j in self.head[c].max(first)..self.head[c + 1] {
-                        f(j as usize);
+                        f(j as usize, (nx, ny, nz));
                     }
                 }
             }

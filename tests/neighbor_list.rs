@@ -44,6 +44,7 @@ fn check_run_in(
         let near = run.nl.active();
         assert!(std::ptr::eq(near, &run.nl.table) == (margin == 0.0), "inner list in use");
         for table in [&run.nl.table, near] {
+            let inc = table.incidence();
             for (i, j, d) in brute_contacts(s) {
                 let hit = table.neighbors(i).iter().map(|&e| unpack(e)).find(|&(k, _)| k == j);
                 let (_, code) = hit.unwrap_or_else(|| {
@@ -56,7 +57,7 @@ fn check_run_in(
                 let k = (table.start[i] as usize
                     + table.neighbors(i).iter().position(|&e| unpack(e).0 == j).unwrap())
                     as u32;
-                assert!(table.incident(j).contains(&k));
+                assert!(inc.order[inc.start[j] as usize..inc.start[j + 1] as usize].contains(&k));
             }
         }
         // The inner rows are ordered subsets of the list's rows (what keeps the bits).
