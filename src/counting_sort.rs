@@ -13,6 +13,13 @@ pub struct Grouped {
     pub order: Vec<u32>,
 }
 
+impl Grouped {
+    /// The items of key `k`.
+    pub fn of(&self, k: usize) -> &[u32] {
+        &self.order[self.start[k] as usize..self.start[k + 1] as usize]
+    }
+}
+
 /// Group the items `0..items` by `key(item)`, which must be below `buckets` (two passes, one
 /// to count and one to place, so `key` is called twice per item and must be cheap).
 pub fn group_by(items: usize, buckets: usize, key: impl Fn(usize) -> usize) -> Grouped {
@@ -49,7 +56,7 @@ mod tests {
         assert_eq!(g.order, expect);
         assert_eq!(g.start.len(), 40);
         for b in 0..39 {
-            let members = &g.order[g.start[b] as usize..g.start[b + 1] as usize];
+            let members = g.of(b);
             assert_eq!(members.len(), keys.iter().filter(|&&k| k == b).count());
             assert!(members.iter().all(|&k| keys[k as usize] == b));
         }

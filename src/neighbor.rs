@@ -174,8 +174,7 @@ impl CrossPairs {
         for w in bounds[1..].windows(2) {
             let before = nl.start[w[0]];
             for p in w[0]..w[1] {
-                let incident = &inc.order[inc.start[p] as usize..inc.start[p + 1] as usize];
-                for &pair in incident.iter().take_while(|&&q| q < before) {
+                for &pair in inc.of(p).iter().take_while(|&&q| q < before) {
                     pairs.push((pair, nl.row_of(pair as usize) as u32));
                 }
                 start.push(pairs.len() as u32);
@@ -325,9 +324,7 @@ impl NeighborList {
             }
         };
         let t = &mut self.table;
-        t.start.clear();
-        t.entries.clear();
-        t.start.push(0);
+        t.clear();
         // Rows are independent: large systems build them in the force loop's blocks, then
         // join them in row order, so the list is the same for any number of blocks.
         let bounds = block_bounds(n, parallel_blocks(n));
@@ -348,7 +345,6 @@ impl NeighborList {
         } else {
             rows(0, n, &mut t.entries, &mut t.start);
         }
-        t.cross = CrossCache::default();
         self.offset_build = space.offset();
         self.strain_build = space.strain;
         self.disp.clear();
@@ -447,9 +443,7 @@ impl NeighborList {
         let (pos, radius, margin) = (&state.pos[..n], &state.radius[..n], self.margin);
         let (outer, near) = (&self.table, &mut self.near);
         let t = &mut near.table;
-        t.start.clear();
-        t.entries.clear();
-        t.start.push(0);
+        t.clear();
         for i in 0..n {
             let ri = pos[i];
             t.entries.extend(outer.neighbors(i).iter().copied().filter(|&e| {
@@ -460,7 +454,6 @@ impl NeighborList {
             }));
             t.start.push(t.entries.len() as u32);
         }
-        t.cross = CrossCache::default();
         near.disp_ref.clone_from(&self.disp);
         near.strain_ref = state.space.strain;
         near.dilation_ref = self.dilation;
@@ -496,8 +489,16 @@ impl NeighborList {
 }
 
 impl PairTable {
+    /// Empty the table for a new fill, row by row (row 0 begun), and drop its cross pairs.
+    fn clear(&mut self) {
+        self.start.clear();
+        self.entries.clear();
+        self.start.push(0);
+        self.cross = CrossCache::default();
+    }
+
     /// The incidence: for every particle p the pairs in which it is the second member, in
-    /// pair order, `order[start[p]..start[p + 1]]`. Derived on demand (only the threaded
+    /// pair order ([`Grouped::of`]). Derived on demand (only the threaded
     /// loop's [`CrossPairs`] needs it, once per list and block layout).
     pub fn incidence(&self) -> Grouped {
         let n = self.start.len().saturating_sub(1);

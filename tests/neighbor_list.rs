@@ -57,7 +57,7 @@ fn check_run_in(
                 let k = (table.start[i] as usize
                     + table.neighbors(i).iter().position(|&e| unpack(e).0 == j).unwrap())
                     as u32;
-                assert!(inc.order[inc.start[j] as usize..inc.start[j + 1] as usize].contains(&k));
+                assert!(inc.of(j).contains(&k));
             }
         }
         // The inner rows are ordered subsets of the list's rows (what keeps the bits).
