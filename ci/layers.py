@@ -23,7 +23,7 @@ ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "src")
 # The README's Layout table, top to bottom: a module imports its own layer or those above.
 LAYERS = [
     ("engine", ["space", "state", "contact", "friction", "neighbor", "parallel", "isa", "forces",
-                "counting_sort",
+                "counting_sort", "lanes",
                 "barostat",
                 "integrate", "minimize", "observe", "memory", "error"]),
     ("measurement", ["stats", "correlation", "peak", "widom", "fit", "rng"]),

@@ -4,6 +4,7 @@
 //! f_ij = [k xi_ij - eta (w_ij . n_ij)] n_ij for xi_ij = R_i + R_j - r_ij > 0 (docs/model.md §2), with the
 //! dissipative sign: d(xi)/dt = -(w . n), so the dashpot opposes the approach (ambiguity A4).
 
+use crate::lanes::{Real, F4, LANES, V3};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
@@ -48,9 +49,17 @@ impl Drive {
     /// volume, which keeps those bits.
     #[inline(always)]
     pub fn affine(&self, d: DVec3, w: &mut DVec3, affine: bool) {
-        w.x += if affine { self.shear_rate } else { 0.0 } * d.y;
+        let mut v = V3::from(*w);
+        self.affine_in(V3::from(d), &mut v, affine);
+        *w = v.into();
+    }
+
+    /// [`Drive::affine`] for any number type (one contact or lanes of them).
+    #[inline(always)]
+    pub fn affine_in<T: Real>(&self, d: V3<T>, w: &mut V3<T>, affine: bool) {
+        w.x = w.x + T::splat(if affine { self.shear_rate } else { 0.0 }) * d.y;
         if affine && self.dilation != 0.0 {
-            *w += d * self.dilation;
+            *w = *w + d * T::splat(self.dilation);
         }
     }
 }
@@ -79,6 +88,115 @@ pub struct Contact<H> {
     pub terms: Terms,
     pub history: H,
     pub sliding: bool,
+}
+
+/// One pair's input to a law written over [`Real`] (one contact, or lanes of contacts):
+/// the geometry and motion of [`Geometry`] and [`Motion`] and the past history as a vector.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Pair<T> {
+    pub d: V3<T>,
+    pub r2: T,
+    pub reach: T,
+    pub du: V3<T>,
+    pub omega_i: V3<T>,
+    pub omega_j: V3<T>,
+    pub rad_i: T,
+    pub rad_j: T,
+    pub past: V3<T>,
+}
+
+impl Pair<f64> {
+    /// One contact's input.
+    #[inline(always)]
+    pub fn one(g: &Geometry, m: &Motion, past: DVec3) -> Self {
+        Pair {
+            d: g.d.into(),
+            r2: g.r2,
+            reach: g.reach,
+            du: m.du.into(),
+            omega_i: m.omega_i.into(),
+            omega_j: m.omega_j.into(),
+            rad_i: m.rad_i,
+            rad_j: m.rad_j,
+            past: past.into(),
+        }
+    }
+}
+
+impl Pair<F4> {
+    /// Write one contact's input into lane `l`.
+    #[inline(always)]
+    pub fn set_lane(&mut self, l: usize, g: &Geometry, m: &Motion, past: DVec3) {
+        self.d.set_lane(l, g.d);
+        self.r2.0[l] = g.r2;
+        self.reach.0[l] = g.reach;
+        self.du.set_lane(l, m.du);
+        self.omega_i.set_lane(l, m.omega_i);
+        self.omega_j.set_lane(l, m.omega_j);
+        self.rad_i.0[l] = m.rad_i;
+        self.rad_j.0[l] = m.rad_j;
+        self.past.set_lane(l, past);
+    }
+}
+
+/// A law's answer for [`Pair`]: [`Contact`]'s fields over [`Real`].
+#[derive(Clone, Copy, Debug)]
+pub struct Answer<T: Real> {
+    pub force: V3<T>,
+    pub arm: V3<T>,
+    pub fxry_el: T,
+    pub fxry_dis: T,
+    pub virial_el: T,
+    pub virial_dis: T,
+    pub energy: T,
+    pub xi: T,
+    pub history: V3<T>,
+    pub sliding: T::Mask,
+}
+
+impl Answer<f64> {
+    /// The answer as the pair loop takes it.
+    #[inline(always)]
+    pub fn contact<H: Oriented>(&self) -> Contact<H> {
+        self.lane_contact(
+            self.force.into(),
+            self.arm.into(),
+            self.history.into(),
+            self.sliding,
+            |t| t,
+        )
+    }
+}
+
+impl Answer<F4> {
+    /// Lane `l` of the answer as the pair loop takes it.
+    #[inline(always)]
+    pub fn lane<H: Oriented>(&self, l: usize) -> Contact<H> {
+        let (f, a, h) = (self.force.lane(l), self.arm.lane(l), self.history.lane(l));
+        self.lane_contact(f, a, h, self.sliding.get(l), |t| t.0[l])
+    }
+}
+
+impl<T: Real> Answer<T> {
+    #[inline(always)]
+    fn lane_contact<H: Oriented>(
+        &self,
+        force: DVec3,
+        arm: DVec3,
+        history: DVec3,
+        sliding: bool,
+        at: impl Fn(T) -> f64,
+    ) -> Contact<H> {
+        let terms = Terms {
+            fxry_el: at(self.fxry_el),
+            fxry_dis: at(self.fxry_dis),
+            virial_el: at(self.virial_el),
+            virial_dis: at(self.virial_dis),
+            energy: at(self.energy),
+            xi: at(self.xi),
+        };
+        Contact { force, arm, terms, history: H::from_stored(history), sliding }
+    }
 }
 
 /// A per-contact history value. The table (`friction::ContactHistory`) stores it as a
@@ -130,6 +248,10 @@ pub trait ContactLaw: Copy + Send + Sync {
     /// per chunk of rows: the order of the frictional loop before it ran in blocks, kept so
     /// that its runs keep their bits.
     const PAIR_ORDER_SUMS: bool;
+    /// The pair loop evaluates the law on [`LANES`] contacts at a time
+    /// ([`ContactLaw::contact_lanes`]): worth it for a law whose arithmetic is one long chain
+    /// of square roots and divisions (the frictional one), not for the central force.
+    const IN_LANES: bool = false;
     fn contact(
         &self,
         g: &Geometry,
@@ -137,22 +259,62 @@ pub trait ContactLaw: Copy + Send + Sync {
         past: Self::History,
         drive: &Drive,
     ) -> Option<Contact<Self::History>>;
+
+    /// [`ContactLaw::contact`] of the [`LANES`] pairs in contact `p`, each lane with the bits
+    /// of the one-contact evaluation. This default evaluates them one by one; a law with
+    /// [`ContactLaw::IN_LANES`] computes them in lanes.
+    #[inline(always)]
+    fn contact_lanes(&self, p: &Pair<F4>, drive: &Drive) -> [Contact<Self::History>; LANES] {
+        one_by_one(self, p, drive)
+    }
+}
+
+/// [`ContactLaw::contact`] of each lane of `p` in turn: the lanes' reference.
+#[inline(always)]
+pub fn one_by_one<L: ContactLaw>(
+    law: &L,
+    p: &Pair<F4>,
+    drive: &Drive,
+) -> [Contact<L::History>; LANES] {
+    std::array::from_fn(|l| {
+        let g = Geometry { d: p.d.lane(l), r2: p.r2.0[l], reach: p.reach.0[l] };
+        let m = Motion {
+            du: p.du.lane(l),
+            omega_i: p.omega_i.lane(l),
+            omega_j: p.omega_j.lane(l),
+            rad_i: p.rad_i.0[l],
+            rad_j: p.rad_j.0[l],
+        };
+        let past = L::History::from_stored(p.past.lane(l));
+        law.contact(&g, &m, past, drive).expect("the pair loop tested the contact")
+    })
 }
 
 /// The normal part of a contact law: the elastic and dissipative force magnitudes along n
-/// and the elastic energy as functions of the overlap (docs/model.md §2, §2.4). The harmonic
+/// and the elastic energy as functions of the overlap (docs/model.md §2, §2.4), for one
+/// contact or lanes of them ([`Real`]: the same operations in every lane). The harmonic
 /// spring-dashpot and the Hertzian law implement it; the central (frictionless) and the
 /// frictional contact laws are written once over it.
 pub trait NormalLaw: Copy + Send + Sync {
     /// The parameters (stiffness, damping, the dashpot's variants).
     fn params(&self) -> &SpringDashpot;
     /// The elastic force magnitude at overlap `xi` (repulsive positive).
-    fn elastic(&self, xi: f64) -> f64;
+    fn elastic<T: Real>(&self, xi: T) -> T;
     /// Elastic and dissipative magnitudes along n for overlap `xi` and normal relative
     /// velocity `wn = w . n` (positive when separating).
-    fn normal_force(&self, xi: f64, wn: f64) -> (f64, f64);
+    fn normal_force<T: Real>(&self, xi: T, wn: T) -> (T, T);
     /// The elastic energy of one contact at overlap `xi`.
-    fn energy(&self, xi: f64) -> f64;
+    fn energy<T: Real>(&self, xi: T) -> T;
+}
+
+/// A7's clip: no attractive dashpot tail, f_dis = -f_el where f_el + f_dis < 0.
+#[inline(always)]
+fn clipped<T: Real>(clip: bool, f_el: T, f_dis: T) -> T {
+    if clip {
+        T::select(T::splat(0.0).gt(f_el + f_dis), -f_el, f_dis)
+    } else {
+        f_dis
+    }
 }
 
 impl NormalLaw for SpringDashpot {
@@ -161,16 +323,18 @@ impl NormalLaw for SpringDashpot {
         self
     }
     #[inline(always)]
-    fn elastic(&self, xi: f64) -> f64 {
-        self.stiffness * xi
+    fn elastic<T: Real>(&self, xi: T) -> T {
+        T::splat(self.stiffness) * xi
     }
     #[inline(always)]
-    fn normal_force(&self, xi: f64, wn: f64) -> (f64, f64) {
-        SpringDashpot::normal_force(self, xi, wn)
+    fn normal_force<T: Real>(&self, xi: T, wn: T) -> (T, T) {
+        let f_el = T::splat(self.stiffness) * xi;
+        let f_dis = T::splat(-self.damping) * wn;
+        (f_el, clipped(self.clip_attractive, f_el, f_dis))
     }
     #[inline(always)]
-    fn energy(&self, xi: f64) -> f64 {
-        SpringDashpot::energy(self, xi)
+    fn energy<T: Real>(&self, xi: T) -> T {
+        T::splat(0.5 * self.stiffness) * xi * xi
     }
 }
 
@@ -187,22 +351,19 @@ impl NormalLaw for Hertz {
         &self.0
     }
     #[inline(always)]
-    fn elastic(&self, xi: f64) -> f64 {
-        self.0.stiffness * xi * xi.sqrt()
+    fn elastic<T: Real>(&self, xi: T) -> T {
+        T::splat(self.0.stiffness) * xi * xi.sqrt()
     }
     #[inline(always)]
-    fn normal_force(&self, xi: f64, wn: f64) -> (f64, f64) {
+    fn normal_force<T: Real>(&self, xi: T, wn: T) -> (T, T) {
         let root = xi.sqrt();
-        let f_el = self.0.stiffness * xi * root;
-        let mut f_dis = -self.0.damping * root.sqrt() * wn;
-        if self.0.clip_attractive && f_el + f_dis < 0.0 {
-            f_dis = -f_el;
-        }
-        (f_el, f_dis)
+        let f_el = T::splat(self.0.stiffness) * xi * root;
+        let f_dis = T::splat(-self.0.damping) * root.sqrt() * wn;
+        (f_el, clipped(self.0.clip_attractive, f_el, f_dis))
     }
     #[inline(always)]
-    fn energy(&self, xi: f64) -> f64 {
-        0.4 * self.0.stiffness * xi * xi * xi.sqrt()
+    fn energy<T: Real>(&self, xi: T) -> T {
+        T::splat(0.4 * self.0.stiffness) * xi * xi * xi.sqrt()
     }
 }
 
@@ -419,12 +580,7 @@ impl SpringDashpot {
     /// velocity `wn = w . n` (positive when separating).
     #[inline(always)]
     pub fn normal_force(&self, xi: f64, wn: f64) -> (f64, f64) {
-        let f_el = self.stiffness * xi;
-        let mut f_dis = -self.damping * wn;
-        if self.clip_attractive && f_el + f_dis < 0.0 {
-            f_dis = -f_el;
-        }
-        (f_el, f_dis)
+        NormalLaw::normal_force(self, xi, wn)
     }
 
     /// The same law without friction (what prepares a start: docs/model.md §2.2).
@@ -435,7 +591,7 @@ impl SpringDashpot {
     /// Pair potential energy (k/2) xi^2 (docs/model.md §2); the dashpot stores none.
     #[inline(always)]
     pub fn energy(&self, xi: f64) -> f64 {
-        0.5 * self.stiffness * xi * xi
+        NormalLaw::energy(self, xi)
     }
 
     /// Restitution coefficient of the two-body normal collision for particle mass m

@@ -19,15 +19,17 @@
 //! which are summed after the blocks, so its sums keep the serial loop's order.
 
 use crate::contact::{
-    Contact, ContactLaw, Drive, Geometry, Hertz, Law, Motion, Oriented, SpringDashpot, Terms,
+    Contact, ContactLaw, Drive, Geometry, Hertz, Law, Motion, Oriented, Pair, SpringDashpot, Terms,
 };
-use crate::friction::{ContactHistory, Frictional, Lookup};
+use crate::friction::{ContactHistory, Cursor, Frictional, Lookup};
+use crate::lanes::{Real, F4, LANES};
 use crate::neighbor::{unpack, CrossPairs, NeighborList, PairTable};
 use crate::parallel::{parallel_blocks, split_at, Balance, CHUNK};
 use crate::space::ImageShifts;
 use crate::state::State;
 use glam::DVec3;
 use rayon::prelude::*;
+use std::ops::Range;
 use std::time::Instant;
 
 /// Sums over the pairs in contact for one force evaluation.
@@ -288,6 +290,17 @@ fn evaluate_law<const LEVEL: u8, L: ContactLaw>(
 /// A pair in contact: j, the law's answer, the history key and the sign that orients it.
 type Met<H> = (usize, Contact<H>, (u32, u32), f64);
 
+/// A pair found in contact, before the law: j, its geometry and motion, the history key, the
+/// sign that orients the stored history, and the past history in row i's orientation.
+struct Touch<H> {
+    j: usize,
+    g: Geometry,
+    m: Motion,
+    key: (u32, u32),
+    sign: f64,
+    past: H,
+}
+
 /// The blocks' stored contacts, in block (= row) order, as the history table: the first
 /// block's columns taken whole (the only block below the parallel threshold), the others'
 /// appended, on all threads, into the room the first block reserved for them ([`Pairs::block`]).
@@ -416,16 +429,15 @@ impl<L: ContactLaw> Pairs<'_, L> {
         }
     }
 
-    /// One pair (row i, entry e), its past history read by `past` (given the key): j, the
-    /// contact, the history key and the sign that orients it; None when the spheres do not
-    /// touch.
+    /// One pair (row i, entry e) if the spheres touch: j, its geometry and motion, the history
+    /// key and the sign that orients it, and its past history read by `past` (given the key).
     #[inline(always)]
-    fn eval<const DAMP: bool>(
+    fn touch(
         &self,
         row: &Row,
         e: u32,
         past: impl FnOnce((u32, u32)) -> L::History,
-    ) -> Option<Met<L::History>> {
+    ) -> Option<Touch<L::History>> {
         let (j, code) = unpack(e);
         let d = row.pos - self.pos[j] - self.shifts.shift[code];
         let r2 = d.length_squared();
@@ -436,7 +448,7 @@ impl<L: ContactLaw> Pairs<'_, L> {
         }
         let (key, sign) =
             if has_history::<L>() { key_of(row.id, self.id[j]) } else { ((0, 0), 1.0) };
-        let history = if has_history::<L>() { past(key).flip(sign) } else { Default::default() };
+        let past = if has_history::<L>() { past(key).flip(sign) } else { Default::default() };
         let omega_j = if L::ROTATES { self.omega[j] } else { DVec3::ZERO };
         let m = Motion {
             du: row.vel - self.vel[j],
@@ -445,9 +457,23 @@ impl<L: ContactLaw> Pairs<'_, L> {
             rad_i: row.radius,
             rad_j: self.radius[j],
         };
+        Some(Touch { j, g: Geometry { d, r2, reach }, m, key, sign, past })
+    }
+
+    /// One pair (row i, entry e), its past history read by `past` (given the key): j, the
+    /// contact, the history key and the sign that orients it; None when the spheres do not
+    /// touch.
+    #[inline(always)]
+    fn eval<const DAMP: bool>(
+        &self,
+        row: &Row,
+        e: u32,
+        past: impl FnOnce((u32, u32)) -> L::History,
+    ) -> Option<Met<L::History>> {
+        let t = self.touch(row, e, past)?;
         let drive = Drive { damped: DAMP, ..self.drive };
-        let c = self.law.contact(&Geometry { d, r2, reach }, &m, history, &drive)?;
-        Some((j, c, key, sign))
+        let c = self.law.contact(&t.g, &t.m, t.past, &drive)?;
+        Some((t.j, c, t.key, t.sign))
     }
 
     /// All blocks `bounds` (one block: a plain serial scatter). Returns the sums and, when the
@@ -564,7 +590,7 @@ impl<L: ContactLaw> Pairs<'_, L> {
         b0: usize,
         b1: usize,
         cross: Option<&CrossPairs>,
-        (((force, s_out), z_out), torque): BlockOut,
+        (((force, s), z), torque): BlockOut,
     ) -> BlockSums {
         let obs = LEVEL == ALL;
         let pairs = self.one_length();
@@ -589,76 +615,28 @@ impl<L: ContactLaw> Pairs<'_, L> {
             sliding: 0,
         };
         // Terms from the rows of earlier blocks, in pair (= row) order, come first.
-        self.earlier_rows::<LEVEL, DAMP>(&pairs, b0, cross, force, s_out, z_out, torque);
+        self.earlier_rows::<LEVEL, DAMP>(&pairs, b0, cross, force, s, z, torque);
+        let mut o = Outs { force, s, z, torque, b0, keep };
         let mut cursor = pairs.lookup.map(|l| l.cursor(b0 as u32));
         for c in (b0..b1).step_by(CHUNK) {
             let mut sums = PairSums::default();
-            for i in c..(c + CHUNK).min(b1) {
-                let li = i - b0;
-                let row = pairs.row(i);
-                let mut fi = force[li];
-                let (mut si, mut zi) = if obs { (s_out[li], z_out[li]) } else { (0.0, 0) };
-                for &e in self.nl.neighbors(i) {
-                    let past = |key| match (pairs.lookup, cursor.as_mut()) {
-                        (Some(l), Some(cur)) => L::History::from_stored(l.get(cur, i as u32, key)),
-                        _ => Default::default(),
-                    };
-                    let Some((j, contact, key, sign)) = pairs.eval::<DAMP>(&row, e, past) else {
-                        continue;
-                    };
-                    let (f, t) = (contact.force, &contact.terms);
-                    fi += f;
-                    if L::ROTATES {
-                        torque[li] -= contact.arm * row.radius;
-                    }
-                    if keep {
-                        out.stored.keys.push(key);
-                        out.stored.rows.push(i as u32);
-                        out.stored.xi.push(contact.history.flip(sign).stored());
-                    }
-                    if L::PAIR_ORDER_SUMS {
-                        out.sliding += contact.sliding as u64;
-                        out.pair_order::<LEVEL>(t, b0 == 0);
-                    } else {
-                        if LEVEL == VIRIAL || LEVEL == ENERGY {
-                            sums.virial_el += t.virial_el;
-                        }
-                        if LEVEL == ENERGY {
-                            sums.energy += t.energy;
-                        }
-                        if obs {
-                            sums.absorb(t);
-                        }
-                    }
-                    if obs {
-                        si += t.fxry_el;
-                        zi += 1;
-                    }
-                    let lj = j.wrapping_sub(b0);
-                    // A cross pair's other member belongs to a later block (j > i >= b0,
-                    // so lj is past the block's end), which evaluates the pair for itself.
-                    if let Some(fj) = force.get_mut(lj) {
-                        *fj -= f;
-                        if L::ROTATES {
-                            torque[lj] -= contact.arm * pairs.radius[j];
-                        }
-                        if obs {
-                            s_out[lj] += t.fxry_el;
-                            z_out[lj] += 1;
-                        }
-                    }
-                }
-                force[li] = fi;
-                if obs {
-                    s_out[li] = si;
-                    z_out[li] = zi;
-                }
+            let rows = c..(c + CHUNK).min(b1);
+            if L::IN_LANES {
+                pairs.rows_in_lanes::<LEVEL, DAMP>(rows, &mut cursor, &mut o, &mut out, &mut sums);
+            } else {
+                pairs.rows_one_by_one::<LEVEL, DAMP>(
+                    rows,
+                    &mut cursor,
+                    &mut o,
+                    &mut out,
+                    &mut sums,
+                );
             }
             out.chunks.push(sums);
             let mut part = PairSums::default();
             if obs && !L::PAIR_ORDER_SUMS {
                 for p in c..(c + CHUNK).min(b1) {
-                    let (s, z) = (s_out[p - b0], z_out[p - b0] as u64);
+                    let (s, z) = (o.s[p - b0], o.z[p - b0] as u64);
                     part.s2 += s * s;
                     part.contacts += z;
                     part.z2 += z * z;
@@ -667,6 +645,215 @@ impl<L: ContactLaw> Pairs<'_, L> {
             out.chunks.push(part);
         }
         out
+    }
+
+    /// The past history of `key` met in row `i`, walking the stored rows with `cursor`.
+    #[inline(always)]
+    fn past(&self, cursor: &mut Option<Cursor>, i: usize, key: (u32, u32)) -> L::History {
+        match (self.lookup, cursor.as_mut()) {
+            (Some(l), Some(cur)) => L::History::from_stored(l.get(cur, i as u32, key)),
+            _ => Default::default(),
+        }
+    }
+
+    /// The rows `rows` of a block, each pair's law evaluated as the pair is met (the row's
+    /// force and sums held in registers).
+    #[inline(always)]
+    fn rows_one_by_one<const LEVEL: u8, const DAMP: bool>(
+        &self,
+        rows: Range<usize>,
+        cursor: &mut Option<Cursor>,
+        o: &mut Outs,
+        out: &mut BlockSums,
+        sums: &mut PairSums,
+    ) {
+        let obs = LEVEL == ALL;
+        for i in rows {
+            let li = i - o.b0;
+            let row = self.row(i);
+            let mut acc = RowSums { f: o.force[li], s: 0.0, z: 0 };
+            if obs {
+                (acc.s, acc.z) = (o.s[li], o.z[li]);
+            }
+            for &e in self.nl.neighbors(i) {
+                let past = |key| self.past(cursor, i, key);
+                let Some(met) = self.eval::<DAMP>(&row, e, past) else {
+                    continue;
+                };
+                self.scatter::<LEVEL>(i, row.radius, met, &mut acc, o, out, sums);
+            }
+            o.force[li] = acc.f;
+            if obs {
+                (o.s[li], o.z[li]) = (acc.s, acc.z);
+            }
+        }
+    }
+
+    /// The rows `rows` of a block with the law evaluated [`LANES`] contacts at a time: the
+    /// pairs in contact are gathered in row order, and each full (or the last) batch's
+    /// contacts are scattered in that order, so every particle receives its terms in the
+    /// order of [`Pairs::rows_one_by_one`] and each lane has the one-contact bits: the same
+    /// result.
+    #[inline(always)]
+    fn rows_in_lanes<const LEVEL: u8, const DAMP: bool>(
+        &self,
+        rows: Range<usize>,
+        cursor: &mut Option<Cursor>,
+        o: &mut Outs,
+        out: &mut BlockSums,
+        sums: &mut PairSums,
+    ) {
+        let mut batch = Batch::default();
+        for i in rows {
+            let row = self.row(i);
+            for &e in self.nl.neighbors(i) {
+                let past = |key| self.past(cursor, i, key);
+                let Some(t) = self.touch(&row, e, past) else {
+                    continue;
+                };
+                let n = batch.n;
+                batch.pair.set_lane(n, &t.g, &t.m, t.past.stored());
+                batch.met[n] = (i, t.j, t.key, t.sign);
+                batch.n += 1;
+                if batch.n == LANES {
+                    self.flush::<LEVEL, DAMP>(&mut batch, o, out, sums);
+                }
+            }
+        }
+        if batch.n > 0 {
+            self.flush::<LEVEL, DAMP>(&mut batch, o, out, sums);
+        }
+    }
+
+    /// Evaluate the batch's contacts in lanes and scatter them in their order.
+    #[inline(always)]
+    fn flush<const LEVEL: u8, const DAMP: bool>(
+        &self,
+        batch: &mut Batch,
+        o: &mut Outs,
+        out: &mut BlockSums,
+        sums: &mut PairSums,
+    ) {
+        let obs = LEVEL == ALL;
+        let drive = Drive { damped: DAMP, ..self.drive };
+        let contacts = self.law.contact_lanes(&batch.pair, &drive);
+        for (&(i, j, key, sign), contact) in batch.met[..batch.n].iter().zip(contacts) {
+            let li = i - o.b0;
+            let mut acc = RowSums { f: o.force[li], s: 0.0, z: 0 };
+            if obs {
+                (acc.s, acc.z) = (o.s[li], o.z[li]);
+            }
+            self.scatter::<LEVEL>(
+                i,
+                self.radius[i],
+                (j, contact, key, sign),
+                &mut acc,
+                o,
+                out,
+                sums,
+            );
+            o.force[li] = acc.f;
+            if obs {
+                (o.s[li], o.z[li]) = (acc.s, acc.z);
+            }
+        }
+        batch.n = 0;
+    }
+
+    /// Contact `met` of row i (radius `rad_i`): its force and terms into the row's running
+    /// sums `acc`, the other member's outputs (when in the block), the stored history and
+    /// the block's sums.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn scatter<const LEVEL: u8>(
+        &self,
+        i: usize,
+        rad_i: f64,
+        (j, contact, key, sign): Met<L::History>,
+        acc: &mut RowSums,
+        o: &mut Outs,
+        out: &mut BlockSums,
+        sums: &mut PairSums,
+    ) {
+        let obs = LEVEL == ALL;
+        let (f, t) = (contact.force, &contact.terms);
+        acc.f += f;
+        if L::ROTATES {
+            o.torque[i - o.b0] -= contact.arm * rad_i;
+        }
+        if o.keep {
+            out.stored.keys.push(key);
+            out.stored.rows.push(i as u32);
+            out.stored.xi.push(contact.history.flip(sign).stored());
+        }
+        if L::PAIR_ORDER_SUMS {
+            out.sliding += contact.sliding as u64;
+            out.pair_order::<LEVEL>(t, o.b0 == 0);
+        } else {
+            if LEVEL == VIRIAL || LEVEL == ENERGY {
+                sums.virial_el += t.virial_el;
+            }
+            if LEVEL == ENERGY {
+                sums.energy += t.energy;
+            }
+            if obs {
+                sums.absorb(t);
+            }
+        }
+        if obs {
+            acc.s += t.fxry_el;
+            acc.z += 1;
+        }
+        let lj = j.wrapping_sub(o.b0);
+        // A cross pair's other member belongs to a later block (j > i >= b0, so lj is past
+        // the block's end), which evaluates the pair for itself.
+        if let Some(fj) = o.force.get_mut(lj) {
+            *fj -= f;
+            if L::ROTATES {
+                o.torque[lj] -= contact.arm * self.radius[j];
+            }
+            if obs {
+                o.s[lj] += t.fxry_el;
+                o.z[lj] += 1;
+            }
+        }
+    }
+}
+
+/// A block's outputs (its particles' forces, s_i, z_i, torques), its first row and whether
+/// it stores the contacts' history.
+struct Outs<'a> {
+    force: &'a mut [DVec3],
+    s: &'a mut [f64],
+    z: &'a mut [u32],
+    torque: &'a mut [DVec3],
+    b0: usize,
+    keep: bool,
+}
+
+/// A row's running force and, when observing, s_i and z_i.
+struct RowSums {
+    f: DVec3,
+    s: f64,
+    z: u32,
+}
+
+/// Up to [`LANES`] pairs in contact gathered for the law: their inputs in lanes, and per
+/// lane (i, j, history key, sign).
+struct Batch {
+    pair: Pair<F4>,
+    met: [(usize, usize, (u32, u32), f64); LANES],
+    n: usize,
+}
+
+impl Default for Batch {
+    fn default() -> Self {
+        // Lanes not filled compute a contact at unit distance, not 0 / 0 (their answer is
+        // dropped either way).
+        let unit = F4::splat(1.0);
+        let mut pair = Pair::<F4> { r2: unit, reach: unit, ..Default::default() };
+        pair.d.x = unit;
+        Self { pair, met: [(0, 0, (0, 0), 1.0); LANES], n: 0 }
     }
 }
 

@@ -26,9 +26,10 @@
 //! runs it in blocks on threads like the frictionless one; its history is stored here.
 
 use crate::contact::{
-    Contact, ContactLaw, Drive, Geometry, Motion, NormalLaw, SpringDashpot, Terms,
+    Answer, Contact, ContactLaw, Drive, Geometry, Motion, NormalLaw, Pair, SpringDashpot,
 };
 use crate::counting_sort::group_by;
+use crate::lanes::{Real, F4, LANES, V3};
 use crate::space::LeesEdwardsBox;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -263,16 +264,80 @@ pub struct Frictional<N = SpringDashpot> {
     pub tangential: Tangential,
 }
 
+impl<N: NormalLaw> Frictional<N> {
+    /// The law over [`Real`] (one contact or lanes of them), branches as selects. The force on
+    /// i with the stress's symmetric part in the terms: f_x r_y is (f_x r_y + f_y r_x) / 2,
+    /// which for central forces is the same number (docs/model.md §6.1). Elastic: the normal
+    /// and the tangential spring; dissipative: the dashpots (all of F_t beyond the spring when
+    /// sliding). The history advances by the drive's dt; at dt = 0 it is read, not changed.
+    #[inline(always)]
+    fn law<T: Real>(&self, p: &Pair<T>, drive: &Drive) -> Answer<T> {
+        let (law, t) = (&self.normal, &self.tangential);
+        let zero = T::splat(0.0);
+        let d = p.d;
+        let r = p.r2.sqrt();
+        // A division, not a multiplication by 1/r: the bits of every frictional run so far.
+        let nrm = d / r;
+        let overlap = p.reach - r;
+        let mut w = p.du;
+        let (f_el, f_dis) = if drive.damped {
+            let mut wn = w;
+            drive.affine_in(d, &mut wn, law.params().dashpot_affine);
+            law.normal_force(overlap, wn.dot(nrm))
+        } else {
+            (law.elastic(overlap), zero)
+        };
+        // The true relative velocity of the contact points (the affine flow included).
+        w.x = w.x + T::splat(drive.shear_rate) * d.y;
+        let vc = w - (p.omega_i * p.rad_i + p.omega_j * p.rad_j).cross(nrm);
+        let vt = vc - nrm * vc.dot(nrm);
+        let eta_t = T::splat(if drive.damped { t.damping } else { 0.0 });
+        let k_t = T::splat(t.stiffness);
+        let advance = drive.dt > 0.0;
+        let mut xi = p.past;
+        if advance {
+            // Turned into the tangent plane, its length kept (a zero one stays zero).
+            let before = xi.length();
+            xi = xi - nrm * xi.dot(nrm);
+            let after = xi.length();
+            xi = V3::select(after.gt(zero), xi * (before / after), xi);
+            xi = xi + vt * T::splat(drive.dt);
+        }
+        let mut ft = -xi * k_t - vt * eta_t;
+        let limit = T::splat(t.friction) * (f_el + f_dis).abs();
+        let ft_len = ft.length();
+        // The Coulomb slider: F_t cut to mu |F_n| along itself, the spring set to hold it.
+        let sliding = ft_len.gt(limit);
+        let cut = V3::select(ft_len.gt(zero), ft * (limit / ft_len), V3::splat(0.0));
+        ft = V3::select(sliding, cut, ft);
+        if advance {
+            xi = V3::select(sliding, -(ft + vt * eta_t) / k_t, xi);
+        }
+        let ft_el = V3::select(sliding, ft + vt * eta_t, -xi * k_t);
+        let fel = nrm * f_el + ft_el;
+        let fdis = nrm * f_dis + (ft - ft_el);
+        let sym = |f: V3<T>| T::splat(0.5) * (f.x * d.y + f.y * d.x);
+        Answer {
+            force: nrm * (f_el + f_dis) + ft,
+            arm: nrm.cross(ft),
+            fxry_el: sym(fel),
+            fxry_dis: sym(fdis),
+            virial_el: f_el * r,
+            virial_dis: f_dis * r,
+            energy: law.energy(overlap) + T::splat(0.5 * t.stiffness) * xi.length_squared(),
+            xi: overlap,
+            history: xi,
+            sliding,
+        }
+    }
+}
+
 impl<N: NormalLaw> ContactLaw for Frictional<N> {
     type History = DVec3;
     const ROTATES: bool = true;
     const PAIR_ORDER_SUMS: bool = true;
+    const IN_LANES: bool = true;
 
-    /// The force on i with the stress's symmetric part in the terms: f_x r_y is
-    /// (f_x r_y + f_y r_x) / 2, which for central forces is the same number (docs/model.md
-    /// §6.1). Elastic: the normal and the tangential spring; dissipative: the dashpots (all of
-    /// F_t beyond the spring when sliding). The history advances by the drive's dt; at dt = 0
-    /// it is read, not changed.
     #[inline(always)]
     fn contact(
         &self,
@@ -281,60 +346,16 @@ impl<N: NormalLaw> ContactLaw for Frictional<N> {
         past: DVec3,
         drive: &Drive,
     ) -> Option<Contact<DVec3>> {
-        let (law, t) = (&self.normal, &self.tangential);
-        let d = g.d;
-        let r = g.r2.sqrt();
-        // A division, not a multiplication by 1/r: the bits of every frictional run so far.
-        let nrm = d / r;
-        let overlap = g.reach - r;
-        let mut w = m.du;
-        let (f_el, f_dis) = if drive.damped {
-            let mut wn = w;
-            drive.affine(d, &mut wn, law.params().dashpot_affine);
-            law.normal_force(overlap, wn.dot(nrm))
-        } else {
-            (law.elastic(overlap), 0.0)
-        };
-        // The true relative velocity of the contact points (the affine flow included).
-        w.x += drive.shear_rate * d.y;
-        let vc = w - (m.omega_i * m.rad_i + m.omega_j * m.rad_j).cross(nrm);
-        let vt = vc - nrm * vc.dot(nrm);
-        let eta_t = if drive.damped { t.damping } else { 0.0 };
-        let advance = drive.dt > 0.0;
-        let mut xi = past;
-        if advance {
-            let before = xi.length();
-            xi -= nrm * xi.dot(nrm);
-            let after = xi.length();
-            if after > 0.0 {
-                xi *= before / after;
-            }
-            xi += vt * drive.dt;
-        }
-        let mut ft = -xi * t.stiffness - vt * eta_t;
-        let limit = t.friction * (f_el + f_dis).abs();
-        let ft_len = ft.length();
-        let sliding = ft_len > limit;
-        if sliding {
-            ft = if ft_len > 0.0 { ft * (limit / ft_len) } else { DVec3::ZERO };
-            if advance {
-                xi = -(ft + vt * eta_t) / t.stiffness;
-            }
-        }
-        let ft_el = if sliding { ft + vt * eta_t } else { -xi * t.stiffness };
-        let fel = nrm * f_el + ft_el;
-        let fdis = nrm * f_dis + (ft - ft_el);
-        let sym = |f: DVec3| 0.5 * (f.x * d.y + f.y * d.x);
-        let terms = Terms {
-            fxry_el: sym(fel),
-            fxry_dis: sym(fdis),
-            virial_el: f_el * r,
-            virial_dis: f_dis * r,
-            energy: law.energy(overlap) + 0.5 * t.stiffness * xi.length_squared(),
-            xi: overlap,
-        };
-        let force = nrm * (f_el + f_dis) + ft;
-        Some(Contact { force, arm: nrm.cross(ft), terms, history: xi, sliding })
+        Some(self.law(&Pair::one(g, m, past), drive).contact())
+    }
+
+    /// Four contacts in the lanes of [`F4`]: the chain of four square roots and up to eight
+    /// divisions per contact runs for four at once (docs/performance.md, "The frictional law
+    /// in lanes").
+    #[inline(always)]
+    fn contact_lanes(&self, p: &Pair<F4>, drive: &Drive) -> [Contact<DVec3>; LANES] {
+        let a = self.law(p, drive);
+        std::array::from_fn(|l| a.lane(l))
     }
 }
 
@@ -342,6 +363,76 @@ impl<N: NormalLaw> ContactLaw for Frictional<N> {
 mod tests {
     use super::*;
     use crate::rng::Stream;
+
+    /// The law in lanes gives each lane the bits of the one-contact law, sticking and sliding,
+    /// advancing and reading, damped and not, harmonic and Hertzian (the pair loop's
+    /// `rows_in_lanes` relies on it for the bits of every frictional run).
+    #[test]
+    fn the_law_in_lanes_has_the_bits_of_one_contact_at_a_time() {
+        let mut rng = Stream::new(11);
+        let mut u = |a: f64, b: f64| a + (b - a) * rng.uniform();
+        let base = SpringDashpot { friction: 0.5, ..Default::default() };
+        let hooke = Frictional { normal: base, tangential: base.tangential().unwrap() };
+        let hertz =
+            Frictional { normal: crate::contact::Hertz(base), tangential: hooke.tangential };
+        let (mut slid, mut stuck) = (0, 0);
+        for round in 0..400 {
+            let mut p = Pair::<F4>::default();
+            for l in 0..LANES {
+                let reach = u(1.0, 1.4);
+                let r = reach * u(0.9, 0.999_999);
+                let d = DVec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0)).normalize() * r;
+                let g = Geometry { d, r2: d.length_squared(), reach };
+                let v = |s: f64, u: &mut dyn FnMut(f64, f64) -> f64| {
+                    DVec3::new(u(-s, s), u(-s, s), u(-s, s))
+                };
+                let m = Motion {
+                    du: v(0.05, &mut u),
+                    omega_i: v(0.1, &mut u),
+                    omega_j: v(0.1, &mut u),
+                    rad_i: u(0.5, 0.7),
+                    rad_j: u(0.5, 0.7),
+                };
+                // Some contacts new (no history), some far past the Coulomb cone.
+                let past = if l == 0 {
+                    DVec3::ZERO
+                } else {
+                    v(0.5 * (r - reach).abs(), &mut u) * (round % 3) as f64
+                };
+                p.set_lane(l, &g, &m, past);
+            }
+            let drive = Drive {
+                shear_rate: 1e-3,
+                dt: if round % 4 == 0 { 0.0 } else { 0.1 },
+                damped: round % 5 != 0,
+                dilation: 0.0,
+            };
+            let check = |lanes: [Contact<DVec3>; LANES], one: [Contact<DVec3>; LANES]| {
+                for (a, b) in lanes.iter().zip(&one) {
+                    assert_eq!(
+                        (a.force, a.arm, a.history, a.sliding),
+                        (b.force, b.arm, b.history, b.sliding)
+                    );
+                    let bits = |t: &crate::contact::Terms| {
+                        [t.fxry_el, t.fxry_dis, t.virial_el, t.virial_dis, t.energy, t.xi]
+                            .map(f64::to_bits)
+                    };
+                    assert_eq!(bits(&a.terms), bits(&b.terms));
+                }
+            };
+            let lanes = hooke.contact_lanes(&p, &drive);
+            for c in &lanes {
+                if c.sliding {
+                    slid += 1
+                } else {
+                    stuck += 1
+                }
+            }
+            check(lanes, crate::contact::one_by_one(&hooke, &p, &drive));
+            check(hertz.contact_lanes(&p, &drive), crate::contact::one_by_one(&hertz, &p, &drive));
+        }
+        assert!(slid > 100 && stuck > 100, "sliding {slid}, sticking {stuck}");
+    }
 
     /// After a re-sort of the particles, every stored contact is found by walking the new rows
     /// with the value stored under its key, and a pair never stored reads zero: what the

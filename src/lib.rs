@@ -40,6 +40,7 @@ pub mod integrate;
 pub mod io;
 pub mod isa;
 pub mod ising;
+pub mod lanes;
 pub mod memory;
 pub mod minimize;
 pub mod neighbor;
