@@ -667,14 +667,10 @@ impl<L: ContactLaw> Pairs<'_, L> {
         out: &mut BlockSums,
         sums: &mut PairSums,
     ) {
-        let obs = LEVEL == ALL;
         for i in rows {
             let li = i - o.b0;
             let row = self.row(i);
-            let mut acc = RowSums { f: o.force[li], s: 0.0, z: 0 };
-            if obs {
-                (acc.s, acc.z) = (o.s[li], o.z[li]);
-            }
+            let mut acc = RowSums::of::<LEVEL>(o, li);
             for &e in self.nl.neighbors(i) {
                 let past = |key| self.past(cursor, i, key);
                 let Some(met) = self.eval::<DAMP>(&row, e, past) else {
@@ -682,10 +678,7 @@ impl<L: ContactLaw> Pairs<'_, L> {
                 };
                 self.scatter::<LEVEL>(i, row.radius, met, &mut acc, o, out, sums);
             }
-            o.force[li] = acc.f;
-            if obs {
-                (o.s[li], o.z[li]) = (acc.s, acc.z);
-            }
+            acc.put::<LEVEL>(o, li);
         }
     }
 
@@ -734,28 +727,14 @@ impl<L: ContactLaw> Pairs<'_, L> {
         out: &mut BlockSums,
         sums: &mut PairSums,
     ) {
-        let obs = LEVEL == ALL;
         let drive = Drive { damped: DAMP, ..self.drive };
         let contacts = self.law.contact_lanes(&batch.pair, &drive);
         for (&(i, j, key, sign), contact) in batch.met[..batch.n].iter().zip(contacts) {
             let li = i - o.b0;
-            let mut acc = RowSums { f: o.force[li], s: 0.0, z: 0 };
-            if obs {
-                (acc.s, acc.z) = (o.s[li], o.z[li]);
-            }
-            self.scatter::<LEVEL>(
-                i,
-                self.radius[i],
-                (j, contact, key, sign),
-                &mut acc,
-                o,
-                out,
-                sums,
-            );
-            o.force[li] = acc.f;
-            if obs {
-                (o.s[li], o.z[li]) = (acc.s, acc.z);
-            }
+            let mut acc = RowSums::of::<LEVEL>(o, li);
+            let met = (j, contact, key, sign);
+            self.scatter::<LEVEL>(i, self.radius[i], met, &mut acc, o, out, sums);
+            acc.put::<LEVEL>(o, li);
         }
         batch.n = 0;
     }
@@ -836,6 +815,24 @@ struct RowSums {
     f: DVec3,
     s: f64,
     z: u32,
+}
+
+impl RowSums {
+    /// Block row `li`'s sums so far (its terms from earlier rows).
+    #[inline(always)]
+    fn of<const LEVEL: u8>(o: &Outs, li: usize) -> Self {
+        let (s, z) = if LEVEL == ALL { (o.s[li], o.z[li]) } else { (0.0, 0) };
+        Self { f: o.force[li], s, z }
+    }
+
+    /// Write them back.
+    #[inline(always)]
+    fn put<const LEVEL: u8>(&self, o: &mut Outs, li: usize) {
+        o.force[li] = self.f;
+        if LEVEL == ALL {
+            (o.s[li], o.z[li]) = (self.s, self.z);
+        }
+    }
 }
 
 /// Up to [`LANES`] pairs in contact gathered for the law: their inputs in lanes, and per
