@@ -6,8 +6,9 @@
 1. No circle: among the top-level modules of src/, and among the files of one directory
    (siblings), no module imports a module that imports it back. A parent's `mod`/`pub use` of
    its own children is containment, not an import, so a child may use its parent's items.
-2. The engine (space, state, contact, friction, neighbor, counting_sort, forces, integrate,
-   minimize, observe, parallel, isa) imports nothing above it: not config, io, run, protocol,
+2. The engine (space, state, contact, friction, neighbor, counting_sort, lanes, forces,
+   barostat, integrate, minimize, observe, parallel, isa, memory, error: `LAYERS[0]`) imports
+   nothing above it: not config, io, run, protocol,
    prepare, sweep, reproduce or bench.
 3. io imports neither run nor config.
 4. The library does not use clap; only src/bin does.

@@ -4,7 +4,7 @@
 //! f_ij = [k xi_ij - eta (w_ij . n_ij)] n_ij for xi_ij = R_i + R_j - r_ij > 0 (docs/model.md §2), with the
 //! dissipative sign: d(xi)/dt = -(w . n), so the dashpot opposes the approach (ambiguity A4).
 
-use crate::lanes::{Real, F4, LANES, V3};
+use crate::lanes::{Real, F8, V3};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
@@ -123,7 +123,7 @@ impl Pair<f64> {
     }
 }
 
-impl Pair<F4> {
+impl Pair<F8> {
     /// Write one contact's input into lane `l`.
     #[inline(always)]
     pub fn set_lane(&mut self, l: usize, g: &Geometry, m: &Motion, past: DVec3) {
@@ -168,7 +168,7 @@ impl Answer<f64> {
     }
 }
 
-impl Answer<F4> {
+impl Answer<F8> {
     /// Lane `l` of the answer as the pair loop takes it.
     #[inline(always)]
     pub fn lane<H: Oriented>(&self, l: usize) -> Contact<H> {
@@ -260,34 +260,44 @@ pub trait ContactLaw: Copy + Send + Sync {
         drive: &Drive,
     ) -> Option<Contact<Self::History>>;
 
-    /// [`ContactLaw::contact`] of the [`LANES`] pairs in contact `p`, each lane with the bits
-    /// of the one-contact evaluation. This default evaluates them one by one; a law with
-    /// [`ContactLaw::IN_LANES`] computes them in lanes.
+    /// [`ContactLaw::contact`] of the first `n` lanes of the pairs in contact `p`, each lane
+    /// with the bits of the one-contact evaluation, handed to `each` (with its lane) in lane
+    /// order. This default evaluates them one by one; a law with [`ContactLaw::IN_LANES`]
+    /// computes them in lanes. (A callback, not an array of answers: the loop scatters each
+    /// lane straight from the law's registers, where an array of [`LANES`] contacts was
+    /// built and copied, 3 % of a frictional step at 16 lanes.)
     #[inline(always)]
-    fn contact_lanes(&self, p: &Pair<F4>, drive: &Drive) -> [Contact<Self::History>; LANES] {
-        one_by_one(self, p, drive)
+    fn contact_lanes(
+        &self,
+        p: &Pair<F8>,
+        drive: &Drive,
+        n: usize,
+        mut each: impl FnMut(usize, Contact<Self::History>),
+    ) {
+        for l in 0..n {
+            each(l, one_lane(self, p, l, drive));
+        }
     }
 }
 
-/// [`ContactLaw::contact`] of each lane of `p` in turn: the lanes' reference.
+/// [`ContactLaw::contact`] of lane `l` of `p`: the lanes' reference.
 #[inline(always)]
-pub fn one_by_one<L: ContactLaw>(
+pub fn one_lane<L: ContactLaw>(
     law: &L,
-    p: &Pair<F4>,
+    p: &Pair<F8>,
+    l: usize,
     drive: &Drive,
-) -> [Contact<L::History>; LANES] {
-    std::array::from_fn(|l| {
-        let g = Geometry { d: p.d.lane(l), r2: p.r2.0[l], reach: p.reach.0[l] };
-        let m = Motion {
-            du: p.du.lane(l),
-            omega_i: p.omega_i.lane(l),
-            omega_j: p.omega_j.lane(l),
-            rad_i: p.rad_i.0[l],
-            rad_j: p.rad_j.0[l],
-        };
-        let past = L::History::from_stored(p.past.lane(l));
-        law.contact(&g, &m, past, drive).expect("the pair loop tested the contact")
-    })
+) -> Contact<L::History> {
+    let g = Geometry { d: p.d.lane(l), r2: p.r2.0[l], reach: p.reach.0[l] };
+    let m = Motion {
+        du: p.du.lane(l),
+        omega_i: p.omega_i.lane(l),
+        omega_j: p.omega_j.lane(l),
+        rad_i: p.rad_i.0[l],
+        rad_j: p.rad_j.0[l],
+    };
+    let past = L::History::from_stored(p.past.lane(l));
+    law.contact(&g, &m, past, drive).expect("the pair loop tested the contact")
 }
 
 /// The normal part of a contact law: the elastic and dissipative force magnitudes along n

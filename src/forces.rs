@@ -22,7 +22,7 @@ use crate::contact::{
     Contact, ContactLaw, Drive, Geometry, Hertz, Law, Motion, Oriented, Pair, SpringDashpot, Terms,
 };
 use crate::friction::{ContactHistory, Cursor, Frictional, Lookup};
-use crate::lanes::{Real, F4, LANES};
+use crate::lanes::{Real, F8, LANES};
 use crate::neighbor::{unpack, CrossPairs, NeighborList, PairTable};
 use crate::parallel::{parallel_blocks, split_at, Balance, CHUNK};
 use crate::space::ImageShifts;
@@ -728,14 +728,28 @@ impl<L: ContactLaw> Pairs<'_, L> {
         sums: &mut PairSums,
     ) {
         let drive = Drive { damped: DAMP, ..self.drive };
-        let contacts = self.law.contact_lanes(&batch.pair, &drive);
-        for (&(i, j, key, sign), contact) in batch.met[..batch.n].iter().zip(contacts) {
-            let li = i - o.b0;
-            let mut acc = RowSums::of::<LEVEL>(o, li);
-            let met = (j, contact, key, sign);
-            self.scatter::<LEVEL>(i, self.radius[i], met, &mut acc, o, out, sums);
-            acc.put::<LEVEL>(o, li);
-        }
+        let met = &batch.met;
+        self.law.contact_lanes(
+            &batch.pair,
+            &drive,
+            batch.n,
+            #[inline(always)]
+            |l: usize, contact: Contact<L::History>| {
+                let (i, j, key, sign) = met[l];
+                let li = i - o.b0;
+                let mut acc = RowSums::of::<LEVEL>(o, li);
+                self.scatter::<LEVEL>(
+                    i,
+                    self.radius[i],
+                    (j, contact, key, sign),
+                    &mut acc,
+                    o,
+                    out,
+                    sums,
+                );
+                acc.put::<LEVEL>(o, li);
+            },
+        );
         batch.n = 0;
     }
 
@@ -838,7 +852,7 @@ impl RowSums {
 /// Up to [`LANES`] pairs in contact gathered for the law: their inputs in lanes, and per
 /// lane (i, j, history key, sign).
 struct Batch {
-    pair: Pair<F4>,
+    pair: Pair<F8>,
     met: [(usize, usize, (u32, u32), f64); LANES],
     n: usize,
 }
@@ -847,8 +861,8 @@ impl Default for Batch {
     fn default() -> Self {
         // Lanes not filled compute a contact at unit distance, not 0 / 0 (their answer is
         // dropped either way).
-        let unit = F4::splat(1.0);
-        let mut pair = Pair::<F4> { r2: unit, reach: unit, ..Default::default() };
+        let unit = F8::splat(1.0);
+        let mut pair = Pair::<F8> { r2: unit, reach: unit, ..Default::default() };
         pair.d.x = unit;
         Self { pair, met: [(0, 0, (0, 0), 1.0); LANES], n: 0 }
     }

@@ -29,7 +29,7 @@ use crate::contact::{
     Answer, Contact, ContactLaw, Drive, Geometry, Motion, NormalLaw, Pair, SpringDashpot,
 };
 use crate::counting_sort::group_by;
-use crate::lanes::{Real, F4, LANES, V3};
+use crate::lanes::{Real, F8, V3};
 use crate::space::LeesEdwardsBox;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -349,20 +349,49 @@ impl<N: NormalLaw> ContactLaw for Frictional<N> {
         Some(self.law(&Pair::one(g, m, past), drive).contact())
     }
 
-    /// Four contacts in the lanes of [`F4`]: the chain of four square roots and up to eight
-    /// divisions per contact runs for four at once (docs/performance.md, "The frictional law
+    /// [`crate::lanes::LANES`] contacts in the lanes of [`F8`]: the chain of four square roots
+    /// and up to eight divisions per contact runs for all of them at once (docs/performance.md, "The frictional law
     /// in lanes").
     #[inline(always)]
-    fn contact_lanes(&self, p: &Pair<F4>, drive: &Drive) -> [Contact<DVec3>; LANES] {
+    fn contact_lanes(
+        &self,
+        p: &Pair<F8>,
+        drive: &Drive,
+        n: usize,
+        mut each: impl FnMut(usize, Contact<DVec3>),
+    ) {
         let a = self.law(p, drive);
-        std::array::from_fn(|l| a.lane(l))
+        for l in 0..n {
+            each(l, a.lane(l));
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::lanes::LANES;
     use crate::rng::Stream;
+
+    /// The lanes' answers as `contact_lanes` hands them to the loop, checked to come in lane
+    /// order.
+    fn in_lanes<L: ContactLaw>(law: &L, p: &Pair<F8>, drive: &Drive) -> Vec<Contact<L::History>> {
+        let mut v = Vec::new();
+        law.contact_lanes(p, drive, LANES, |l, c| {
+            assert_eq!(l, v.len(), "lanes in order");
+            v.push(c)
+        });
+        v
+    }
+
+    /// Each lane evaluated alone: the reference.
+    fn one_at_a_time<L: ContactLaw>(
+        law: &L,
+        p: &Pair<F8>,
+        drive: &Drive,
+    ) -> Vec<Contact<L::History>> {
+        (0..LANES).map(|l| crate::contact::one_lane(law, p, l, drive)).collect()
+    }
 
     /// The law in lanes gives each lane the bits of the one-contact law, sticking and sliding,
     /// advancing and reading, damped and not, harmonic and Hertzian (the pair loop's
@@ -377,7 +406,7 @@ mod tests {
             Frictional { normal: crate::contact::Hertz(base), tangential: hooke.tangential };
         let (mut slid, mut stuck) = (0, 0);
         for round in 0..400 {
-            let mut p = Pair::<F4>::default();
+            let mut p = Pair::<F8>::default();
             for l in 0..LANES {
                 let reach = u(1.0, 1.4);
                 let r = reach * u(0.9, 0.999_999);
@@ -407,7 +436,8 @@ mod tests {
                 damped: round % 5 != 0,
                 dilation: 0.0,
             };
-            let check = |lanes: [Contact<DVec3>; LANES], one: [Contact<DVec3>; LANES]| {
+            let check = |lanes: Vec<Contact<DVec3>>, one: Vec<Contact<DVec3>>| {
+                assert_eq!(lanes.len(), LANES);
                 for (a, b) in lanes.iter().zip(&one) {
                     assert_eq!(
                         (a.force, a.arm, a.history, a.sliding),
@@ -420,7 +450,7 @@ mod tests {
                     assert_eq!(bits(&a.terms), bits(&b.terms));
                 }
             };
-            let lanes = hooke.contact_lanes(&p, &drive);
+            let lanes = in_lanes(&hooke, &p, &drive);
             for c in &lanes {
                 if c.sliding {
                     slid += 1
@@ -428,8 +458,8 @@ mod tests {
                     stuck += 1
                 }
             }
-            check(lanes, crate::contact::one_by_one(&hooke, &p, &drive));
-            check(hertz.contact_lanes(&p, &drive), crate::contact::one_by_one(&hertz, &p, &drive));
+            check(lanes, one_at_a_time(&hooke, &p, &drive));
+            check(in_lanes(&hertz, &p, &drive), one_at_a_time(&hertz, &p, &drive));
         }
         assert!(slid > 100 && stuck > 100, "sliding {slid}, sticking {stuck}");
     }

@@ -1,6 +1,6 @@
-//! Four contacts at a time: a number type of four f64 lanes ([`F4`]) and a 3-vector over any
+//! Eight contacts at a time: a number type of eight f64 lanes ([`F8`]) and a 3-vector over any
 //! number type ([`V3`]), so that a contact law is written once, generic over [`Real`], and
-//! runs on one contact (`f64`) or four (`F4`) with the same IEEE operations in the same order
+//! runs on one contact (`f64`) or eight (`F8`) with the same IEEE operations in the same order
 //! in every lane: the same bits (docs/model.md §3.8, docs/performance.md "The frictional law
 //! in lanes").
 //!
@@ -8,17 +8,17 @@
 //! `cross` is glam's, `length` is the square root of `dot`), so a law moved from `DVec3` onto
 //! `V3<f64>` keeps its bits. Branches become selects: both sides are computed and each lane
 //! keeps one, which on one lane is the branch's value (a side not kept may hold an infinity
-//! or a NaN; it is dropped). `F4`'s operations are element-wise loops over `[f64; 4]`, which the
-//! x86-64-v3 compilation of the hot loops (`isa.rs`) turns into one AVX instruction each
+//! or a NaN; it is dropped). `F8`'s operations are element-wise loops over `[f64; 8]`, which the
+//! x86-64-v3 compilation of the hot loops (`isa.rs`) turns into two AVX instructions each
 //! (`vsqrtpd`, `vdivpd`, `vblendvpd`); Rust neither fuses nor reassociates them.
 
 use glam::DVec3;
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
-/// Lanes of [`F4`].
-pub const LANES: usize = 4;
+/// Lanes of [`F8`].
+pub const LANES: usize = 8;
 
-/// The number type a lane-generic law computes with: `f64` (one contact) or [`F4`].
+/// The number type a lane-generic law computes with: `f64` (one contact) or [`F8`].
 pub trait Real:
     Copy
     + Add<Output = Self>
@@ -66,17 +66,19 @@ impl Real for f64 {
     }
 }
 
-/// Four f64 lanes.
+/// Eight f64 lanes: two AVX registers per number, so the law's chain of square roots and
+/// divisions runs as two independent chains that the core overlaps (four lanes were 20-40 %
+/// slower, sixteen and thirty-two no faster: docs/performance.md, session 32).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[repr(align(32))]
-pub struct F4(pub [f64; LANES]);
+pub struct F8(pub [f64; LANES]);
 
-/// The lanes of [`F4`] where a comparison held: all bits set there, none elsewhere (the form
+/// The lanes of [`F8`] where a comparison held: all bits set there, none elsewhere (the form
 /// of `vcmppd`'s result, so that a select is a bitwise blend).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct M4(pub [u64; LANES]);
+pub struct M8(pub [u64; LANES]);
 
-impl M4 {
+impl M8 {
     /// Whether lane `l` holds.
     #[inline(always)]
     pub fn get(&self, l: usize) -> bool {
@@ -84,23 +86,23 @@ impl M4 {
     }
 }
 
-impl F4 {
+impl F8 {
     #[inline(always)]
     fn map(self, f: impl Fn(f64) -> f64) -> Self {
-        F4([f(self.0[0]), f(self.0[1]), f(self.0[2]), f(self.0[3])])
+        F8(std::array::from_fn(|l| f(self.0[l])))
     }
     #[inline(always)]
     fn zip(self, o: Self, f: impl Fn(f64, f64) -> f64) -> Self {
-        F4([f(self.0[0], o.0[0]), f(self.0[1], o.0[1]), f(self.0[2], o.0[2]), f(self.0[3], o.0[3])])
+        F8(std::array::from_fn(|l| f(self.0[l], o.0[l])))
     }
 }
 
 macro_rules! lanewise {
     ($tr:ident, $f:ident, $op:tt) => {
-        impl $tr for F4 {
-            type Output = F4;
+        impl $tr for F8 {
+            type Output = F8;
             #[inline(always)]
-            fn $f(self, o: F4) -> F4 {
+            fn $f(self, o: F8) -> F8 {
                 self.zip(o, |a, b| a $op b)
             }
         }
@@ -111,19 +113,19 @@ lanewise!(Sub, sub, -);
 lanewise!(Mul, mul, *);
 lanewise!(Div, div, /);
 
-impl Neg for F4 {
-    type Output = F4;
+impl Neg for F8 {
+    type Output = F8;
     #[inline(always)]
-    fn neg(self) -> F4 {
+    fn neg(self) -> F8 {
         self.map(|a| -a)
     }
 }
 
-impl Real for F4 {
-    type Mask = M4;
+impl Real for F8 {
+    type Mask = M8;
     #[inline(always)]
     fn splat(v: f64) -> Self {
-        F4([v; LANES])
+        F8([v; LANES])
     }
     #[inline(always)]
     fn sqrt(self) -> Self {
@@ -134,16 +136,16 @@ impl Real for F4 {
         self.map(f64::abs)
     }
     #[inline(always)]
-    fn gt(self, o: Self) -> M4 {
+    fn gt(self, o: Self) -> M8 {
         let (a, b) = (self.0, o.0);
         let all = |c: bool| (c as u64).wrapping_neg();
-        M4([all(a[0] > b[0]), all(a[1] > b[1]), all(a[2] > b[2]), all(a[3] > b[3])])
+        M8(std::array::from_fn(|l| all(a[l] > b[l])))
     }
     #[inline(always)]
-    fn select(m: M4, a: Self, b: Self) -> Self {
+    fn select(m: M8, a: Self, b: Self) -> Self {
         let (m, a, b) = (m.0, a.0, b.0);
         let pick = |l: usize| f64::from_bits((m[l] & a[l].to_bits()) | (!m[l] & b[l].to_bits()));
-        F4([pick(0), pick(1), pick(2), pick(3)])
+        F8(std::array::from_fn(pick))
     }
 }
 
@@ -245,7 +247,7 @@ impl From<V3<f64>> for DVec3 {
     }
 }
 
-impl V3<F4> {
+impl V3<F8> {
     /// Lane `l` as a `DVec3`.
     #[inline(always)]
     pub fn lane(&self, l: usize) -> DVec3 {
@@ -264,7 +266,7 @@ impl V3<F4> {
 mod tests {
     use super::*;
 
-    /// V3<f64> computes glam's DVec3 results bit for bit, and each lane of V3<F4> the f64 one
+    /// V3<f64> computes glam's DVec3 results bit for bit, and each lane of V3<F8> the f64 one
     /// (the contract the lane-generic laws rest on), on values spanning signs and magnitudes.
     #[test]
     fn lanes_and_v3_match_glam_bit_for_bit() {
@@ -284,8 +286,8 @@ mod tests {
             assert_eq!(va.dot(vb).to_bits(), a.dot(b).to_bits());
             assert_eq!(va.length().to_bits(), a.length().to_bits());
             assert_eq!(DVec3::from(-va * k - vb / k), -a * k - b / k);
-            let mut wa = V3::<F4>::default();
-            let mut wb = V3::<F4>::default();
+            let mut wa = V3::<F8>::default();
+            let mut wb = V3::<F8>::default();
             for l in 0..LANES {
                 wa.set_lane(l, a * (l as f64 + 1.0));
                 wb.set_lane(l, b - DVec3::splat(l as f64));
