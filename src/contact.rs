@@ -248,7 +248,7 @@ pub trait ContactLaw: Copy + Send + Sync {
     /// per chunk of rows: the order of the frictional loop before it ran in blocks, kept so
     /// that its runs keep their bits.
     const PAIR_ORDER_SUMS: bool;
-    /// The pair loop evaluates the law on [`LANES`] contacts at a time
+    /// The pair loop evaluates the law on [`crate::lanes::LANES`] contacts at a time
     /// ([`ContactLaw::contact_lanes`]): worth it for a law whose arithmetic is one long chain
     /// of square roots and divisions (the frictional one), not for the central force.
     const IN_LANES: bool = false;
@@ -264,7 +264,7 @@ pub trait ContactLaw: Copy + Send + Sync {
     /// with the bits of the one-contact evaluation, handed to `each` (with its lane) in lane
     /// order. This default evaluates them one by one; a law with [`ContactLaw::IN_LANES`]
     /// computes them in lanes. (A callback, not an array of answers: the loop scatters each
-    /// lane straight from the law's registers, where an array of [`LANES`] contacts was
+    /// lane straight from the law's registers, where an array of `LANES` contacts was
     /// built and copied, 3 % of a frictional step at 16 lanes.)
     #[inline(always)]
     fn contact_lanes(
