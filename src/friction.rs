@@ -350,8 +350,8 @@ impl<N: NormalLaw> ContactLaw for Frictional<N> {
     }
 
     /// [`crate::lanes::LANES`] contacts in the lanes of [`F8`]: the chain of four square roots
-    /// and up to eight divisions per contact runs for all of them at once (docs/performance.md, "The frictional law
-    /// in lanes").
+    /// and up to eight divisions per contact runs for all of them at once (docs/performance.md,
+    /// "The frictional law in lanes").
     #[inline(always)]
     fn contact_lanes(
         &self,

@@ -67,8 +67,9 @@ impl Real for f64 {
 }
 
 /// Eight f64 lanes: two AVX registers per number, so the law's chain of square roots and
-/// divisions runs as two independent chains that the core overlaps (four lanes were 20-40 %
-/// slower, sixteen and thirty-two no faster: docs/performance.md, session 32).
+/// divisions runs as two independent chains that the core overlaps (four lanes with the same
+/// hand-off lost two alternations of three, sixteen and thirty-two lost every one:
+/// docs/performance.md, session 32).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[repr(align(32))]
 pub struct F8(pub [f64; LANES]);
