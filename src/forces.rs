@@ -379,6 +379,12 @@ impl BlockSums {
     }
 }
 
+/// Strict contact (docs/model.md §2: xi > 0); coincident centres carry no defined normal.
+#[inline(always)]
+fn touching(g: &Geometry) -> bool {
+    g.r2 < g.reach * g.reach && g.r2 > 0.0
+}
+
 /// One row's particle.
 struct Row {
     pos: DVec3,
@@ -429,6 +435,16 @@ impl<L: ContactLaw> Pairs<'_, L> {
         }
     }
 
+    /// Row i's separation from entry e: j and the pair's geometry.
+    #[inline(always)]
+    fn apart(&self, row: &Row, e: u32) -> (usize, Geometry) {
+        let (j, code) = unpack(e);
+        let d = row.pos - self.pos[j] - self.shifts.shift[code];
+        let r2 = d.length_squared();
+        let reach = row.radius + self.radius[j];
+        (j, Geometry { d, r2, reach })
+    }
+
     /// One pair (row i, entry e) if the spheres touch: j, its geometry and motion, the history
     /// key and the sign that orients it, and its past history read by `past` (given the key).
     #[inline(always)]
@@ -438,14 +454,19 @@ impl<L: ContactLaw> Pairs<'_, L> {
         e: u32,
         past: impl FnOnce((u32, u32)) -> L::History,
     ) -> Option<Touch<L::History>> {
-        let (j, code) = unpack(e);
-        let d = row.pos - self.pos[j] - self.shifts.shift[code];
-        let r2 = d.length_squared();
-        let reach = row.radius + self.radius[j];
-        // Strict contact (docs/model.md §2: xi > 0); coincident centres carry no defined normal.
-        if !(r2 < reach * reach && r2 > 0.0) {
-            return None;
-        }
+        let (j, g) = self.apart(row, e);
+        touching(&g).then(|| self.touched(row, j, g, past))
+    }
+
+    /// [`Pairs::touch`] of a pair known to touch.
+    #[inline(always)]
+    fn touched(
+        &self,
+        row: &Row,
+        j: usize,
+        g: Geometry,
+        past: impl FnOnce((u32, u32)) -> L::History,
+    ) -> Touch<L::History> {
         let (key, sign) =
             if has_history::<L>() { key_of(row.id, self.id[j]) } else { ((0, 0), 1.0) };
         let past = if has_history::<L>() { past(key).flip(sign) } else { Default::default() };
@@ -457,7 +478,7 @@ impl<L: ContactLaw> Pairs<'_, L> {
             rad_i: row.radius,
             rad_j: self.radius[j],
         };
-        Some(Touch { j, g: Geometry { d, r2, reach }, m, key, sign, past })
+        Touch { j, g, m, key, sign, past }
     }
 
     /// One pair (row i, entry e), its past history read by `past` (given the key): j, the
@@ -656,6 +677,33 @@ impl<L: ContactLaw> Pairs<'_, L> {
         }
     }
 
+    /// Row i's pairs in contact, in list order, each with its past history (read with
+    /// `cursor`), handed to `each` (an `#[inline(always)]` closure, else it stays out of
+    /// line, off the v3 path: `isa.rs`). Testing a part of the row without a branch first and
+    /// visiting only the entries in contact again was tried: 25 % slower frictionless, no
+    /// faster frictional (docs/performance.md, session 33).
+    #[inline(always)]
+    fn contacts_of(
+        &self,
+        i: usize,
+        row: &Row,
+        cursor: &mut Option<Cursor>,
+        mut each: impl FnMut(Touch<L::History>),
+    ) {
+        for &e in self.nl.neighbors(i) {
+            let (j, g) = self.apart(row, e);
+            if touching(&g) {
+                each(self.touched(
+                    row,
+                    j,
+                    g,
+                    #[inline(always)]
+                    |key| self.past(cursor, i, key),
+                ));
+            }
+        }
+    }
+
     /// The rows `rows` of a block, each pair's law evaluated as the pair is met (the row's
     /// force and sums held in registers).
     #[inline(always)]
@@ -671,13 +719,19 @@ impl<L: ContactLaw> Pairs<'_, L> {
             let li = i - o.b0;
             let row = self.row(i);
             let mut acc = RowSums::of::<LEVEL>(o, li);
-            for &e in self.nl.neighbors(i) {
-                let past = |key| self.past(cursor, i, key);
-                let Some(met) = self.eval::<DAMP>(&row, e, past) else {
-                    continue;
-                };
-                self.scatter::<LEVEL>(i, row.radius, met, &mut acc, o, out, sums);
-            }
+            let drive = Drive { damped: DAMP, ..self.drive };
+            self.contacts_of(
+                i,
+                &row,
+                cursor,
+                #[inline(always)]
+                |t| {
+                    if let Some(c) = self.law.contact(&t.g, &t.m, t.past, &drive) {
+                        let met = (t.j, c, t.key, t.sign);
+                        self.scatter::<LEVEL>(i, row.radius, met, &mut acc, o, out, sums);
+                    }
+                },
+            );
             acc.put::<LEVEL>(o, li);
         }
     }
@@ -699,19 +753,21 @@ impl<L: ContactLaw> Pairs<'_, L> {
         let mut batch = Batch::default();
         for i in rows {
             let row = self.row(i);
-            for &e in self.nl.neighbors(i) {
-                let past = |key| self.past(cursor, i, key);
-                let Some(t) = self.touch(&row, e, past) else {
-                    continue;
-                };
-                let n = batch.n;
-                batch.pair.set_lane(n, &t.g, &t.m, t.past.stored());
-                batch.met[n] = (i, t.j, t.key, t.sign);
-                batch.n += 1;
-                if batch.n == LANES {
-                    self.flush::<LEVEL, DAMP>(&mut batch, o, out, sums);
-                }
-            }
+            self.contacts_of(
+                i,
+                &row,
+                cursor,
+                #[inline(always)]
+                |t| {
+                    let n = batch.n;
+                    batch.pair.set_lane(n, &t.g, &t.m, t.past.stored());
+                    batch.met[n] = (i, t.j, t.key, t.sign);
+                    batch.n += 1;
+                    if batch.n == LANES {
+                        self.flush::<LEVEL, DAMP>(&mut batch, o, out, sums);
+                    }
+                },
+            );
         }
         if batch.n > 0 {
             self.flush::<LEVEL, DAMP>(&mut batch, o, out, sums);

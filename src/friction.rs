@@ -101,8 +101,12 @@ pub struct Lookup<'a> {
     history: Cow<'a, ContactHistory>,
 }
 
-/// A block's walk along the stored rows.
-pub struct Cursor(usize);
+/// A block's walk along the stored rows: the first stored contact of the current row (or
+/// a later one), and the one after the last found.
+pub struct Cursor {
+    row_start: usize,
+    next: usize,
+}
 
 impl<'a> Lookup<'a> {
     /// The lookups in `history` for an evaluation on list build `list_builds`, whose slots hold
@@ -122,7 +126,8 @@ impl<'a> Lookup<'a> {
 
     /// A cursor at the first stored contact of row `row` or later.
     pub fn cursor(&self, row: u32) -> Cursor {
-        Cursor(self.history.rows.partition_point(|&r| r < row))
+        let k = self.history.rows.partition_point(|&r| r < row);
+        Cursor { row_start: k, next: k }
     }
 
     /// The stored displacement of `key` met in row `row`; rows asked through one cursor must
@@ -130,12 +135,20 @@ impl<'a> Lookup<'a> {
     #[inline]
     pub fn get(&self, cursor: &mut Cursor, row: u32, key: (u32, u32)) -> DVec3 {
         let h = &*self.history;
-        while h.rows.get(cursor.0).is_some_and(|&r| r < row) {
-            cursor.0 += 1;
+        // Between list builds a row meets its contacts in the order they were stored, so the
+        // one after the last found is tried first. (A key is stored once, so a match there is
+        // the value the walk below would find.)
+        if h.keys.get(cursor.next) == Some(&key) {
+            cursor.next += 1;
+            return h.xi[cursor.next - 1];
         }
-        let mut k = cursor.0;
+        while h.rows.get(cursor.row_start).is_some_and(|&r| r < row) {
+            cursor.row_start += 1;
+        }
+        let mut k = cursor.row_start;
         while h.rows.get(k) == Some(&row) {
             if h.keys[k] == key {
+                cursor.next = k + 1;
                 return h.xi[k];
             }
             k += 1;
@@ -372,6 +385,7 @@ mod tests {
     use super::*;
     use crate::lanes::LANES;
     use crate::rng::Stream;
+    use std::collections::BTreeMap;
 
     /// The lanes' answers as `contact_lanes` hands them to the loop, checked to come in lane
     /// order.
@@ -464,15 +478,12 @@ mod tests {
         assert!(slid > 100 && stuck > 100, "sliding {slid}, sticking {stuck}");
     }
 
-    /// After a re-sort of the particles, every stored contact is found by walking the new rows
-    /// with the value stored under its key, and a pair never stored reads zero: what the
-    /// search by key gave before (a brute-force map over the keys is the reference).
-    #[test]
-    fn contacts_put_in_the_rows_of_a_new_list_are_found_by_their_keys() {
-        let n = 200u32;
+    /// 500 contacts stored under random keys of `n` particles (each with its value, the
+    /// reference) and a random permutation of the slots, as a list build's re-sort makes.
+    fn random_history(n: u32) -> (ContactHistory, BTreeMap<(u32, u32), DVec3>, Vec<u32>) {
         let mut rng = Stream::new(7);
         let mut history = ContactHistory::default();
-        let mut seen = std::collections::BTreeMap::new();
+        let mut seen = BTreeMap::new();
         while history.len() < 500 {
             let (a, b) = (rng.next_u64() as u32 % n, rng.next_u64() as u32 % n);
             if a == b || seen.contains_key(&(a.min(b), a.max(b))) {
@@ -484,11 +495,21 @@ mod tests {
             history.keys.push(key);
             history.xi.push(xi);
         }
-        // A permutation of the slots (as a list build's re-sort makes), by a Fisher-Yates shuffle.
+        // By a Fisher-Yates shuffle.
         let mut id: Vec<u32> = (0..n).collect();
         for k in (1..id.len()).rev() {
             id.swap(k, (rng.next_u64() % (k as u64 + 1)) as usize);
         }
+        (history, seen, id)
+    }
+
+    /// After a re-sort of the particles, every stored contact is found by walking the new rows
+    /// with the value stored under its key, and a pair never stored reads zero: what the
+    /// search by key gave before (a brute-force map over the keys is the reference).
+    #[test]
+    fn contacts_put_in_the_rows_of_a_new_list_are_found_by_their_keys() {
+        let n = 200u32;
+        let (history, seen, id) = random_history(n);
         let slot = slots_of(&id);
         let lookup = Lookup::new(&history, 1, &id);
         assert_eq!(lookup.contacts(), history.len());
@@ -509,5 +530,36 @@ mod tests {
             }
         }
         assert_eq!(found, history.len());
+    }
+
+    /// A row's contacts asked in the order they were stored (the cursor's first guess, right
+    /// every time), in the reverse order (the first guess wrong but in one-contact rows), and
+    /// with never stored pairs between them: each reads the value under its key, each absent
+    /// pair zero.
+    #[test]
+    fn a_row_asked_in_any_order_finds_each_stored_value() {
+        let (history, seen, id) = random_history(50);
+        let lookup = Lookup::new(&history, 1, &id);
+        let h = &*lookup.history;
+        let absent = (u32::MAX - 1, u32::MAX);
+        for pass in 0..3 {
+            let mut cursor = lookup.cursor(0);
+            let mut k = 0;
+            while k < h.len() {
+                let row = h.rows[k];
+                let end = k + h.rows[k..].iter().take_while(|&&r| r == row).count();
+                let mut keys = h.keys[k..end].to_vec();
+                match pass {
+                    1 => keys.reverse(),
+                    2 => keys = keys.iter().flat_map(|&key| [absent, key, absent]).collect(),
+                    _ => {}
+                }
+                for key in keys {
+                    let want = seen.get(&key).copied().unwrap_or(DVec3::ZERO);
+                    assert_eq!(lookup.get(&mut cursor, row, key), want, "pass {pass}, {key:?}");
+                }
+                k = end;
+            }
+        }
     }
 }
