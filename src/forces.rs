@@ -379,12 +379,6 @@ impl BlockSums {
     }
 }
 
-/// Strict contact (docs/model.md §2: xi > 0); coincident centres carry no defined normal.
-#[inline(always)]
-fn touching(g: &Geometry) -> bool {
-    g.r2 < g.reach * g.reach && g.r2 > 0.0
-}
-
 /// One row's particle.
 struct Row {
     pos: DVec3,
@@ -435,16 +429,6 @@ impl<L: ContactLaw> Pairs<'_, L> {
         }
     }
 
-    /// Row i's separation from entry e: j and the pair's geometry.
-    #[inline(always)]
-    fn apart(&self, row: &Row, e: u32) -> (usize, Geometry) {
-        let (j, code) = unpack(e);
-        let d = row.pos - self.pos[j] - self.shifts.shift[code];
-        let r2 = d.length_squared();
-        let reach = row.radius + self.radius[j];
-        (j, Geometry { d, r2, reach })
-    }
-
     /// One pair (row i, entry e) if the spheres touch: j, its geometry and motion, the history
     /// key and the sign that orients it, and its past history read by `past` (given the key).
     #[inline(always)]
@@ -454,19 +438,14 @@ impl<L: ContactLaw> Pairs<'_, L> {
         e: u32,
         past: impl FnOnce((u32, u32)) -> L::History,
     ) -> Option<Touch<L::History>> {
-        let (j, g) = self.apart(row, e);
-        touching(&g).then(|| self.touched(row, j, g, past))
-    }
-
-    /// [`Pairs::touch`] of a pair known to touch.
-    #[inline(always)]
-    fn touched(
-        &self,
-        row: &Row,
-        j: usize,
-        g: Geometry,
-        past: impl FnOnce((u32, u32)) -> L::History,
-    ) -> Touch<L::History> {
+        let (j, code) = unpack(e);
+        let d = row.pos - self.pos[j] - self.shifts.shift[code];
+        let r2 = d.length_squared();
+        let reach = row.radius + self.radius[j];
+        // Strict contact (docs/model.md §2: xi > 0); coincident centres carry no defined normal.
+        if !(r2 < reach * reach && r2 > 0.0) {
+            return None;
+        }
         let (key, sign) =
             if has_history::<L>() { key_of(row.id, self.id[j]) } else { ((0, 0), 1.0) };
         let past = if has_history::<L>() { past(key).flip(sign) } else { Default::default() };
@@ -478,7 +457,7 @@ impl<L: ContactLaw> Pairs<'_, L> {
             rad_i: row.radius,
             rad_j: self.radius[j],
         };
-        Touch { j, g, m, key, sign, past }
+        Some(Touch { j, g: Geometry { d, r2, reach }, m, key, sign, past })
     }
 
     /// One pair (row i, entry e), its past history read by `past` (given the key): j, the
@@ -691,15 +670,13 @@ impl<L: ContactLaw> Pairs<'_, L> {
         mut each: impl FnMut(Touch<L::History>),
     ) {
         for &e in self.nl.neighbors(i) {
-            let (j, g) = self.apart(row, e);
-            if touching(&g) {
-                each(self.touched(
-                    row,
-                    j,
-                    g,
-                    #[inline(always)]
-                    |key| self.past(cursor, i, key),
-                ));
+            if let Some(t) = self.touch(
+                row,
+                e,
+                #[inline(always)]
+                |key| self.past(cursor, i, key),
+            ) {
+                each(t);
             }
         }
     }

@@ -138,9 +138,10 @@ impl<'a> Lookup<'a> {
         // Between list builds a row meets its contacts in the order they were stored, so the
         // one after the last found is tried first. (A key is stored once, so a match there is
         // the value the walk below would find.)
-        if h.keys.get(cursor.next) == Some(&key) {
-            cursor.next += 1;
-            return h.xi[cursor.next - 1];
+        let guess = cursor.next;
+        if h.keys.get(guess) == Some(&key) {
+            cursor.next = guess + 1;
+            return h.xi[guess];
         }
         while h.rows.get(cursor.row_start).is_some_and(|&r| r < row) {
             cursor.row_start += 1;
