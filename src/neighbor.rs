@@ -3,11 +3,11 @@
 //!
 //! The list is a *half* list in CSR form: row i holds the neighbours j > i, nearest first,
 //! one `u32` per entry with the neighbour index and its image code; an entry's position is the
-//! pair's index. Its *incidence* ([`PairTable::incidence`]) gives every particle the pairs in
-//! which it is the second member, in pair order (those where it is the first are its own
-//! row), from which [`CrossPairs`] gives each block of the parallel force loop the pairs that
-//! reach into it from earlier blocks (built once per list and block layout, not per
-//! evaluation, and only when there are several blocks).
+//! pair's index. [`CrossPairs`] gives each block of the parallel force loop the pairs that
+//! reach into it from earlier blocks, for each of its particles in pair order (built once per
+//! list and block layout, not per evaluation, and only when there are several blocks); the
+//! *incidence* ([`PairTable::incidence`]) gives every particle all the pairs in which it is
+//! the second member.
 //!
 //! Positions are wrapped only at a build; in between each pair keeps the image it had at the
 //! build, and the force loop translates it with [`crate::space::ImageShifts`]. Because the box
@@ -167,21 +167,30 @@ pub struct CrossPairs {
 }
 
 impl CrossPairs {
+    /// Only rows of earlier blocks can reach into a block (a row holds j > i), so the pairs
+    /// of every block's rows but the last's are scanned for a second member in a later block,
+    /// and those grouped by it (a stable counting sort over the few found, [`group_by`]): the
+    /// pair order within each particle, as the full incidence gives it, at a fraction of its
+    /// cost (it grouped every pair of the list after every build and refresh).
     fn new(nl: &PairTable, bounds: &[usize]) -> Self {
-        let inc = nl.incidence();
-        let mut start = vec![0u32];
-        let mut pairs = Vec::new();
-        for w in bounds[1..].windows(2) {
-            let before = nl.start[w[0]];
-            for p in w[0]..w[1] {
-                for &pair in inc.of(p).iter().take_while(|&&q| q < before) {
-                    pairs.push((pair, nl.row_of(pair as usize) as u32));
+        let first = bounds[1];
+        let n = nl.start.len() - 1;
+        // (second member, pair, row) of each cross pair, in pair order.
+        let mut found: Vec<(u32, u32, u32)> = Vec::new();
+        for w in bounds[..bounds.len() - 1].windows(2) {
+            for i in w[0]..w[1] {
+                let row_start = nl.start[i];
+                for (k, &e) in nl.neighbors(i).iter().enumerate() {
+                    let j = unpack(e).0;
+                    if j >= w[1] {
+                        found.push((j as u32, row_start + k as u32, i as u32));
+                    }
                 }
-                start.push(pairs.len() as u32);
             }
         }
-        debug_assert_eq!(start.len(), nl.start.len() - bounds[1]);
-        Self { bounds: bounds.to_vec(), start, pairs }
+        let grouped = group_by(found.len(), n - first, |k| found[k].0 as usize - first);
+        let pairs = grouped.order.iter().map(|&k| (found[k as usize].1, found[k as usize].2));
+        Self { bounds: bounds.to_vec(), start: grouped.start, pairs: pairs.collect() }
     }
 
     /// The cross pairs of particle `p` (of a block after the first).
@@ -292,8 +301,6 @@ impl NeighborList {
         // One length for both slices: the optimiser then checks a candidate's index once.
         let (pos, radius, skin) = (&state.pos[..n], &state.radius[..n], self.skin);
         let offset = space.offset();
-        // Rows b0..b1 appended to `entries`, each row's end (counted from the first entry
-        // appended) pushed to `ends`.
         let rows = |b0: usize, b1: usize, entries: &mut Vec<u32>, ends: &mut Vec<u32>| {
             let first = entries.len();
             let mut row: Vec<(f64, u32, u32)> = Vec::with_capacity(64);
@@ -323,28 +330,7 @@ impl NeighborList {
                 ends.push((entries.len() - first) as u32);
             }
         };
-        let t = &mut self.table;
-        t.clear();
-        // Rows are independent: large systems build them in the force loop's blocks, then
-        // join them in row order, so the list is the same for any number of blocks.
-        let bounds = block_bounds(n, parallel_blocks(n));
-        if bounds.len() > 2 {
-            let parts: Vec<(Vec<u32>, Vec<u32>)> = bounds
-                .par_windows(2)
-                .map(|w| {
-                    let (mut entries, mut ends) = (Vec::new(), Vec::with_capacity(w[1] - w[0]));
-                    rows(w[0], w[1], &mut entries, &mut ends);
-                    (entries, ends)
-                })
-                .collect();
-            for (entries, ends) in parts {
-                let base = t.entries.len() as u32;
-                t.start.extend(ends.iter().map(|&e| base + e));
-                t.entries.extend_from_slice(&entries);
-            }
-        } else {
-            rows(0, n, &mut t.entries, &mut t.start);
-        }
+        self.table.fill(n, rows);
         self.offset_build = space.offset();
         self.strain_build = space.strain;
         self.disp.clear();
@@ -442,18 +428,20 @@ impl NeighborList {
         let n = state.len();
         let (pos, radius, margin) = (&state.pos[..n], &state.radius[..n], self.margin);
         let (outer, near) = (&self.table, &mut self.near);
-        let t = &mut near.table;
-        t.clear();
-        for i in 0..n {
-            let ri = pos[i];
-            t.entries.extend(outer.neighbors(i).iter().copied().filter(|&e| {
-                let (j, code) = unpack(e);
-                let d = ri - pos[j] - shifts.shift[code];
-                let reach = radius[i] + radius[j] + margin;
-                d.length_squared() < reach * reach
-            }));
-            t.start.push(t.entries.len() as u32);
-        }
+        let rows = |b0: usize, b1: usize, entries: &mut Vec<u32>, ends: &mut Vec<u32>| {
+            let first = entries.len();
+            for i in b0..b1 {
+                let ri = pos[i];
+                entries.extend(outer.neighbors(i).iter().copied().filter(|&e| {
+                    let (j, code) = unpack(e);
+                    let d = ri - pos[j] - shifts.shift[code];
+                    let reach = radius[i] + radius[j] + margin;
+                    d.length_squared() < reach * reach
+                }));
+                ends.push((entries.len() - first) as u32);
+            }
+        };
+        near.table.fill(n, rows);
         near.disp_ref.clone_from(&self.disp);
         near.strain_ref = state.space.strain;
         near.dilation_ref = self.dilation;
@@ -489,6 +477,33 @@ impl NeighborList {
 }
 
 impl PairTable {
+    /// Fill the table with the rows of `n` particles: `rows(b0, b1, entries, ends)` appends
+    /// rows b0..b1 to `entries` and pushes each row's end, counted from the first entry it
+    /// appended, to `ends`. Rows are independent, so large systems fill them in the force
+    /// loop's blocks on all threads and join them in row order: the same table for any number
+    /// of blocks.
+    fn fill(&mut self, n: usize, rows: impl Fn(usize, usize, &mut Vec<u32>, &mut Vec<u32>) + Sync) {
+        self.clear();
+        let bounds = block_bounds(n, parallel_blocks(n));
+        if bounds.len() > 2 {
+            let parts: Vec<(Vec<u32>, Vec<u32>)> = bounds
+                .par_windows(2)
+                .map(|w| {
+                    let (mut entries, mut ends) = (Vec::new(), Vec::with_capacity(w[1] - w[0]));
+                    rows(w[0], w[1], &mut entries, &mut ends);
+                    (entries, ends)
+                })
+                .collect();
+            for (entries, ends) in parts {
+                let base = self.entries.len() as u32;
+                self.start.extend(ends.iter().map(|&e| base + e));
+                self.entries.extend_from_slice(&entries);
+            }
+        } else {
+            rows(0, n, &mut self.entries, &mut self.start);
+        }
+    }
+
     /// Empty the table for a new fill, row by row (row 0 begun), and drop its cross pairs.
     fn clear(&mut self) {
         self.start.clear();
@@ -498,16 +513,11 @@ impl PairTable {
     }
 
     /// The incidence: for every particle p the pairs in which it is the second member, in
-    /// pair order ([`Grouped::of`]). Derived on demand (only the threaded
-    /// loop's [`CrossPairs`] needs it, once per list and block layout).
+    /// pair order ([`Grouped::of`]). Derived on demand (the engine does not need it; the
+    /// tests check the list and [`CrossPairs`] against it).
     pub fn incidence(&self) -> Grouped {
         let n = self.start.len().saturating_sub(1);
         group_by(self.entries.len(), n, |k| unpack(self.entries[k]).0)
-    }
-
-    /// The row (first member) of pair `pair`.
-    pub fn row_of(&self, pair: usize) -> usize {
-        self.start.partition_point(|&s| s as usize <= pair) - 1
     }
 
     /// The cross pairs of the block layout `bounds` (at least two blocks), built on first use

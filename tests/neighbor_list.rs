@@ -6,10 +6,29 @@ mod common;
 use common::{brute_contacts, small_config};
 use softshear::forces::{self, Scratch};
 use softshear::minimize;
-use softshear::neighbor::{unpack, NeighborList};
+use softshear::neighbor::{unpack, NeighborList, PairTable};
 use softshear::prepare::{random_packing, random_packing_of};
 use softshear::protocol::shear::{Discard, ShearRun, ShearSettings};
 use softshear::space::ImageShifts;
+
+/// The cross pairs of a few block layouts against their definition: for each particle p
+/// after the first block, the pairs (pair index, row) in which p is the second member and the
+/// row lies in an earlier block, in pair order.
+fn check_cross_pairs(table: &PairTable, n: usize) {
+    for bounds in [vec![0, n / 2, n], vec![0, n / 5, n / 2 + 3, n - 7, n]] {
+        let block = |p: usize| bounds.partition_point(|&b| b <= p) - 1;
+        let mut expect = vec![Vec::new(); n];
+        for (k, (i, j, _)) in table.pairs().enumerate() {
+            if block(i) < block(j) {
+                expect[j].push((k as u32, i as u32));
+            }
+        }
+        let cross = table.cross_pairs(&bounds);
+        for (p, want) in expect.iter().enumerate().skip(bounds[1]) {
+            assert_eq!(cross.of(p), &want[..], "cross pairs of particle {p}, blocks {bounds:?}");
+        }
+    }
+}
 
 /// Shear in `dimension` (2: disks, the one-layer cell grid) with the given skin and inner-list
 /// margin, checking both levels of the list against brute force at every step; returns (list
@@ -59,6 +78,7 @@ fn check_run_in(
                     as u32;
                 assert!(inc.of(j).contains(&k));
             }
+            check_cross_pairs(table, s.len());
         }
         // The inner rows are ordered subsets of the list's rows (what keeps the bits).
         for i in 0..s.len() {
