@@ -174,11 +174,13 @@ fn slots_of(id: &[u32]) -> Vec<u32> {
 }
 
 /// Moment of inertia of a sphere of mass m and radius R.
+#[inline]
 pub fn inertia(mass: f64, radius: f64) -> f64 {
     INERTIA_FACTOR * mass * radius * radius
 }
 
 /// Moment of inertia of a disk of mass m and radius R about its axis (2D rotates about z).
+#[inline]
 pub fn inertia_2d(mass: f64, radius: f64) -> f64 {
     INERTIA_FACTOR_2D * mass * radius * radius
 }

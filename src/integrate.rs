@@ -261,11 +261,22 @@ fn kick_rotations(state: &mut State, dt: f64, mass: f64, kicks: u32) {
     if state.omega.is_empty() {
         return;
     }
-    let inertia = if state.space.is_planar() {
-        crate::friction::inertia_2d
+    // The moment of inertia as a function item, not a pointer: one loop for each, inlined.
+    if state.space.is_planar() {
+        kick_rotations_with(state, dt, mass, kicks, crate::friction::inertia_2d);
     } else {
-        crate::friction::inertia
-    };
+        kick_rotations_with(state, dt, mass, kicks, crate::friction::inertia);
+    }
+}
+
+/// [`kick_rotations`] with the moment of inertia `inertia(m, R)`.
+fn kick_rotations_with(
+    state: &mut State,
+    dt: f64,
+    mass: f64,
+    kicks: u32,
+    inertia: impl Fn(f64, f64) -> f64 + Sync,
+) {
     let (masses, torque, radius) = (&state.mass, &state.torque, &state.radius);
     let one = |(w, lo): (&mut [DVec3], usize)| {
         for (k, w) in w.iter_mut().enumerate() {
