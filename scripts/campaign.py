@@ -17,6 +17,11 @@ repository as the committed form of that directory, and rebuilds the work direct
         # to the first of the SWEEPs and task dirs holding that task finished, and each stage
         # (aqs, jamming) a relative symlink (NAME=DIR1,DIR2: a directory of links sample=K,
         # the AQS samples `softshear plot` averages)
+    scripts/campaign.py summary REPORT [--against OTHER] [--rates R,R...]
+        # the README's tables of a drawn report (REPORT/headline.json): each rate's chi_sigma
+        # and chi_z peak (position, the union of the estimators' 90 % intervals, height, its
+        # union, P(interior)), the finished seeds per (rate, phi) of REPORT/sweep, the AQS
+        # yield stress, and the verdicts that differ from OTHER's
 
     --skip-in OTHER (with sync, repeatable): leave out the sweep tasks that OTHER (another
     committed campaign whose finished tasks this sweep shares, as results/resolution shares
@@ -208,6 +213,61 @@ def union(out: Path, plan: Path, sweeps: list, task_dirs: list, stages: dict) ->
     print(f"{len(tasks)} tasks planned in {sdir}, {linked} finished ones linked")
 
 
+def fmt_rate(r: float) -> str:
+    return f"{r:.0e}".replace("e-0", "e-")
+
+
+def summary(report: Path, against, rates) -> str:
+    """Markdown: the peaks of `report`'s headline.json at `rates` (all when empty), its AQS
+    yield stress, and the scorecard verdicts that differ from `against`'s."""
+    h = json.loads((report / "headline.json").read_text())
+    out = ["| rate | observable | peak φ | union of the 90 % intervals | height | union | "
+           "P(interior) |", "|---|---|---|---|---|---|---|"]
+    peaks = sorted(h["peaks"], key=lambda p: (p["rate"], p["observable"]))
+    for p in peaks:
+        if rates and not any(abs(p["rate"] / r - 1) < 1e-9 for r in rates):
+            continue
+        q = p["point"]
+        name = {"chi_sigma": "χ_σ", "chi_z": "χ_z"}.get(p["observable"], p["observable"])
+        lo, hi = q["phi_union"]
+        clo, chi = q["chi_union"]
+        out.append(f"| {fmt_rate(p['rate'])} | {name} | {q['phi_peak']:.4f} | "
+                   f"[{lo:.4f}, {hi:.4f}] | {q['chi_peak']:.1f} | [{clo:.1f}, {chi:.1f}] | "
+                   f"{q['p_interior']:.2f} |")
+    table = report / "sweep" / "tasks.json"
+    if table.exists():
+        # The finished seeds per (rate, phi) of the drawn sweep.
+        seeds = {}
+        for t in json.loads(table.read_text())["tasks"]:
+            if not (report / "sweep" / "tasks" / t["name"] / "summary.json").exists():
+                continue
+            key = dict(kv.split("=", 1) for kv in t["name"].split("_"))
+            rate, phi = float(key["rate"]), float(key["phi"])
+            if rates and not any(abs(rate / r - 1) < 1e-9 for r in rates):
+                continue
+            seeds.setdefault(rate, {}).setdefault(phi, []).append(int(key["seed"]))
+        out += ["", "| rate | φ (finished seeds) |", "|---|---|"]
+        for rate in sorted(seeds):
+            cells = ", ".join(f"{phi:g} ({len(v)})" for phi, v in sorted(seeds[rate].items()))
+            out.append(f"| {fmt_rate(rate)} | {cells} |")
+    y = h.get("sigma_y")
+    if y:
+        out += ["", f"AQS yield stress σ_Y = {y['mean']:.3e} ± {y['se']:.2e}."]
+    if against:
+        old = {s["key"]: s for s in json.loads((against / "headline.json").read_text())["scorecard"]}
+        score = h["scorecard"]
+        n = sum(s["verdict"] == "reproduced" for s in score)
+        out += ["", f"{n} of {len(score)} claims reproduced. Verdicts that differ from "
+                f"`{against}`:", ""]
+        for s in score:
+            o = old.get(s["key"])
+            was = o["verdict"] if o else "not run"
+            if was != s["verdict"]:
+                out.append(f"- {s['claim']}: {was.replace('_', ' ')} → "
+                           f"**{s['verdict'].replace('_', ' ')}**")
+    return "\n".join(out)
+
+
 if __name__ == "__main__":
     argv = sys.argv[1:]
     skip_in = []
@@ -231,6 +291,12 @@ if __name__ == "__main__":
         union(Path(rest[0]), Path(rest[1]), [Path(r) for r in rest[2:]],
               [Path(d) for d in opts["--task-dirs"]],
               {k: [Path(p) for p in v.split(",")] for k, v in stages.items()})
+        sys.exit(0)
+    if argv[:1] == ["summary"] and len(argv) >= 2:
+        opt = lambda k: argv[argv.index(k) + 1] if k in argv else None
+        against, rates = opt("--against"), opt("--rates")
+        print(summary(Path(argv[1]), against and Path(against),
+                      [float(r) for r in rates.split(",")] if rates else []))
         sys.exit(0)
     args = [a for a in argv if a not in ("--checkpoints", "--no-series")]
     if len(args) != 3 or args[0] not in ("sync", "restore", "adopt"):
