@@ -218,14 +218,18 @@ def fmt_rate(r: float) -> str:
 
 
 def summary(report: Path, against, rates) -> str:
-    """Markdown: the peaks of `report`'s headline.json at `rates` (all when empty), its AQS
-    yield stress, and the scorecard verdicts that differ from `against`'s."""
+    """Markdown: the peaks of `report`'s headline.json at `rates` (all when empty), the
+    finished seeds per (rate, phi) of its sweep, its AQS yield stress, and the scorecard
+    verdicts that differ from `against`'s."""
+    def wanted(rate: float) -> bool:
+        return not rates or any(abs(rate / r - 1) < 1e-9 for r in rates)
+
     h = json.loads((report / "headline.json").read_text())
     out = ["| rate | observable | peak φ | union of the 90 % intervals | height | union | "
            "P(interior) |", "|---|---|---|---|---|---|---|"]
     peaks = sorted(h["peaks"], key=lambda p: (p["rate"], p["observable"]))
     for p in peaks:
-        if rates and not any(abs(p["rate"] / r - 1) < 1e-9 for r in rates):
+        if not wanted(p["rate"]):
             continue
         q = p["point"]
         name = {"chi_sigma": "χ_σ", "chi_z": "χ_z"}.get(p["observable"], p["observable"])
@@ -243,7 +247,7 @@ def summary(report: Path, against, rates) -> str:
                 continue
             key = dict(kv.split("=", 1) for kv in t["name"].split("_"))
             rate, phi = float(key["rate"]), float(key["phi"])
-            if rates and not any(abs(rate / r - 1) < 1e-9 for r in rates):
+            if not wanted(rate):
                 continue
             seeds.setdefault(rate, {}).setdefault(phi, []).append(int(key["seed"]))
         out += ["", "| rate | φ (finished seeds) |", "|---|---|"]
