@@ -11,3 +11,6 @@ for s in 2 3 4; do
   echo "$(date -Is) aqs seed $s rc=$rc"
   [ $rc -eq 0 ] || exit $rc
 done
+# Session 36 on: then #33 item 6, the N series (shared with the 1e-7 worker; nseries/run.sh).
+# (The 1e-6 seeds 5-8 at the grid points nearest the peaks go before it once seeds 1-4 are in.)
+exec /work/campaign/nseries/run.sh
