@@ -78,17 +78,41 @@ pub fn timed_steps(n: usize) -> u64 {
 /// Relax a random packing (to a loose tolerance: the benchmark times the shear loop) and time
 /// `repeats` consecutive stretches of `steps` shear steps after a warm-up stretch.
 pub fn shear_throughput(case: &Case, base: &Config) -> Result<Timing, Error> {
+    Ok(shear_throughput_beside(case, base, None)?.0)
+}
+
+/// [`shear_throughput`] with `other(r)` (the baseline's repeat r of the same case) run after
+/// each timed stretch r, so that the two alternate and a drift in the machine's speed (these
+/// hosts vary by 15-40 % from one minute to the next) falls on both; returns the baseline's
+/// rates beside ours.
+pub fn shear_throughput_beside(
+    case: &Case,
+    base: &Config,
+    mut other: Option<&mut (dyn FnMut(usize) -> Result<f64, Error> + Send)>,
+) -> Result<(Timing, Vec<f64>), Error> {
     let mut run = prepared(case, base)?;
-    let rates = (0..case.repeats)
-        .map(|_| time_steps(&mut run, case.steps))
-        .collect::<Result<Vec<_>, _>>()?;
-    Ok(Timing {
+    let (mut rates, mut theirs) = (Vec::new(), Vec::new());
+    for r in 0..case.repeats {
+        rates.push(time_steps(&mut run, case.steps)?);
+        if let Some(f) = other.as_mut() {
+            theirs.push(f(r)?);
+        }
+    }
+    let timing = Timing {
         case: case.clone(),
         median: median(&rates),
         rates,
         mean_neighbors: run.nl.mean_neighbors(),
         mean_near: run.nl.mean_near(),
-    })
+    };
+    Ok((timing, theirs))
+}
+
+/// The median over repeats of a[r] / b[r]: the ratio of two rates measured back to back,
+/// which a drift of the machine between repeats does not move as it moves the ratio of the
+/// two medians.
+pub fn paired_ratio(a: &[f64], b: &[f64]) -> f64 {
+    median(&a.iter().zip(b).map(|(x, y)| x / y).collect::<Vec<_>>())
 }
 
 /// Run LAMMPS (`lmp` on PATH) once on the reference input with `-var` pairs and return its log.
@@ -122,27 +146,28 @@ fn loop_time(log: &str, from_end: bool) -> Option<f64> {
 
 /// Particle-steps per second of LAMMPS's shear loop for the same case, one per repeat.
 pub fn lammps_throughput(case: &Case, input: &Path, workdir: &Path) -> Result<Vec<f64>, Error> {
-    let mut out = Vec::new();
-    for r in 0..case.repeats {
-        let log = run_lammps(
-            input,
-            workdir,
-            &[
-                ("N", case.n.to_string()),
-                ("phi", case.phi.to_string()),
-                ("rate", case.rate.to_string()),
-                ("nsteps", case.steps.to_string()),
-                ("dtfac", case.dt.to_string()),
-                ("tag", format!("bench{r}")),
-                ("ftol", "1e-6".into()),
-                ("mu", case.mu.to_string()),
-                ("dim", case.dimension.to_string()),
-            ],
-        )?;
-        let t = loop_time(&log, true).ok_or_else(|| log_error("no Loop time line"))?;
-        out.push(case.n as f64 * case.steps as f64 / t);
-    }
-    Ok(out)
+    (0..case.repeats).map(|r| lammps_once(case, input, workdir, r)).collect()
+}
+
+/// Repeat `r` of [`lammps_throughput`].
+fn lammps_once(case: &Case, input: &Path, workdir: &Path, r: usize) -> Result<f64, Error> {
+    let log = run_lammps(
+        input,
+        workdir,
+        &[
+            ("N", case.n.to_string()),
+            ("phi", case.phi.to_string()),
+            ("rate", case.rate.to_string()),
+            ("nsteps", case.steps.to_string()),
+            ("dtfac", case.dt.to_string()),
+            ("tag", format!("bench{r}")),
+            ("ftol", "1e-6".into()),
+            ("mu", case.mu.to_string()),
+            ("dim", case.dimension.to_string()),
+        ],
+    )?;
+    let t = loop_time(&log, true).ok_or_else(|| log_error("no Loop time line"))?;
+    Ok(case.n as f64 * case.steps as f64 / t)
 }
 
 /// One relaxation of a random packing by FIRE.
@@ -292,7 +317,8 @@ pub struct Scaling {
     pub alone: Vec<f64>,
     /// Aggregate particle-steps per second of all workers, per repeat.
     pub together: Vec<f64>,
-    /// median(together) / median(alone).
+    /// The median over repeats of together / alone, each pair measured back to back
+    /// ([`paired_ratio`]).
     pub speedup: f64,
     /// Whether the runs ended with the same bits (the same case run by each arrangement).
     pub identical: bool,
@@ -300,6 +326,18 @@ pub struct Scaling {
     pub stages: Option<[StageTimers; 2]>,
     /// Neighbour-list builds during the timed steps of one run.
     pub builds: u64,
+    /// Thread scaling only: independent copies of the run, one per thread, timed between
+    /// the two arrangements: what the machine's cores give this run with nothing shared.
+    pub copies: Option<Copies>,
+}
+
+/// Independent copies of a run on the threads of a [`Scaling`], one each.
+#[derive(Clone, Debug, Serialize)]
+pub struct Copies {
+    /// Aggregate particle-steps per second of the copies, per repeat.
+    pub together: Vec<f64>,
+    /// The median over repeats of together / alone ([`paired_ratio`]).
+    pub speedup: f64,
 }
 
 /// Ensemble throughput: `copies` independent runs of `case` at once, one per thread, against
@@ -312,36 +350,43 @@ pub fn ensemble_scaling(case: &Case, base: &Config, copies: usize) -> Result<Sca
     let (mut alone, mut together) = (Vec::new(), Vec::new());
     for _ in 0..case.repeats {
         alone.push(time_steps(&mut single, case.steps)?);
-        let t = Instant::now();
-        std::thread::scope(|s| {
-            let hs: Vec<_> = runs
-                .iter_mut()
-                .map(|r| {
-                    s.spawn(move || -> Result<(), Error> {
-                        let pool = rayon::ThreadPoolBuilder::new()
-                            .num_threads(1)
-                            .build()
-                            .expect("thread pool");
-                        pool.install(|| time_steps(r, case.steps).map(|_| ()))
-                    })
-                })
-                .collect();
-            hs.into_iter().try_for_each(|h| h.join().expect("worker"))
-        })?;
-        let work = (copies * case.n) as f64 * case.steps as f64;
-        together.push(work / t.elapsed().as_secs_f64());
+        together.push(time_copies(&mut runs, case.steps)?);
     }
     let identical = runs.iter().all(|r| r.state.pos == single.state.pos);
     Ok(Scaling {
         case: case.clone(),
         workers: copies,
-        speedup: median(&together) / median(&alone),
+        speedup: paired_ratio(&together, &alone),
         alone,
         together,
         identical,
         stages: None,
         builds: single.nl.builds - builds0,
+        copies: None,
     })
+}
+
+/// Aggregate particle-steps per second of `steps` more steps of every run of `runs` at once,
+/// each on a thread of its own.
+fn time_copies(runs: &mut [ShearRun], steps: u64) -> Result<f64, Error> {
+    let t = Instant::now();
+    std::thread::scope(|s| {
+        let hs: Vec<_> = runs
+            .iter_mut()
+            .map(|r| {
+                s.spawn(move || -> Result<(), Error> {
+                    let pool = rayon::ThreadPoolBuilder::new()
+                        .num_threads(1)
+                        .build()
+                        .expect("thread pool");
+                    pool.install(|| time_steps(r, steps).map(|_| ()))
+                })
+            })
+            .collect();
+        hs.into_iter().try_for_each(|h| h.join().expect("worker"))
+    })?;
+    let work: usize = runs.iter().map(|r| r.state.len()).sum();
+    Ok(work as f64 * steps as f64 / t.elapsed().as_secs_f64())
 }
 
 /// Thread scaling of one large run: the same prepared run advanced on one thread and on
@@ -351,20 +396,28 @@ pub fn thread_scaling(case: &Case, base: &Config, threads: usize) -> Result<Scal
     let many = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("thread pool");
     let run = one.install(|| prepared(case, base))?;
     let (mut a, mut b) = (run.clone(), run);
-    // The warm-up on one thread left the governor's choice in b (a probe of a one-thread pool,
-    // where either way may win); on the pool of `threads` it probes afresh.
-    b.retime();
+    // The threaded way itself is timed, on every step: the governor's probes would spend 96
+    // of the stretch's steps serially, and one probe that met a descheduled worker would run
+    // the rest serially too (Governor::pinned).
+    b.pin_threads(true);
     let (builds0, t_a, t_b) = (a.nl.builds, a.timers, b.timers);
-    let (mut alone, mut together) = (Vec::new(), Vec::new());
+    // The machine's own ceiling beside it: as many independent copies of the run as threads,
+    // one thread each, timed between the two (on these hosts it moved between 1.4x and 2.0x
+    // from one minute to the next for two copies; docs/performance.md, session 36).
+    let mut copies: Vec<ShearRun> = (0..threads).map(|_| a.clone()).collect();
+    let (mut alone, mut together, mut apart) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..case.repeats {
         alone.push(one.install(|| time_steps(&mut a, case.steps))?);
+        apart.push(time_copies(&mut copies, case.steps)?);
         together.push(many.install(|| time_steps(&mut b, case.steps))?);
     }
+    let identical = copies.iter().all(|c| c.state.pos == a.state.pos);
     Ok(Scaling {
         case: case.clone(),
         workers: threads,
-        speedup: median(&together) / median(&alone),
-        identical: a.state.pos == b.state.pos && a.state.vel == b.state.vel,
+        speedup: paired_ratio(&together, &alone),
+        identical: identical && a.state.pos == b.state.pos && a.state.vel == b.state.vel,
+        copies: Some(Copies { speedup: paired_ratio(&apart, &alone), together: apart }),
         alone,
         together,
         stages: Some([a.timers.minus(&t_a), b.timers.minus(&t_b)]),
@@ -595,12 +648,14 @@ impl Bench<'_> {
         ));
         let mut rows = Vec::new();
         for c in &self.cases() {
-            let t = pool.install(|| shear_throughput(c, &self.base))?;
-            let lmp = match &self.lammps {
-                Some(i) => Some(lammps_throughput(c, i, &self.work)?),
-                None => None,
-            };
+            let mut lammps =
+                |r| lammps_once(c, self.lammps.as_deref().expect("lmp"), &self.work, r);
+            let beside =
+                self.lammps.is_some().then_some(&mut lammps as &mut (dyn FnMut(_) -> _ + Send));
+            let (t, lmp) = pool.install(|| shear_throughput_beside(c, &self.base, beside))?;
+            let lmp = self.lammps.is_some().then_some(lmp);
             let lmp_med = lmp.as_ref().map(|v| median(v));
+            let ratio = lmp.as_ref().map(|v| paired_ratio(&t.rates, v));
             say(format!(
                 "{:>7} {:>2} {:>6} {:>8.1e} {:>5} {:>4} {:>14.4e} {:>14} {:>7} {:>6.2} {:>6.2}",
                 c.n,
@@ -611,7 +666,7 @@ impl Bench<'_> {
                 c.mu,
                 t.median,
                 lmp_med.map_or("-".into(), |v| format!("{v:.4e}")),
-                lmp_med.map_or("-".into(), |v| format!("{:.2}x", t.median / v)),
+                ratio.map_or("-".into(), |v| format!("{v:.2}x")),
                 t.mean_neighbors,
                 t.mean_near
             ));
@@ -619,12 +674,14 @@ impl Bench<'_> {
                 "softshear": t,
                 "lammps_particle_steps_per_s": lmp,
                 "lammps_median": lmp_med,
+                "ratio": ratio,
             }));
         }
         say(format!(
             "particle-steps/s, median of {} repeats on {} thread(s), the {} path \
-             (docs/model.md §3.8); nbrs = half-list neighbours per particle, near = those of the \
-             inner list",
+             (docs/model.md §3.8), LAMMPS's repeats alternating with ours; ratio = the median \
+             of the repeats' ratios; nbrs = half-list neighbours per particle, near = those of \
+             the inner list",
             a.repeats,
             a.threads,
             crate::isa::selected().name()
@@ -675,6 +732,16 @@ impl Bench<'_> {
             s.speedup,
             s.identical
         ));
+        if let Some(c) = &s.copies {
+            say(format!(
+                "  the machine's ceiling: {} independent copies, one thread each, {:.4e} \
+                 together, speedup {:.2}x (threaded / copies: {:.2})",
+                s.workers,
+                median(&c.together),
+                c.speedup,
+                paired_ratio(&s.together, &c.together)
+            ));
+        }
         if let Some([a, b]) = s.stages {
             say(format!(
                 "  seconds alone / together: force {:.2} / {:.2}, neighbour list {:.2} / {:.2} \
@@ -831,5 +898,34 @@ mod tests {
         assert_eq!(dims, [3, 3, 3, 3, 3, 3, 3, 2, 2]);
         assert!(rows(&["system.dimension=2".into()]).iter().all(|r| r.1 == 2));
         assert_eq!(rows(&["system.dimension=2".into()]).len(), 7);
+    }
+    #[test]
+    fn the_paired_ratio_follows_the_machine_where_the_medians_do_not() {
+        // Ours twice the baseline in two repeats of three while the machine's speed drifts:
+        // the ratio of the medians reads 2.5, the paired ratio 2.
+        let (ours, theirs) = ([2.0, 10.0, 5.0], [1.0, 5.0, 2.0]);
+        assert_eq!(median(&ours) / median(&theirs), 2.5);
+        assert_eq!(paired_ratio(&ours, &theirs), 2.0);
+        // The baseline runs between our timed stretches, once per repeat, in order.
+        let base = Config::from_toml("", &[]).unwrap();
+        let case = Case {
+            n: 200,
+            phi: 0.64,
+            rate: 1e-4,
+            dt: 0.1,
+            steps: 3,
+            repeats: 3,
+            sample_every: 5,
+            mu: 0.0,
+            dimension: 3,
+        };
+        let mut seen = Vec::new();
+        let mut other = |r: usize| -> Result<f64, Error> {
+            seen.push(r);
+            Ok(1.0)
+        };
+        let (t, b) = shear_throughput_beside(&case, &base, Some(&mut other)).unwrap();
+        assert_eq!((t.rates.len(), b), (3, vec![1.0; 3]));
+        assert_eq!(seen, [0, 1, 2]);
     }
 }

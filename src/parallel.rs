@@ -155,6 +155,8 @@ enum Stage {
     ProbeThreaded,
     ProbeSerial,
     Run,
+    /// One way for good, no probes ([`Governor::pinned`]).
+    Pinned,
 }
 
 impl Default for Governor {
@@ -172,12 +174,21 @@ impl Default for Governor {
 }
 
 impl Governor {
+    /// A governor that runs every step one way and never probes: for `bench`, which times
+    /// the threaded way itself. Its timed stretch (936 steps at N = 64000) holds one probe of
+    /// 96 steps, and a threaded probe that met a descheduled worker left the whole stretch
+    /// serial (1.01x once in four invocations here, beside a two-copy ceiling of 1.93x;
+    /// docs/performance.md, session 36).
+    pub fn pinned(threaded: bool) -> Self {
+        Self { stage: Stage::Pinned, left: u64::MAX, threaded, ..Self::default() }
+    }
+
     /// How the next steps run (threaded or not), and how many of them at most.
     pub fn next(&self) -> (bool, u64) {
         let threaded = match self.stage {
             Stage::ProbeThreaded => true,
             Stage::ProbeSerial => false,
-            Stage::Run => self.threaded,
+            Stage::Run | Stage::Pinned => self.threaded,
         };
         (threaded, self.left)
     }
@@ -185,6 +196,9 @@ impl Governor {
     /// One step run the way [`Governor::next`] said: its wall time, and whether it rebuilt
     /// the neighbour list.
     pub fn step(&mut self, seconds: f64, rebuilt: bool) {
+        if self.stage == Stage::Pinned {
+            return;
+        }
         if self.stage != Stage::Run && !rebuilt {
             self.sum += seconds;
             self.count += 1;
@@ -216,6 +230,7 @@ impl Governor {
                 (Stage::Run, self.run_steps)
             }
             Stage::Run => (Stage::ProbeThreaded, PROBE_STEPS),
+            Stage::Pinned => unreachable!("a pinned governor returns above"),
         };
     }
 }
@@ -402,6 +417,22 @@ mod tests {
         assert!(w[..p].iter().all(|&t| t) && w[p..2 * p].iter().all(|&t| !t));
         assert!(w[2 * p..].iter().all(|&t| t));
         assert_eq!(g.next(), (true, PROBE_STEPS));
+    }
+
+    #[test]
+    fn a_pinned_governor_never_probes() {
+        for way in [true, false] {
+            let mut g = Governor::pinned(way);
+            // Whatever the timings say (the other way ten times faster), it keeps its way.
+            let fast_other = |t: bool| if t == way { 10.0 } else { 1.0 };
+            let w = ways(
+                &mut g,
+                4 * (2 * PROBE_STEPS + RUN_STEPS),
+                |_| fast_other(true),
+                |_| fast_other(false),
+            );
+            assert!(w.iter().all(|&t| t == way));
+        }
     }
 
     #[test]

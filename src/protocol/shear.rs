@@ -230,6 +230,12 @@ impl ShearRun {
         self.governor = Default::default();
     }
 
+    /// Run every later step threaded (or serially) without the governor's probes
+    /// ([`crate::parallel::Governor::pinned`]); the bits are the same either way.
+    pub fn pin_threads(&mut self, threaded: bool) {
+        self.governor = crate::parallel::Governor::pinned(threaded);
+    }
+
     pub fn done(&self) -> bool {
         self.at().done()
     }
@@ -268,7 +274,7 @@ impl ShearRun {
         // Stretches of the governor's choosing, threaded or serial (same bits either way).
         while self.state.step < until {
             let (threaded, left) = self.governor.next();
-            let end = until.min(self.state.step + left);
+            let end = until.min(self.state.step.saturating_add(left));
             crate::parallel::run_threaded(threaded, n, || self.steps(end, obs))?;
         }
         Ok(())
