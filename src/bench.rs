@@ -899,6 +899,7 @@ mod tests {
         assert!(rows(&["system.dimension=2".into()]).iter().all(|r| r.1 == 2));
         assert_eq!(rows(&["system.dimension=2".into()]).len(), 7);
     }
+
     #[test]
     fn the_paired_ratio_follows_the_machine_where_the_medians_do_not() {
         // Ours twice the baseline in two repeats of three while the machine's speed drifts:
