@@ -144,12 +144,8 @@ fn loop_time(log: &str, from_end: bool) -> Option<f64> {
     l.split_whitespace().nth(3)?.parse().ok()
 }
 
-/// Particle-steps per second of LAMMPS's shear loop for the same case, one per repeat.
-pub fn lammps_throughput(case: &Case, input: &Path, workdir: &Path) -> Result<Vec<f64>, Error> {
-    (0..case.repeats).map(|r| lammps_once(case, input, workdir, r)).collect()
-}
-
-/// Repeat `r` of [`lammps_throughput`].
+/// Particle-steps per second of LAMMPS's shear loop for the same case, its repeat `r` (run
+/// between ours, [`shear_throughput_beside`]).
 fn lammps_once(case: &Case, input: &Path, workdir: &Path, r: usize) -> Result<f64, Error> {
     let log = run_lammps(
         input,

@@ -223,13 +223,6 @@ impl ShearRun {
         }
     }
 
-    /// Forget the governor's timings, as a run resumed from its checkpoint does (they are not
-    /// part of the state): for a run prepared on one thread pool and continued on another,
-    /// whose timings on the first say nothing about the second.
-    pub fn retime(&mut self) {
-        self.governor = Default::default();
-    }
-
     /// Run every later step threaded (or serially) without the governor's probes
     /// ([`crate::parallel::Governor::pinned`]); the bits are the same either way.
     pub fn pin_threads(&mut self, threaded: bool) {
