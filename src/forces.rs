@@ -8,15 +8,17 @@
 //!
 //! On several threads the particles are cut into contiguous blocks (cell order, so each is a
 //! compact slab), one task each. A block first gives each of its particles the terms of its
-//! *cross* pairs, those with the first member in an earlier block, in pair (= row) order
-//! (listed once per list build, [`CrossPairs`]), evaluating them itself; then it scatters its own rows, re-evaluating (not writing) the pairs
-//! that reach into later blocks. The rows of earlier blocks all precede the block's own rows,
-//! so every particle still receives its terms in the canonical order, and the global sums are
-//! reduced per row chunk in row order: the result has the same bits for any number of blocks,
-//! hence for any thread count (the determinism contract). Cross pairs, a few per cent of all,
-//! are evaluated twice. The loop is generic over the contact law (docs/model.md §2.3); a law
-//! summed in pair order (the frictional one) has its later blocks keep their contacts' terms,
-//! which are summed after the blocks, so its sums keep the serial loop's order.
+//! *cross* pairs, those with the first member in an earlier block (listed once per list build,
+//! [`CrossPairs`]): it evaluates them itself, all of them in pair (= row) order, walking the
+//! stored history as a row does, and then hands each particle its own in that order. Then it
+//! scatters its own rows, re-evaluating (not writing) the pairs that reach into later blocks.
+//! The rows of earlier blocks all precede the block's own rows, so every particle still
+//! receives its terms in the canonical order, and the global sums are reduced per row chunk in
+//! row order: the result has the same bits for any number of blocks, hence for any thread
+//! count (the determinism contract). Cross pairs, a few per cent of all, are evaluated twice.
+//! The loop is generic over the contact law (docs/model.md §2.3); a law summed in pair order
+//! (the frictional one) has its later blocks keep their contacts' terms, which are summed
+//! after the blocks, so its sums keep the serial loop's order.
 
 use crate::contact::{
     Contact, ContactLaw, Drive, Geometry, Hertz, Law, Motion, Oriented, Pair, SpringDashpot, Terms,
@@ -81,6 +83,18 @@ pub struct Scratch {
     pub z: Vec<u32>,
     /// Block bounds of the threaded loop.
     pub balance: Balance,
+    /// Per block, its cross pairs' terms ([`Pairs::crossing`]).
+    crossed: Vec<Vec<Crossed>>,
+}
+
+/// A cross pair's terms for its later member, as that member takes them: the force and
+/// torque it subtracts and its s_i term (`touching` false: not in contact).
+#[derive(Clone, Copy, Debug, Default)]
+struct Crossed {
+    force: DVec3,
+    torque: DVec3,
+    s: f64,
+    touching: bool,
 }
 
 /// What a force evaluation needs besides positions: the law and the current shear rate
@@ -345,8 +359,9 @@ struct Pairs<'a, L: ContactLaw> {
 }
 
 /// One block's share of the outputs: its particles' forces, s_i, z_i and torques (empty for
-/// laws without).
-type BlockOut<'a> = (((&'a mut [DVec3], &'a mut [f64]), &'a mut [u32]), &'a mut [DVec3]);
+/// laws without), and the room for its cross pairs' terms.
+type BlockOut<'a> =
+    ((((&'a mut [DVec3], &'a mut [f64]), &'a mut [u32]), &'a mut [DVec3]), &'a mut Vec<Crossed>);
 
 /// What a block returns besides its outputs: per chunk of CHUNK rows the pair sums and then
 /// the particle sums (interleaved); for laws summed in pair order, the first block's sums
@@ -460,22 +475,6 @@ impl<L: ContactLaw> Pairs<'_, L> {
         Some(Touch { j, g: Geometry { d, r2, reach }, m, key, sign, past })
     }
 
-    /// One pair (row i, entry e), its past history read by `past` (given the key): j, the
-    /// contact, the history key and the sign that orients it; None when the spheres do not
-    /// touch.
-    #[inline(always)]
-    fn eval<const DAMP: bool>(
-        &self,
-        row: &Row,
-        e: u32,
-        past: impl FnOnce((u32, u32)) -> L::History,
-    ) -> Option<Met<L::History>> {
-        let t = self.touch(row, e, past)?;
-        let drive = Drive { damped: DAMP, ..self.drive };
-        let c = self.law.contact(&t.g, &t.m, t.past, &drive)?;
-        Some((t.j, c, t.key, t.sign))
-    }
-
     /// All blocks `bounds` (one block: a plain serial scatter). Returns the sums and, when the
     /// evaluation advanced a law's history, the contacts each block stored.
     #[allow(clippy::type_complexity)]
@@ -494,7 +493,9 @@ impl<L: ContactLaw> Pairs<'_, L> {
         } else {
             (1..bounds.len()).map(|_| <&mut [DVec3]>::default()).collect()
         };
+        scratch.crossed.resize_with(bounds.len() - 1, Vec::new);
         let work = split_at(force, cuts()).into_iter().zip(s_parts).zip(z_parts).zip(t_parts);
+        let work = work.zip(scratch.crossed.iter_mut());
         let work = work.enumerate();
         let cross = (bounds.len() > 2).then(|| self.nl.cross_pairs(bounds));
         let one = |(b, out): (usize, BlockOut)| -> BlockSums {
@@ -534,8 +535,10 @@ impl<L: ContactLaw> Pairs<'_, L> {
     }
 
     /// The forces (torques, stress and contact counts when observing) on the block's rows
-    /// from pairs owned by rows of earlier blocks, in pair (= row) order; they start each
-    /// row's sums, so a pair seen from two blocks adds up as in one serial pass.
+    /// from pairs owned by rows of earlier blocks (its cross pairs), in pair (= row) order;
+    /// they start each row's sums, so a pair seen from two blocks adds up as in one serial
+    /// pass. The block first evaluates all its cross pairs in pair order ([`Pairs::crossing`]),
+    /// then hands each particle its own.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn earlier_rows<const LEVEL: u8, const DAMP: bool>(
@@ -543,44 +546,108 @@ impl<L: ContactLaw> Pairs<'_, L> {
         pairs: &Self,
         b0: usize,
         cross: Option<&CrossPairs>,
+        answers: &mut Vec<Crossed>,
         force: &mut [DVec3],
         s_out: &mut [f64],
         z_out: &mut [u32],
         torque: &mut [DVec3],
     ) {
         let obs = LEVEL == ALL;
+        force.fill(DVec3::ZERO);
+        if L::ROTATES {
+            torque.fill(DVec3::ZERO);
+        }
+        if obs {
+            s_out.fill(0.0);
+            z_out.fill(0);
+        }
+        let Some(cross) = cross.filter(|_| b0 > 0) else { return };
+        let block = cross.bounds.partition_point(|&b| b <= b0) - 1;
+        pairs.crossing::<DAMP>(cross.of_block(block), answers);
         for (k, f) in force.iter_mut().enumerate() {
-            *f = DVec3::ZERO;
-            if L::ROTATES {
-                torque[k] = DVec3::ZERO;
-            }
-            let (mut s, mut z) = (0.0, 0u32);
-            if let Some(cross) = cross.filter(|_| b0 > 0) {
-                for &(pair, i) in cross.of(b0 + k) {
-                    let e = self.nl.entries[pair as usize];
-                    let row = pairs.row(i as usize);
-                    let past = |key| {
-                        pairs.lookup.map_or_else(Default::default, |l| {
-                            L::History::from_stored(l.get_any(i, key))
-                        })
-                    };
-                    if let Some((j, c, _, _)) = pairs.eval::<DAMP>(&row, e, past) {
-                        *f -= c.force;
-                        if L::ROTATES {
-                            torque[k] -= c.arm * pairs.radius[j];
-                        }
-                        if obs {
-                            s += c.terms.fxry_el;
-                            z += 1;
-                        }
+            for &m in cross.places_of(b0 + k) {
+                let a = &answers[m as usize];
+                if a.touching {
+                    *f -= a.force;
+                    if L::ROTATES {
+                        torque[k] -= a.torque;
+                    }
+                    if obs {
+                        s_out[k] += a.s;
+                        z_out[k] += 1;
                     }
                 }
             }
-            if obs {
-                s_out[k] = s;
-                z_out[k] = z;
+        }
+    }
+
+    /// The terms of the cross pairs `listed` (pair index, row; in pair order) for their later
+    /// members, into `answers`: evaluated in the order the earlier block's rows meet them, so
+    /// the history is walked as a row's is (a cursor moved on by galloping over the rows
+    /// between), and in lanes for a law that is. One by one, each with a bisection for its
+    /// history, they had cost over three times a pair of the block's own rows: a sixth of a
+    /// later block's time at N = 64000 on two threads (docs/performance.md, session 37).
+    #[inline(always)]
+    fn crossing<const DAMP: bool>(&self, listed: &[(u32, u32)], answers: &mut Vec<Crossed>) {
+        answers.clear();
+        answers.resize(listed.len(), Crossed::default());
+        let drive = Drive { damped: DAMP, ..self.drive };
+        let mut put = |m: usize, c: Contact<L::History>, j: usize| {
+            let torque = if L::ROTATES { c.arm * self.radius[j] } else { DVec3::ZERO };
+            answers[m] = Crossed { force: c.force, torque, s: c.terms.fxry_el, touching: true };
+        };
+        let mut cursor = self.lookup.map(|l| l.cursor(listed.first().map_or(0, |p| p.1)));
+        let mut batch = Batch::default();
+        for (m, &(pair, i)) in listed.iter().enumerate() {
+            if let (Some(l), Some(c)) = (self.lookup, cursor.as_mut()) {
+                l.seek(c, i);
+            }
+            let row = self.row(i as usize);
+            let e = self.nl.entries[pair as usize];
+            let met = self.touch(
+                &row,
+                e,
+                #[inline(always)]
+                |key| self.past(&mut cursor, i as usize, key),
+            );
+            let Some(t) = met else { continue };
+            if !L::IN_LANES {
+                if let Some(c) = self.law.contact(&t.g, &t.m, t.past, &drive) {
+                    put(m, c, t.j);
+                }
+                continue;
+            }
+            let n = batch.n;
+            batch.pair.set_lane(n, &t.g, &t.m, t.past.stored());
+            batch.met[n] = (m, t.j, t.key, t.sign);
+            batch.n += 1;
+            if batch.n == LANES {
+                self.flush_crossing(&mut batch, &drive, &mut put);
             }
         }
+        if batch.n > 0 {
+            self.flush_crossing(&mut batch, &drive, &mut put);
+        }
+    }
+
+    /// Evaluate a batch of cross pairs in lanes, handing each lane's (place, contact, j) to
+    /// `put` in lane order.
+    #[inline(always)]
+    fn flush_crossing(
+        &self,
+        batch: &mut Batch,
+        drive: &Drive,
+        put: &mut impl FnMut(usize, Contact<L::History>, usize),
+    ) {
+        let met = &batch.met;
+        self.law.contact_lanes(
+            &batch.pair,
+            drive,
+            batch.n,
+            #[inline(always)]
+            |l: usize, c: Contact<L::History>| put(met[l].0, c, met[l].1),
+        );
+        batch.n = 0;
     }
 
     /// The block [b0, b1).
@@ -590,7 +657,7 @@ impl<L: ContactLaw> Pairs<'_, L> {
         b0: usize,
         b1: usize,
         cross: Option<&CrossPairs>,
-        (((force, s), z), torque): BlockOut,
+        ((((force, s), z), torque), crossed): BlockOut,
     ) -> BlockSums {
         let obs = LEVEL == ALL;
         let pairs = self.one_length();
@@ -615,7 +682,7 @@ impl<L: ContactLaw> Pairs<'_, L> {
             sliding: 0,
         };
         // Terms from the rows of earlier blocks, in pair (= row) order, come first.
-        self.earlier_rows::<LEVEL, DAMP>(&pairs, b0, cross, force, s, z, torque);
+        self.earlier_rows::<LEVEL, DAMP>(&pairs, b0, cross, crossed, force, s, z, torque);
         let mut o = Outs { force, s, z, torque, b0, keep };
         let mut cursor = pairs.lookup.map(|l| l.cursor(b0 as u32));
         for c in (b0..b1).step_by(CHUNK) {

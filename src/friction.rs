@@ -157,10 +157,24 @@ impl<'a> Lookup<'a> {
         DVec3::ZERO
     }
 
-    /// [`Lookup::get`] for a pair met out of row order (a cross pair).
+    /// Move `cursor` on to the first stored contact of row `row` or later, by galloping from
+    /// where it is (the cross pairs of a block skip many rows between theirs; rows asked must
+    /// not decrease here either).
     #[inline]
-    pub fn get_any(&self, row: u32, key: (u32, u32)) -> DVec3 {
-        self.get(&mut self.cursor(row), row, key)
+    pub fn seek(&self, cursor: &mut Cursor, row: u32) {
+        let rows = &self.history.rows;
+        let mut lo = cursor.row_start;
+        if rows.get(lo).is_none_or(|&r| r >= row) {
+            return;
+        }
+        // rows[lo] < row throughout; the first row >= `row` lies in (lo, lo + step].
+        let mut step = 1;
+        while lo + step < rows.len() && rows[lo + step] < row {
+            lo += step;
+            step *= 2;
+        }
+        let hi = (lo + step).min(rows.len());
+        cursor.row_start = lo + rows[lo..hi].partition_point(|&r| r < row);
     }
 }
 
@@ -528,11 +542,35 @@ mod tests {
                 assert_eq!(slot[a as usize].min(slot[b as usize]), row);
                 let want = seen.get(&key).copied().unwrap_or(DVec3::ZERO);
                 assert_eq!(lookup.get(&mut cursor, row, key), want, "key {key:?}");
-                assert_eq!(lookup.get_any(row, key), want, "key {key:?} out of order");
                 found += seen.contains_key(&key) as usize;
             }
         }
         assert_eq!(found, history.len());
+    }
+
+    /// Rows far apart, as a block's cross pairs meet them: a cursor moved on by galloping
+    /// ([`Lookup::seek`]) finds each stored value under its key, and an absent pair reads zero.
+    #[test]
+    fn a_cursor_that_skips_rows_finds_each_stored_value() {
+        let n = 300u32;
+        let (history, seen, id) = random_history(n);
+        let lookup = Lookup::new(&history, 1, &id);
+        let mut rng = Stream::new(11);
+        let mut cursor = lookup.cursor(0);
+        let (mut row, mut asked) = (0u32, 0);
+        while row < n {
+            lookup.seek(&mut cursor, row);
+            for other in row + 1..n {
+                let (a, b) = (id[row as usize], id[other as usize]);
+                let key = (a.min(b), a.max(b));
+                let want = seen.get(&key).copied().unwrap_or(DVec3::ZERO);
+                assert_eq!(lookup.get(&mut cursor, row, key), want, "row {row}, key {key:?}");
+                asked += seen.contains_key(&key) as usize;
+            }
+            // Gaps of 1 to about 60 rows, some far past a doubling step.
+            row += 1 + (rng.next_u64() % 60) as u32;
+        }
+        assert!(asked > 0 && asked < history.len(), "{asked} of {} stored asked", history.len());
     }
 
     /// A row's contacts asked in the order they were stored (the cursor's first guess, right

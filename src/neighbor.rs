@@ -156,7 +156,10 @@ struct Near {
 
 /// For a split of the particles into contiguous blocks, the pairs reaching into each block
 /// from earlier ones: for particle p of a block after the first, the pairs (pair index, row)
-/// in which p is the second member and the row lies before the block, in pair order.
+/// in which p is the second member and the row lies before the block, in pair order; and
+/// each block's cross pairs all together in pair order, the order in which the block
+/// evaluates them (each once, walking the stored history like the rows of the list) before
+/// handing each particle its own.
 #[derive(Debug)]
 pub struct CrossPairs {
     /// The block bounds (first particle of each block, then N) this was built for.
@@ -164,6 +167,12 @@ pub struct CrossPairs {
     /// CSR starts over the particles from `bounds[1]` on.
     start: Vec<u32>,
     pairs: Vec<(u32, u32)>,
+    /// Aligned with `pairs`: each pair's place in its block's share of `in_order`.
+    place: Vec<u32>,
+    /// CSR starts over the blocks from the second on.
+    block_start: Vec<u32>,
+    /// (pair index, row), block by block, each block's in pair order.
+    in_order: Vec<(u32, u32)>,
 }
 
 impl CrossPairs {
@@ -188,15 +197,45 @@ impl CrossPairs {
                 }
             }
         }
+        let pair_row = |k: u32| (found[k as usize].1, found[k as usize].2);
+        let block_of = |k: usize| bounds.partition_point(|&b| b <= found[k].0 as usize) - 2;
+        let by_block = group_by(found.len(), bounds.len() - 2, block_of);
+        let mut place = vec![0u32; found.len()];
+        for b in 0..bounds.len() - 2 {
+            for (m, &k) in by_block.of(b).iter().enumerate() {
+                place[k as usize] = m as u32;
+            }
+        }
         let grouped = group_by(found.len(), n - first, |k| found[k].0 as usize - first);
-        let pairs = grouped.order.iter().map(|&k| (found[k as usize].1, found[k as usize].2));
-        Self { bounds: bounds.to_vec(), start: grouped.start, pairs: pairs.collect() }
+        Self {
+            bounds: bounds.to_vec(),
+            start: grouped.start,
+            pairs: grouped.order.iter().map(|&k| pair_row(k)).collect(),
+            place: grouped.order.iter().map(|&k| place[k as usize]).collect(),
+            block_start: by_block.start,
+            in_order: by_block.order.iter().map(|&k| pair_row(k)).collect(),
+        }
+    }
+
+    /// The range of `pairs` of particle `p` (of a block after the first).
+    fn range(&self, p: usize) -> std::ops::Range<usize> {
+        let k = p - self.bounds[1];
+        self.start[k] as usize..self.start[k + 1] as usize
     }
 
     /// The cross pairs of particle `p` (of a block after the first).
     pub fn of(&self, p: usize) -> &[(u32, u32)] {
-        let k = p - self.bounds[1];
-        &self.pairs[self.start[k] as usize..self.start[k + 1] as usize]
+        &self.pairs[self.range(p)]
+    }
+
+    /// Where [`CrossPairs::of`]`(p)` lie in [`CrossPairs::of_block`] of p's block.
+    pub fn places_of(&self, p: usize) -> &[u32] {
+        &self.place[self.range(p)]
+    }
+
+    /// The cross pairs of block `b` (after the first), in pair order.
+    pub fn of_block(&self, b: usize) -> &[(u32, u32)] {
+        &self.in_order[self.block_start[b - 1] as usize..self.block_start[b] as usize]
     }
 }
 

@@ -155,6 +155,45 @@ fn force_loop_gives_the_same_bits_in_any_number_of_blocks() {
 }
 
 #[test]
+fn the_frictional_loop_gives_the_same_bits_in_any_number_of_blocks() {
+    use softshear::contact::SpringDashpot;
+    use softshear::forces::{self, ForceField, Scratch};
+    use softshear::neighbor::NeighborList;
+    use softshear::rng::Stream;
+    // As above with friction: the later blocks evaluate their cross pairs themselves, reading
+    // each one's stored history, so a first evaluation stores one for the second to read.
+    let mut s = softshear::prepare::random_packing(2000, 0.70, 9);
+    s.space.strain = 0.37;
+    let mut rng = Stream::new(5);
+    let mut jiggle = |v: &mut [glam::DVec3], scale: f64| {
+        for v in v.iter_mut() {
+            *v = glam::DVec3::new(rng.symmetric(), rng.symmetric(), rng.symmetric()) * scale;
+        }
+    };
+    jiggle(&mut s.vel, 0.01);
+    let nl = NeighborList::new(&mut s, 0.3).unwrap();
+    let law = SpringDashpot { friction: 0.5, ..Default::default() };
+    let field =
+        ForceField { law, shear_rate: 1e-2, damped: true, drag: 0.0, dt: 0.1, dilation_rate: 0.0 };
+    forces::compute_in_blocks::<false>(&mut s, &nl, &field, &mut Scratch::default(), 1);
+    jiggle(&mut s.omega, 0.05);
+    assert!(s.history.len() > 5000, "too few stored contacts: {}", s.history.len());
+    let mut one = s.clone();
+    let mut sc1 = Scratch::default();
+    let p1 = forces::compute_in_blocks::<true>(&mut one, &nl, &field, &mut sc1, 1);
+    assert!(p1.sliding > 0, "no contact slides");
+    for blocks in [2, 3, 8] {
+        let mut b = s.clone();
+        let mut sc = Scratch::default();
+        let p = forces::compute_in_blocks::<true>(&mut b, &nl, &field, &mut sc, blocks);
+        assert_eq!(p1, p, "{blocks} blocks");
+        assert_eq!((&one.force, &one.torque), (&b.force, &b.torque), "{blocks} blocks");
+        assert_eq!(one.history, b.history, "{blocks} blocks");
+        assert_eq!((&sc1.s, &sc1.z), (&sc.s, &sc.z), "{blocks} blocks");
+    }
+}
+
+#[test]
 fn the_fused_kick_and_step_is_the_two_half_steps_bit_for_bit() {
     use softshear::contact::SpringDashpot;
     use softshear::forces::{self, ForceField, Scratch};

@@ -13,19 +13,28 @@ use softshear::space::ImageShifts;
 
 /// The cross pairs of a few block layouts against their definition: for each particle p
 /// after the first block, the pairs (pair index, row) in which p is the second member and the
-/// row lies in an earlier block, in pair order.
+/// row lies in an earlier block, in pair order; for each block, all of its particles' cross
+/// pairs in pair order, and where each particle's lie among them.
 fn check_cross_pairs(table: &PairTable, n: usize) {
     for bounds in [vec![0, n / 2, n], vec![0, n / 5, n / 2 + 3, n - 7, n]] {
         let block = |p: usize| bounds.partition_point(|&b| b <= p) - 1;
         let mut expect = vec![Vec::new(); n];
+        let mut of_block = vec![Vec::new(); bounds.len() - 1];
         for (k, (i, j, _)) in table.pairs().enumerate() {
             if block(i) < block(j) {
                 expect[j].push((k as u32, i as u32));
+                of_block[block(j)].push((k as u32, i as u32));
             }
         }
         let cross = table.cross_pairs(&bounds);
+        for (b, want) in of_block.iter().enumerate().skip(1) {
+            assert_eq!(cross.of_block(b), &want[..], "cross pairs of block {b}, {bounds:?}");
+        }
         for (p, want) in expect.iter().enumerate().skip(bounds[1]) {
             assert_eq!(cross.of(p), &want[..], "cross pairs of particle {p}, blocks {bounds:?}");
+            let listed = cross.of_block(block(p));
+            let placed: Vec<_> = cross.places_of(p).iter().map(|&m| listed[m as usize]).collect();
+            assert_eq!(placed, *want, "places of particle {p}'s cross pairs, {bounds:?}");
         }
     }
 }
