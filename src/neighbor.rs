@@ -164,10 +164,10 @@ struct Near {
 pub struct CrossPairs {
     /// The block bounds (first particle of each block, then N) this was built for.
     pub bounds: Vec<usize>,
-    /// CSR starts over the particles from `bounds[1]` on.
+    /// CSR starts over the particles from `bounds[1]` on, into `place`.
     start: Vec<u32>,
-    pairs: Vec<(u32, u32)>,
-    /// Aligned with `pairs`: each pair's place in its block's share of `in_order`.
+    /// Each particle's cross pairs, in pair order, as places in its block's share of
+    /// `in_order`.
     place: Vec<u32>,
     /// CSR starts over the blocks from the second on.
     block_start: Vec<u32>,
@@ -210,27 +210,23 @@ impl CrossPairs {
         Self {
             bounds: bounds.to_vec(),
             start: grouped.start,
-            pairs: grouped.order.iter().map(|&k| pair_row(k)).collect(),
             place: grouped.order.iter().map(|&k| place[k as usize]).collect(),
             block_start: by_block.start,
             in_order: by_block.order.iter().map(|&k| pair_row(k)).collect(),
         }
     }
 
-    /// The range of `pairs` of particle `p` (of a block after the first).
-    fn range(&self, p: usize) -> std::ops::Range<usize> {
-        let k = p - self.bounds[1];
-        self.start[k] as usize..self.start[k + 1] as usize
-    }
-
-    /// The cross pairs of particle `p` (of a block after the first).
-    pub fn of(&self, p: usize) -> &[(u32, u32)] {
-        &self.pairs[self.range(p)]
+    /// The cross pairs of particle `p` (of a block after the first), from their places (the
+    /// engine reads the places; this is their meaning).
+    pub fn of(&self, p: usize) -> Vec<(u32, u32)> {
+        let listed = self.of_block(self.bounds.partition_point(|&b| b <= p) - 1);
+        self.places_of(p).iter().map(|&m| listed[m as usize]).collect()
     }
 
     /// Where [`CrossPairs::of`]`(p)` lie in [`CrossPairs::of_block`] of p's block.
     pub fn places_of(&self, p: usize) -> &[u32] {
-        &self.place[self.range(p)]
+        let k = p - self.bounds[1];
+        &self.place[self.start[k] as usize..self.start[k + 1] as usize]
     }
 
     /// The cross pairs of block `b` (after the first), in pair order.

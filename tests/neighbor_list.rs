@@ -31,7 +31,7 @@ fn check_cross_pairs(table: &PairTable, n: usize) {
             assert_eq!(cross.of_block(b), &want[..], "cross pairs of block {b}, {bounds:?}");
         }
         for (p, want) in expect.iter().enumerate().skip(bounds[1]) {
-            assert_eq!(cross.of(p), &want[..], "cross pairs of particle {p}, blocks {bounds:?}");
+            assert_eq!(cross.of(p), *want, "cross pairs of particle {p}, blocks {bounds:?}");
             let listed = cross.of_block(block(p));
             let placed: Vec<_> = cross.places_of(p).iter().map(|&m| listed[m as usize]).collect();
             assert_eq!(placed, *want, "places of particle {p}'s cross pairs, {bounds:?}");
