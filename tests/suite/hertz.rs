@@ -2,9 +2,9 @@
 //! energy (undamped MD conserves it), pressure-controlled FIRE reaches its target by a
 //! brute-force recomputation of the Hertzian forces, AQS steps converge, the jamming protocol
 //! runs, and friction on top of Hertz has the same bits on one and two threads.
-//! The head-on collisions are in `tests/two_body.rs`.
+//! The head-on collisions are in `tests/suite/two_body.rs`.
 
-mod common;
+use crate::common;
 
 use glam::DVec3;
 use softshear::config::Config;

@@ -2,9 +2,7 @@
 //! a brute-force recomputation from the trajectory frames of the same steps, resume keeps
 //! them exact, and a run that does not ask for them writes nothing new.
 
-mod common;
-
-use common::small_config;
+use crate::common::small_config;
 use glam::DVec3;
 use softshear::config::Config;
 use softshear::correlation::{BIN, TUBE};
@@ -14,7 +12,7 @@ use softshear::state::State;
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
-use common::shear as go;
+use crate::common::shear as go;
 
 fn config() -> Config {
     let mut c = small_config(256, 0.64, 1e-2, 0.2);

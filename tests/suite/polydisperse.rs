@@ -3,7 +3,7 @@
 //! force, a run gives the same bits whole on one thread and resumed on two, the species
 //! columns split the sizes, and unequal masses collide as two-body mechanics says.
 
-mod common;
+use crate::common;
 
 use glam::DVec3;
 use softshear::contact::SpringDashpot;

@@ -2,16 +2,14 @@
 //! sheared triclinic box, and a run killed after writing frames its checkpoint does not count
 //! resumes to the frames of an uninterrupted run.
 
-mod common;
-
-use common::small_config;
+use crate::common::small_config;
 use hoomd_gsd::file_layer::{GsdFile, Mode};
 use softshear::config::{Config, TrajectoryFormat};
 use softshear::io::{gsd::GsdTrajectory, xyz};
 use softshear::run::{self, Outcome};
 use std::path::Path;
 
-use common::shear as go;
+use crate::common::shear as go;
 
 fn config() -> Config {
     let mut c = small_config(128, 0.62, 1e-2, 0.2);

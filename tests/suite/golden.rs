@@ -8,9 +8,9 @@
 //! with the reason in the commit): `GOLDEN_PRINT=1 cargo test --release --test golden --
 //! --nocapture`.
 
-mod common;
+use crate::common;
 
-use common::{contents, small_config};
+use crate::common::{contents, small_config};
 use softshear::config::Config;
 use softshear::minimize::FireVariant;
 use softshear::run::{self, Control, Outcome};

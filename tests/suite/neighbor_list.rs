@@ -1,9 +1,7 @@
 //! The neighbour list never misses a contact: checked against brute force at every step of
 //! sheared runs, through many list rebuilds and many wraps of the Lees-Edwards offset.
 
-mod common;
-
-use common::{brute_contacts, small_config};
+use crate::common::{brute_contacts, small_config};
 use softshear::forces::{self, Scratch};
 use softshear::minimize;
 use softshear::neighbor::{unpack, NeighborList, PairTable};

@@ -9,7 +9,7 @@
 //! - sticking throughout, undamped, with k_t = 2/7 k: the tangential mode has the normal
 //!   mode's period, and v_t' = -v_t exactly (possible while v_t / v_n <= 3.5 mu).
 
-mod common;
+use crate::common;
 
 use glam::DVec3;
 use softshear::config::Config;

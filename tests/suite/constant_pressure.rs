@@ -3,7 +3,7 @@
 //! interrupted run resumes to the same bits; the constant-pressure flow curve writes mu(I) and
 //! phi(I) with fits that describe its points.
 
-mod common;
+use crate::common;
 
 use softshear::config::Config;
 use softshear::run::flow_curve::{rheology, run_flow_curve, FlowCurveSummary, FlowPoint, MU_OF_I};

@@ -2,9 +2,7 @@
 //! coefficient as an input in place of the damping, and a background drag on the peculiar
 //! velocity.
 
-mod common;
-
-use common::small_config;
+use crate::common::small_config;
 use glam::DVec3;
 use softshear::config::Config;
 use softshear::contact::SpringDashpot;

@@ -1,14 +1,14 @@
 //! Determinism contract: the same config and seed give the same bits with any thread count,
 //! and a run stopped at a checkpoint and resumed ends exactly as an uninterrupted one.
 
-mod common;
+use crate::common;
 
-use common::{contents, small_config};
+use crate::common::{contents, small_config};
 use softshear::run::{self, Control, Outcome, Summary};
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
-use common::shear as go;
+use crate::common::shear as go;
 
 fn summary(dir: &Path) -> Summary {
     run::read_json(&dir.join(run::SUMMARY)).unwrap()

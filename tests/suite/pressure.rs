@@ -1,7 +1,7 @@
 //! Pressure-controlled FIRE (enthalpy minimisation, docs/model.md §4.3 (a)) and the jamming-point
 //! protocol on a small system.
 
-mod common;
+use crate::common;
 
 use softshear::contact::SpringDashpot;
 use softshear::minimize::{self, FireParams, PressureTarget};

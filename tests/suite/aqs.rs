@@ -1,7 +1,7 @@
 //! Athermal quasistatic shear: every step converged, each state a local energy minimum, stress
 //! drops recorded, and checkpoint/resume exact.
 
-mod common;
+use crate::common;
 
 use glam::DVec3;
 use softshear::config::Config;

@@ -1,9 +1,7 @@
 //! Physics invariants: stress consistency (docs/model.md §10 T3), energy conservation without damping
 //! or shear, momentum conservation with and without damping, FIRE convergence (T5).
 
-mod common;
-
-use common::{brute_contacts, small_config};
+use crate::common::{brute_contacts, small_config};
 use glam::DVec3;
 use softshear::contact::SpringDashpot;
 use softshear::forces::{self, ForceField, Scratch};

@@ -3,7 +3,7 @@
 //! are the runs' own steady states; the Herschel-Bulkley fits of the production path describe
 //! the points they were fitted to.
 
-mod common;
+use crate::common;
 
 use softshear::config::Config;
 use softshear::run::flow_curve::{rate_dir, run_flow_curve, FlowCurveSummary};

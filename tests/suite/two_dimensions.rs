@@ -3,9 +3,9 @@
 //! exactly (every z component zero, with friction too), the files, and the jamming range of
 //! the 2D mixture.
 
-mod common;
+use crate::common;
 
-use common::{brute_contacts, small_config};
+use crate::common::{brute_contacts, small_config};
 use glam::DVec3;
 use softshear::config::Config;
 use softshear::contact::SpringDashpot;
