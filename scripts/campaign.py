@@ -23,6 +23,10 @@ repository as the committed form of that directory, and rebuilds the work direct
         # union, P(interior)), the finished seeds per (rate, phi) of REPORT/sweep, the AQS
         # yield stress, and the verdicts that differ from OTHER's
 
+    scripts/campaign.py same    RUN TASK   # a rerun of committed task TASK (its config.toml,
+        # into RUN) against TASK: every physical field of summary.json and every row of the
+        # series' committed columns equal (the check of a rebuilt campaign binary); exit 1 if not
+
     --skip-in OTHER (with sync, repeatable): leave out the sweep tasks that OTHER (another
     committed campaign whose finished tasks this sweep shares, as results/resolution shares
     results/lowrate's) already holds finished, so that no task is committed twice.
@@ -213,6 +217,44 @@ def union(out: Path, plan: Path, sweeps: list, task_dirs: list, stages: dict) ->
     print(f"{len(tasks)} tasks planned in {sdir}, {linked} finished ones linked")
 
 
+# Fields of summary.json that time or name the run, not its physics.
+NOT_PHYSICS = {"performance", "wall_s", "softshear_version", "version", "threads", "host"}
+
+
+def same(run: Path, task: Path) -> list:
+    """The differences between a rerun and the committed task it reran (empty: the same bits)."""
+    diffs = []
+
+    def walk(a, b, at):
+        if isinstance(b, dict) and isinstance(a, dict):
+            for k in b:
+                if k in NOT_PHYSICS:
+                    continue
+                if k not in a:
+                    diffs.append(f"{at}{k}: missing in the rerun")
+                else:
+                    walk(a[k], b[k], f"{at}{k}.")
+        elif a != b:
+            diffs.append(f"{at[:-1]}: {a!r} (rerun) != {b!r} (committed)")
+
+    walk(json.loads((run / "summary.json").read_text()),
+         json.loads((task / "summary.json").read_text()), "")
+    mine = (run / "timeseries.csv").read_text().splitlines()
+    theirs = gzip.decompress((task / "timeseries.csv.gz").read_bytes()).decode().splitlines()
+    head_m, head_t = mine[0].split(","), theirs[0].split(",")
+    cols = [(head_m.index(c), head_t.index(c)) for c in head_t if c in head_m]
+    if len(cols) < len(head_t):
+        diffs.append(f"series: the rerun lacks columns of {head_t}")
+    if len(mine) != len(theirs):
+        diffs.append(f"series: {len(mine) - 1} rows (rerun) != {len(theirs) - 1} (committed)")
+    for k, (a, b) in enumerate(zip(mine[1:], theirs[1:])):
+        a, b = a.split(","), b.split(",")
+        if any(a[i] != b[j] for i, j in cols):
+            diffs.append(f"series row {k + 1} differs")
+            break
+    return diffs
+
+
 def fmt_rate(r: float) -> str:
     return f"{r:.0e}".replace("e-0", "e-")
 
@@ -302,6 +344,10 @@ if __name__ == "__main__":
         print(summary(Path(argv[1]), against and Path(against),
                       [float(r) for r in rates.split(",")] if rates else []))
         sys.exit(0)
+    if argv[:1] == ["same"] and len(argv) == 3:
+        diffs = same(Path(argv[1]), Path(argv[2]))
+        print("\n".join(diffs) if diffs else f"{argv[1]}: the same bits as {argv[2]}")
+        sys.exit(1 if diffs else 0)
     args = [a for a in argv if a not in ("--checkpoints", "--no-series")]
     if len(args) != 3 or args[0] not in ("sync", "restore", "adopt"):
         sys.exit(__doc__)

@@ -4,7 +4,8 @@
 use softshear::config::Config;
 use softshear::run::{self, Control, Outcome};
 use softshear::state::State;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::process::Command;
 use std::sync::atomic::AtomicBool;
 
 /// A config for a short, cheap run.
@@ -148,4 +149,17 @@ pub fn contents(dir: &Path) -> Vec<(String, String)> {
     }
     out.sort();
     out
+}
+
+/// The binary under test, with no Slurm allocation leaking in from the environment (it would
+/// set the thread count of `threads = 0`).
+pub fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_softshear"));
+    c.env_remove("SLURM_CPUS_PER_TASK");
+    c
+}
+
+/// A file under `tests/` (the good and bad configs, the sweeps, the snapshots).
+pub fn fixture(p: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests").join(p)
 }

@@ -1,15 +1,8 @@
 //! The command line as a user meets it: good and bad configs, overrides, signals and resume.
 
+use crate::common::{bin, fixture};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_softshear"))
-}
-
-fn fixture(p: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests").join(p)
-}
 
 /// `softshear run` of the minimal fixture with `extra` arguments into `out`.
 fn run_minimal(extra: &[&str], out: &Path) -> Output {

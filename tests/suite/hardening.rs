@@ -2,18 +2,9 @@
 //! work and output bounded, unstable contact laws refused, FIRE at any stiffness, and the
 //! small lies of messages and exit codes. Each test fails on the build before the fix.
 
+use crate::common::{bin, fixture};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_softshear"));
-    c.env_remove("SLURM_CPUS_PER_TASK");
-    c
-}
-
-fn fixture(p: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests").join(p)
-}
+use std::process::Output;
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()

@@ -1,13 +1,10 @@
 //! Sweeps: stable task tables, the local executor with kill-and-resume, the collected tables,
 //! and the generated Slurm scripts.
 
+use crate::common::fixture;
 use softshear::sweep::{self, collect, slurm, SweepProgress};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
-
-fn fixture(p: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests").join(p)
-}
 
 #[test]
 fn task_table_is_stable_under_reordering_and_names_are_unique() {
