@@ -11,8 +11,9 @@
 #                                   # results/, start again
 #   scripts/resolution.sh report    # the combined report over everything committed, redrawn
 #
-# The workers: gamma-dot = 1e-7 on one core at normal priority, then the N series; the chain
-# (the 1e-6 grid of order.txt, the AQS samples, then the N series) at nice 10 on the other. A
+# The workers: gamma-dot = 1e-7 on one core at normal priority, then the 1e-6 grid from its
+# far end, then the N series; the chain (the 1e-6 grid of order.txt, the AQS samples, then the
+# N series) at nice 10 on the other. A
 # task the other worker holds is refused by its run.lock and skipped; a finished one is skipped.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -64,7 +65,12 @@ start() {
     exit 1
   fi
   cd "$W"
-  (nohup sh -c "$REPO/scripts/run_ids.sh $W/r7/sweep $R7_ORDER && exec $W/nseries/run.sh" \
+  # After its own tasks the 1e-7 worker takes the chain's 1e-6 grid from the far end (the two
+  # meet in the middle; a task the other holds is skipped), then the N series.
+  local back
+  back=$(tr -s ' \n' '\n' < order.txt | tac | tr '\n' ' ')
+  (nohup sh -c "$REPO/scripts/run_ids.sh $W/r7/sweep $R7_ORDER \
+    && $REPO/scripts/run_ids.sh $W/resolution/sweep $back && exec $W/nseries/run.sh" \
     >> rate1e-7.log 2>&1 &)
   (nohup nice -n 10 ./chain.sh >> resolution.log 2>&1 &)
 }
@@ -87,8 +93,16 @@ sync_results() {
   python3 scripts/campaign.py sync "$W/r7" results/resolution_1e-7 --checkpoints
   python3 scripts/campaign.py sync "$W/nseries" results/resolution_n --no-series --checkpoints
   cp "$W/chain.sh" results/resolution/chain.sh
-  # the jamming links of the work directories point outside the repository
-  rm -f results/resolution/jamming results/resolution_1e-7/jamming results/resolution_n/jamming
+  # the work directories' jamming links are absolute: the committed (relative) one is put
+  # back, any other dropped
+  local l
+  for l in results/resolution/jamming results/resolution_1e-7/jamming results/resolution_n/jamming; do
+    if git ls-files --error-unmatch "$l" > /dev/null 2>&1; then
+      git checkout -- "$l"
+    else
+      rm -f "$l"
+    fi
+  done
   start
 }
 
