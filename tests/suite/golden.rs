@@ -5,8 +5,8 @@
 //! here, so engine refactors that promise the same bits are held to it.
 //!
 //! To print the hashes of the current build (after a change that is meant to change the bits,
-//! with the reason in the commit): `GOLDEN_PRINT=1 cargo test --release --test golden --
-//! --nocapture`.
+//! with the reason in the commit): `GOLDEN_PRINT=1 cargo test --release --test suite --
+//! golden:: --nocapture`.
 
 use crate::common;
 

@@ -2,8 +2,7 @@
 //! scale of the local second moment, the jackknife's centre) against a direct computation of
 //! paper Eq. 2 from the stored per-particle sigma_i(t) and z_i(t) of every observed step.
 
-use std::path::Path;
-use std::process::Command;
+use crate::common::{bin, fixture};
 
 struct Frame {
     strain: f64,
@@ -50,11 +49,10 @@ fn chi(n: usize, series: &[&Vec<f64>]) -> f64 {
 fn chi_of_the_run_equals_eq_2_from_the_stored_per_particle_values() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("chi");
-    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/good/minimal.toml");
     let (lo, hi) = (0.05, 0.2);
-    let o = Command::new(env!("CARGO_BIN_EXE_softshear"))
+    let o = bin()
         .arg("run")
-        .arg(&fixture)
+        .arg(fixture("good/minimal.toml"))
         .args(["--set", "system.n=64", "--set", "system.phi=0.66", "--set", "shear.strain=0.2"])
         .args(["--set", &format!("shear.window=[{lo},{hi}]"), "--set", "output.sample_every=1"])
         .args(["--set", "output.trajectory_every=1e-3", "--out"])
