@@ -14,7 +14,9 @@
 # The workers: gamma-dot = 1e-7 on one core at normal priority, then the 1e-6 grid from its
 # far end, then the N series; the chain (the 1e-6 grid of order.txt, the AQS samples, then the
 # N series) at nice 10 on the other. A
-# task the other worker holds is refused by its run.lock and skipped; a finished one is skipped.
+# task the other worker holds is refused by its run.lock and skipped (run_ids.sh: run-task
+# answers it with 75 like an interrupt, so `stop` marks a real stop with the flag file
+# $W/stopping); a finished one is skipped.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 REPO=$PWD
@@ -64,6 +66,7 @@ start() {
     echo "workers already running: $(workers | tr '\n' ' ')" >&2
     exit 1
   fi
+  rm -f "$W/stopping"
   cd "$W"
   # After its own tasks the 1e-7 worker takes the chain's 1e-6 grid from the far end (the two
   # meet in the middle; a task the other holds is skipped), then the N series.
@@ -76,6 +79,8 @@ start() {
 }
 
 stop() {
+  # The flag tells run_ids.sh that the 75 which follows is a stop, not a busy task.
+  touch "$W/stopping"
   pkill -INT -f "$W/bin/softshear" || true
   # A 1e-6 or 1e-7 step is short: the runs checkpoint and exit within seconds.
   for _ in $(seq 1 120); do
@@ -92,7 +97,7 @@ sync_results() {
     --skip-in results/lowrate --skip-in results/lowrate_extra --checkpoints
   python3 scripts/campaign.py sync "$W/r7" results/resolution_1e-7 --checkpoints
   python3 scripts/campaign.py sync "$W/nseries" results/resolution_n --no-series --checkpoints
-  cp "$W/chain.sh" results/resolution/chain.sh
+  cp "$W/chain.sh" "$W/order.txt" results/resolution/
   # the work directories' jamming links are absolute: the committed (relative) one is put
   # back, any other dropped
   local l

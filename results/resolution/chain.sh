@@ -12,5 +12,5 @@ for s in 2 3 4; do
   [ $rc -eq 0 ] || exit $rc
 done
 # Session 36 on: then #33 item 6, the N series (shared with the 1e-7 worker; nseries/run.sh).
-# (The 1e-6 seeds 5-8 at the grid points nearest the peaks go before it once seeds 1-4 are in.)
+# (Session 39 on, the order file ends with the 1e-6 seeds 5-8 at the grid points nearest the peaks.)
 exec /work/campaign/nseries/run.sh
