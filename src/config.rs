@@ -473,7 +473,7 @@ impl Config {
         self.validate_dimension()?;
         if s.init_file.is_none() {
             let halves = s.sizes.is_bidisperse() && s.small_fraction == 0.5;
-            if halves && (s.n < 2 || s.n % 2 != 0) {
+            if halves && (s.n < 2 || !s.n.is_multiple_of(2)) {
                 return bad("system.n", s.n.to_string(), "an even number >= 2 (N/2 per species)");
             }
             if s.n < 2 {

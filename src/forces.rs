@@ -499,10 +499,18 @@ impl<L: ContactLaw> Pairs<'_, L> {
         let work = work.enumerate();
         let cross = (bounds.len() > 2).then(|| self.nl.cross_pairs(bounds));
         let one = |(b, out): (usize, BlockOut)| -> BlockSums {
-            crate::isa::hot(
-                #[inline(always)]
-                || self.block::<LEVEL, DAMP>(bounds[b], bounds[b + 1], cross.as_deref(), out),
-            )
+            let (b0, b1, cross) = (bounds[b], bounds[b + 1], cross.as_deref());
+            if L::IN_LANES {
+                crate::isa::hot_lanes(
+                    #[inline(always)]
+                    || self.block::<LEVEL, DAMP>(b0, b1, cross, out),
+                )
+            } else {
+                crate::isa::hot(
+                    #[inline(always)]
+                    || self.block::<LEVEL, DAMP>(b0, b1, cross, out),
+                )
+            }
         };
         let per_block: Vec<BlockSums> = if bounds.len() > 2 {
             // Finish times from the region's start (see Balance::record).

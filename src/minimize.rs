@@ -463,11 +463,11 @@ fn minimise_here(
         if s.iter >= params.max_iter {
             return Err(m.not_converged(what.into(), &s));
         }
-        if let Some(w) = watch.as_mut().filter(|_| s.iter % STOP_CHECK == 0) {
+        if let Some(w) = watch.as_mut().filter(|_| s.iter.is_multiple_of(STOP_CHECK)) {
             if w.stop.load(Ordering::Relaxed) {
                 return Err(Error::Interrupted { step: state.step });
             }
-            if s.iter % REPORT_EVERY == 0 {
+            if s.iter.is_multiple_of(REPORT_EVERY) {
                 (w.report)(s.iter, s.norms.fmax2.sqrt());
             }
         }

@@ -405,7 +405,7 @@ mod tests {
         let mut g = Governor::default();
         // A busy core: half the threaded steps wait for a descheduled worker, so their
         // median is fast and their mean slow; one thread is faster on the mean.
-        let busy = |k: u64| if k % 2 == 0 { 0.5 } else { 2.5 };
+        let busy = |k: u64| if k.is_multiple_of(2) { 0.5 } else { 2.5 };
         let w = ways(&mut g, first, busy, |_| 1.0);
         assert!(w[..p].iter().all(|&t| t) && w[p..].iter().all(|&t| !t), "{w:?}");
         // A probe that confirms the choice doubles the next stretch.

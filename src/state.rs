@@ -23,7 +23,7 @@ pub const MEAN_PARTICLE_VOLUME: f64 = std::f64::consts::PI / 12.0
 
 /// Radius of particle `id`: even ids are small, odd ids large (docs/model.md §1, exactly N/2 each).
 pub fn radius_of(id: u32) -> f64 {
-    if id % 2 == 0 {
+    if id.is_multiple_of(2) {
         0.5 * SMALL_DIAMETER
     } else {
         0.5 * LARGE_DIAMETER

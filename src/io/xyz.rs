@@ -236,7 +236,7 @@ fn parse_frame<'a>(lines: &mut impl Iterator<Item = &'a str>) -> Result<Frame, S
 /// (name, first column) of each property.
 fn columns(props: &str) -> Result<Vec<(String, usize)>, String> {
     let parts: Vec<&str> = props.split(':').collect();
-    if parts.len() % 3 != 0 {
+    if !parts.len().is_multiple_of(3) {
         return Err(format!("Properties={props}: expected name:type:count triples"));
     }
     let mut out = Vec::new();

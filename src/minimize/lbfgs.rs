@@ -214,11 +214,11 @@ pub(super) fn minimise(
         if evals >= params.max_iter {
             return Err(not_converged("L-BFGS", &x, evals));
         }
-        if let Some(w) = watch.as_mut().filter(|_| iter % super::STOP_CHECK == 0) {
+        if let Some(w) = watch.as_mut().filter(|_| iter.is_multiple_of(super::STOP_CHECK)) {
             if w.stop.load(Ordering::Relaxed) {
                 return Err(Error::Interrupted { step: state.step });
             }
-            if iter % super::REPORT_EVERY == 0 {
+            if iter.is_multiple_of(super::REPORT_EVERY) {
                 (w.report)(evals, x.fmax2.sqrt());
             }
         }

@@ -297,14 +297,14 @@ impl ShearRun {
             let step = self.state.step;
             // Window samples only inside the window: outside it the observing pass would be
             // thrown away (the series and frames still observe on their own schedule).
-            let sample = step % s.sample_every == 0
+            let sample = step.is_multiple_of(s.sample_every)
                 && self.stats.contains(self.state.space.strain - s.strain0);
-            let series = step % s.series_interval == 0 || step == s.total_steps;
+            let series = step.is_multiple_of(s.series_interval) || step == s.total_steps;
             let frame = s.trajectory_interval > 0
-                && (step % s.trajectory_interval == 0 || step == s.total_steps);
+                && (step.is_multiple_of(s.trajectory_interval) || step == s.total_steps);
             // Correlations of full-step velocities, so on an observed step.
             let correlate = s.correlation_interval > 0
-                && step % s.correlation_interval == 0
+                && step.is_multiple_of(s.correlation_interval)
                 && self.stats.contains(self.state.space.strain - s.strain0);
             // The piston needs the pressure of every step.
             let piston = self.constant_pressure.is_some();

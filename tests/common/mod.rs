@@ -5,7 +5,7 @@ use softshear::config::Config;
 use softshear::run::{self, Control, Outcome};
 use softshear::state::State;
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Command, Output};
 use std::sync::atomic::AtomicBool;
 
 /// A config for a short, cheap run.
@@ -157,6 +157,11 @@ pub fn bin() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_softshear"));
     c.env_remove("SLURM_CPUS_PER_TASK");
     c
+}
+
+/// What a finished command wrote to stderr.
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
 /// A file under `tests/` (the good and bad configs, the sweeps, the snapshots).

@@ -1,6 +1,6 @@
 //! The command line as a user meets it: good and bad configs, overrides, signals and resume.
 
-use crate::common::{bin, fixture};
+use crate::common::{bin, fixture, stderr};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -14,10 +14,6 @@ fn run_minimal(extra: &[&str], out: &Path) -> Output {
         .arg(out)
         .output()
         .unwrap()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
 /// `o` exited with status 1 and one line on stderr, which is returned.
@@ -94,12 +90,23 @@ fn a_misspelt_isa_variable_is_refused_and_baseline_runs() {
         .unwrap();
     let err = one_line_error(&o);
     assert!(
-        err.contains("SOFTSHEAR_ISA=basline: allowed values are auto, baseline and v3"),
+        err.contains("SOFTSHEAR_ISA=basline: allowed values are auto, baseline, v3 and v4"),
         "{err}"
     );
     assert!(!out.exists());
     let o = bin().env("SOFTSHEAR_ISA", "baseline").arg("ising").arg("--out").arg(&out).output();
     assert!(o.unwrap().status.success());
+    // v4 runs where the CPU has it and is refused, naming what is allowed here, where not.
+    let v4 = tmp.path().join("v4");
+    let o = bin().env("SOFTSHEAR_ISA", "v4").arg("ising").arg("--out").arg(&v4).output().unwrap();
+    if softshear::isa::v4_available() {
+        assert!(o.status.success());
+    } else {
+        let err = one_line_error(&o);
+        assert!(err.contains("SOFTSHEAR_ISA=v4: this CPU lacks x86-64-v4"), "{err}");
+        assert!(err.contains("allowed here: auto, baseline"), "{err}");
+        assert!(!v4.exists());
+    }
 }
 
 #[test]

@@ -2,13 +2,9 @@
 //! work and output bounded, unstable contact laws refused, FIRE at any stiffness, and the
 //! small lies of messages and exit codes. Each test fails on the build before the fix.
 
-use crate::common::{bin, fixture};
+use crate::common::{bin, fixture, stderr};
 use std::path::{Path, PathBuf};
 use std::process::Output;
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 /// `softshear run` of the minimal fixture with `--set` overrides into `out`.
 fn run(sets: &[&str], out: &Path) -> Output {
