@@ -23,6 +23,10 @@ repository as the committed form of that directory, and rebuilds the work direct
         # union, P(interior)), the finished seeds per (rate, phi) of REPORT/sweep, the AQS
         # yield stress, and the verdicts that differ from OTHER's
 
+    scripts/campaign.py status  SWEEP...   # per sweep: finished, checkpointed and pending
+        # tasks, and each task a live process holds (its run.lock) with the strain its series
+        # has reached
+
     scripts/campaign.py same    RUN TASK   # a rerun of committed task TASK (its config.toml,
         # into RUN) against TASK: every physical field of summary.json and every row of the
         # series' committed columns equal (the check of a rebuilt campaign binary); exit 1 if not
@@ -51,6 +55,7 @@ import json
 import os
 import shutil
 import sys
+import tomllib
 from pathlib import Path
 
 KEEP_COLUMNS = ("strain", "sigma_el", "z")
@@ -314,6 +319,30 @@ def summary(report: Path, against, rates) -> str:
     return "\n".join(out)
 
 
+def status(sweep: Path) -> str:
+    """One sweep's progress: counts, then the tasks held by a live process, with their strain."""
+    tasks = json.loads((sweep / "tasks.json").read_text())["tasks"]
+    counts = {"finished": 0, "checkpointed": 0, "pending": 0}
+    held = []
+    for t in tasks:
+        d = sweep / "tasks" / t["name"]
+        if (d / "summary.json").exists():
+            counts["finished"] += 1
+            continue
+        counts["checkpointed" if (d / "checkpoint.json").exists() else "pending"] += 1
+        lock = d / "run.lock"
+        pid = lock.read_text().split()[-1] if lock.exists() else ""
+        if pid and Path("/proc", pid).exists():
+            cfg = tomllib.loads((d / "config.toml").read_text())
+            series = d / "timeseries.csv"
+            last = series.read_text().rstrip("\n").rsplit("\n", 1)[-1] if series.exists() else ""
+            strain = last.split(",")[0] if last and last[0].isdigit() else "0"
+            held.append(f"  id {t['id']} {t['name']}: pid {pid}, strain {float(strain):.3f} of "
+                        f"{cfg['shear']['strain']}")
+    head = f"{sweep}: {len(tasks)} tasks, " + ", ".join(f"{v} {k}" for k, v in counts.items())
+    return "\n".join([head] + held)
+
+
 if __name__ == "__main__":
     argv = sys.argv[1:]
     skip_in = []
@@ -343,6 +372,9 @@ if __name__ == "__main__":
         against, rates = opt("--against"), opt("--rates")
         print(summary(Path(argv[1]), against and Path(against),
                       [float(r) for r in rates.split(",")] if rates else []))
+        sys.exit(0)
+    if argv[:1] == ["status"] and len(argv) >= 2:
+        print("\n".join(status(Path(a)) for a in argv[1:]))
         sys.exit(0)
     if argv[:1] == ["same"] and len(argv) == 3:
         diffs = same(Path(argv[1]), Path(argv[2]))

@@ -10,6 +10,8 @@
 #   scripts/resolution.sh sync      # stop, commit-sync finished tasks and checkpoints into
 #                                   # results/, start again
 #   scripts/resolution.sh report    # the combined report over everything committed, redrawn
+#   scripts/resolution.sh status    # per sweep: finished, checkpointed, pending; each held
+#                                   # task's strain; the AQS samples; the workers
 #
 # The workers: gamma-dot = 1e-7 on one core at normal priority, then the 1e-6 grid from its
 # far end, then the N series; the chain (the 1e-6 grid of order.txt, the AQS samples, then the
@@ -125,11 +127,25 @@ report() {
   python3 ../scripts/campaign.py summary resolution/report --rates 1e-4,1e-5,1e-6,1e-7
 }
 
+status() {
+  python3 scripts/campaign.py status "$W/resolution/sweep" "$W/r7/sweep" "$W/nseries/sweep"
+  local d
+  for d in "$W"/aqs/seed=*; do
+    if [ -f "$d/summary.json" ]; then
+      echo "$d: finished"
+    elif [ -f "$d/checkpoint.json" ]; then
+      echo "$d: checkpointed"
+    fi
+  done
+  echo "workers: $(workers | tr '\n' ' ')"
+}
+
 case "${1:-}" in
   restore) restore ;;
   start) start ;;
   stop) stop ;;
   sync) sync_results ;;
   report) report ;;
-  *) sed -n 2,15p "$0" >&2; exit 2 ;;
+  status) status ;;
+  *) sed -n 2,17p "$0" >&2; exit 2 ;;
 esac
