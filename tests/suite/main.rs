@@ -7,6 +7,7 @@
 mod common;
 
 mod aqs;
+mod campaign_scripts;
 mod cli;
 mod constant_pressure;
 mod correlation;
