@@ -10,7 +10,8 @@
 //! keeps one, which on one lane is the branch's value (a side not kept may hold an infinity
 //! or a NaN; it is dropped). `F8`'s operations are element-wise loops over `[f64; 8]`, which the
 //! x86-64-v3 compilation of the hot loops (`isa.rs`) turns into two AVX instructions each
-//! (`vsqrtpd`, `vdivpd`, `vblendvpd`); Rust neither fuses nor reassociates them.
+//! (`vsqrtpd`, `vdivpd`, `vblendvpd`), and the v4 one into one AVX-512 instruction; Rust
+//! neither fuses nor reassociates them.
 
 use glam::DVec3;
 use std::ops::{Add, Div, Mul, Neg, Sub};
@@ -66,10 +67,10 @@ impl Real for f64 {
     }
 }
 
-/// Eight f64 lanes: two AVX registers per number, so the law's chain of square roots and
-/// divisions runs as two independent chains that the core overlaps (four lanes with the same
-/// hand-off lost two alternations of three, sixteen and thirty-two lost every one:
-/// docs/performance.md, session 32).
+/// Eight f64 lanes: two AVX registers per number (one AVX-512 register on the v4 path), so on
+/// v3 the law's chain of square roots and divisions runs as two independent chains that the
+/// core overlaps (four lanes with the same hand-off lost two alternations of three, sixteen
+/// and thirty-two lost every one: docs/performance.md, session 32).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[repr(align(32))]
 pub struct F8(pub [f64; LANES]);
