@@ -18,10 +18,15 @@ repository as the committed form of that directory, and rebuilds the work direct
         # (aqs, jamming) a relative symlink (NAME=DIR1,DIR2: a directory of links sample=K,
         # the AQS samples `softshear plot` averages)
     scripts/campaign.py summary REPORT [--against OTHER] [--rates R,R...]
-        # the README's tables of a drawn report (REPORT/headline.json): each rate's chi_sigma
-        # and chi_z peak (position, the union of the estimators' 90 % intervals, height, its
-        # union, P(interior)), the finished seeds per (rate, phi) of REPORT/sweep, the AQS
-        # yield stress, and the verdicts that differ from OTHER's
+        # the README's tables of a drawn report (REPORT/headline.json): the finished and
+        # planned tasks of REPORT/sweep, each rate's chi_sigma and chi_z peak (position, the
+        # union of the estimators' 90 % intervals, height, its union, P(interior)), the
+        # finished seeds per (rate, phi), the AQS yield stress, and the verdicts that differ
+        # from OTHER's
+    scripts/campaign.py splice FILE NAME < TEXT
+        # TEXT in place of what FILE holds between the lines <!-- NAME:begin --> and
+        # <!-- NAME:end --> (the README's campaign tables, kept by `resolution.sh report`);
+        # exit 1, FILE untouched, when it lacks the pair
 
     scripts/campaign.py status  SWEEP...   # per sweep: finished, checkpointed and pending
         # tasks, and each task a live process holds (its run.lock) with the strain its series
@@ -272,7 +277,13 @@ def summary(report: Path, against, rates) -> str:
         return not rates or any(abs(rate / r - 1) < 1e-9 for r in rates)
 
     h = json.loads((report / "headline.json").read_text())
-    out = ["| rate | observable | peak φ | union of the 90 % intervals | height | union | "
+    out = []
+    table = report / "sweep" / "tasks.json"
+    tasks = json.loads(table.read_text())["tasks"] if table.exists() else []
+    done = [t for t in tasks if (report / "sweep" / "tasks" / t["name"] / "summary.json").exists()]
+    if tasks:
+        out += [f"{len(done)} of the {len(tasks)} planned tasks finished.", ""]
+    out += ["| rate | observable | peak φ | union of the 90 % intervals | height | union | "
            "P(interior) |", "|---|---|---|---|---|---|---|"]
     peaks = sorted(h["peaks"], key=lambda p: (p["rate"], p["observable"]))
     for p in peaks:
@@ -285,13 +296,10 @@ def summary(report: Path, against, rates) -> str:
         out.append(f"| {fmt_rate(p['rate'])} | {name} | {q['phi_peak']:.4f} | "
                    f"[{lo:.4f}, {hi:.4f}] | {q['chi_peak']:.1f} | [{clo:.1f}, {chi:.1f}] | "
                    f"{q['p_interior']:.2f} |")
-    table = report / "sweep" / "tasks.json"
-    if table.exists():
+    if tasks:
         # The finished seeds per (rate, phi) of the drawn sweep.
         seeds = {}
-        for t in json.loads(table.read_text())["tasks"]:
-            if not (report / "sweep" / "tasks" / t["name"] / "summary.json").exists():
-                continue
+        for t in done:
             key = dict(kv.split("=", 1) for kv in t["name"].split("_"))
             rate, phi = float(key["rate"]), float(key["phi"])
             if not wanted(rate):
@@ -317,6 +325,19 @@ def summary(report: Path, against, rates) -> str:
                 out.append(f"- {s['claim']}: {was.replace('_', ' ')} → "
                            f"**{s['verdict'].replace('_', ' ')}**")
     return "\n".join(out)
+
+
+def splice(path: Path, name: str, text: str) -> bool:
+    """`text` in place of the lines between `path`'s markers for `name`; False (and `path`
+    untouched) when the pair is not there once, in order."""
+    begin, end = f"<!-- {name}:begin -->\n", f"<!-- {name}:end -->\n"
+    s = path.read_text()
+    if s.count(begin) != 1 or s.count(end) != 1 or s.index(begin) > s.index(end):
+        return False
+    head, rest = s.split(begin)
+    tail = rest.split(end)[1]
+    path.write_text(head + begin + text.rstrip("\n") + "\n" + end + tail)
+    return True
 
 
 def status(sweep: Path) -> str:
@@ -372,6 +393,10 @@ if __name__ == "__main__":
         against, rates = opt("--against"), opt("--rates")
         print(summary(Path(argv[1]), against and Path(against),
                       [float(r) for r in rates.split(",")] if rates else []))
+        sys.exit(0)
+    if argv[:1] == ["splice"] and len(argv) == 3:
+        if not splice(Path(argv[1]), argv[2], sys.stdin.read()):
+            sys.exit(f"{argv[1]}: no single <!-- {argv[2]}:begin --> ... <!-- {argv[2]}:end --> pair")
         sys.exit(0)
     if argv[:1] == ["status"] and len(argv) >= 2:
         print("\n".join(status(Path(a)) for a in argv[1:]))

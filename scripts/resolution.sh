@@ -9,7 +9,8 @@
 #   scripts/resolution.sh stop      # SIGINT to both (they checkpoint and exit 75), wait for them
 #   scripts/resolution.sh sync      # stop, commit-sync finished tasks and checkpoints into
 #                                   # results/, start again
-#   scripts/resolution.sh report    # the combined report over everything committed, redrawn
+#   scripts/resolution.sh report    # the combined report over everything committed, redrawn;
+#                                   # its tables into report/summary.md and the README
 #   scripts/resolution.sh status    # per sweep: finished, checkpointed, pending; each held
 #                                   # task's strain; the AQS samples; the workers
 #
@@ -124,7 +125,11 @@ report() {
     resolution_1e-7/sweep --task-dirs lowrate/sweep/tasks lowrate_extra/sweep/tasks \
     --stage "aqs=$aqs" --stage jamming=jamming_n1000
   ../target/release/softshear plot resolution/report
-  python3 ../scripts/campaign.py summary resolution/report --rates 1e-4,1e-5,1e-6,1e-7
+  python3 ../scripts/campaign.py summary resolution/report --rates 1e-4,1e-5,1e-6,1e-7 \
+    > resolution/report/summary.md
+  python3 ../scripts/campaign.py splice ../README.md resolution-summary \
+    < resolution/report/summary.md
+  cat resolution/report/summary.md
 }
 
 status() {

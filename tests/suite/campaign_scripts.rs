@@ -52,3 +52,48 @@ fn a_stop_ends_the_loop_at_the_interrupted_task() {
     assert_eq!(code, Some(75));
     assert_eq!(called, ["1", "2"]);
 }
+
+/// `campaign.py splice FILE NAME < TEXT`, which `resolution.sh report` uses to write the
+/// campaign's tables into the README.
+fn splice(file: &Path, name: &str, text: &str) -> (Option<i32>, String) {
+    use std::io::Write;
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/campaign.py");
+    let mut child = Command::new("python3")
+        .arg(script)
+        .args(["splice", file.to_str().unwrap(), name])
+        .stdin(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    child.stdin.take().unwrap().write_all(text.as_bytes()).unwrap();
+    let out = child.wait_with_output().unwrap();
+    (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+#[test]
+fn splice_replaces_only_what_lies_between_the_markers() {
+    let tmp = tempfile::tempdir().unwrap();
+    let f = tmp.path().join("README.md");
+    let before = "intro\n<!-- t:begin -->\nold 1\nold 2\n<!-- t:end -->\nafter\n";
+    std::fs::write(&f, before).unwrap();
+    assert_eq!(splice(&f, "t", "new table\n\n").0, Some(0));
+    assert_eq!(
+        std::fs::read_to_string(&f).unwrap(),
+        "intro\n<!-- t:begin -->\nnew table\n<!-- t:end -->\nafter\n"
+    );
+}
+
+#[test]
+fn splice_refuses_a_file_without_its_markers_and_leaves_it_alone() {
+    let tmp = tempfile::tempdir().unwrap();
+    let f = tmp.path().join("README.md");
+    // the end marker before the begin one, and a name that is not there at all
+    let before = "<!-- t:end -->\nx\n<!-- t:begin -->\n";
+    std::fs::write(&f, before).unwrap();
+    for name in ["t", "other"] {
+        let (code, err) = splice(&f, name, "new\n");
+        assert_eq!(code, Some(1), "{name}");
+        assert!(err.contains(&format!("<!-- {name}:begin -->")), "{err}");
+        assert_eq!(std::fs::read_to_string(&f).unwrap(), before);
+    }
+}
