@@ -53,7 +53,9 @@ What `sync` commits per task directory of the sweep:
   so that the resumed run gives the same bits as an uninterrupted one.
 Stage directories other than the sweep (aqs/, collect/, figures/) and the top-level files are
 copied as they are, except locks, and checkpoints unless the flag is given (then gzipped, like
-a task's, and dropped once the stage has its summary.json). gzip output is deterministic (mtime 0).
+a task's, and dropped once the stage has its summary.json); an AQS sample's aqs.csv becomes
+aqs.csv.gz once it has finished, aqs.partial.csv.gz (with the flag) while it has not. gzip
+output is deterministic (mtime 0).
 """
 import gzip
 import json
@@ -119,6 +121,14 @@ def sync(work: Path, results: Path, checkpoints: bool, skip_in: list, series_too
             # A stage stopped mid-run (the AQS stage is an hour and a half on one core).
             write_gz(results / rel.with_name("checkpoint.json.gz"), p.read_bytes())
             continue
+        if p.name == "aqs.csv":
+            # An AQS sample's series, gzipped: whole when it has finished, and as the partial
+            # series that `restore` puts back beside its checkpoint when it has not.
+            if (p.parent / "summary.json").exists():
+                write_gz(results / rel.with_name("aqs.csv.gz"), p.read_bytes())
+            elif checkpoints:
+                write_gz(results / rel.with_name("aqs.partial.csv.gz"), p.read_bytes())
+            continue
         if p.name in SKIP:
             continue
         if rel.parts[0] == "jamming" or p.name.endswith(".tmp"):
@@ -127,6 +137,7 @@ def sync(work: Path, results: Path, checkpoints: bool, skip_in: list, series_too
         shutil.copyfile(p, results / rel)
     for done in results.glob("*/summary.json"):
         (done.parent / "checkpoint.json.gz").unlink(missing_ok=True)
+        (done.parent / "aqs.partial.csv.gz").unlink(missing_ok=True)
     link = work / "jamming"
     if link.is_symlink() and not (results / "jamming").exists():
         (results / "jamming").symlink_to("../jamming_n1000")

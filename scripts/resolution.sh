@@ -100,6 +100,8 @@ sync_results() {
     --skip-in results/lowrate --skip-in results/lowrate_extra --checkpoints
   python3 scripts/campaign.py sync "$W/r7" results/resolution_1e-7 --checkpoints
   python3 scripts/campaign.py sync "$W/nseries" results/resolution_n --no-series --checkpoints
+  # the AQS samples live beside the sweeps (restore moves them there), so they sync on their own
+  python3 scripts/campaign.py sync "$W/aqs" results/resolution/aqs --checkpoints
   cp "$W/chain.sh" "$W/order.txt" results/resolution/
   # the work directories' jamming links are absolute: the committed (relative) one is put
   # back, any other dropped
