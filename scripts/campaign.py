@@ -67,6 +67,10 @@ from pathlib import Path
 
 KEEP_COLUMNS = ("strain", "sigma_el", "z")
 SKIP = {"run.lock", "checkpoint.json", "timeseries.csv"}
+# A stopped run's series, committed gzipped beside its checkpoint under another name (sync) and
+# put back under its own (restore).
+PARTIAL = {"timeseries.csv": "timeseries.partial.csv.gz", "aqs.csv": "aqs.partial.csv.gz"}
+UNPARTIAL = {v: k for k, v in PARTIAL.items()}
 
 
 def write_gz(path: Path, data: bytes) -> None:
@@ -121,18 +125,18 @@ def sync(work: Path, results: Path, checkpoints: bool, skip_in: list, series_too
             # A stage stopped mid-run (the AQS stage is an hour and a half on one core).
             write_gz(results / rel.with_name("checkpoint.json.gz"), p.read_bytes())
             continue
+        if p.name in SKIP:
+            continue
+        if rel.parts[0] == "jamming" or p.name.endswith(".tmp"):
+            continue  # the jamming stage is a link to a committed run
         if p.name == "aqs.csv":
             # An AQS sample's series, gzipped: whole when it has finished, and as the partial
             # series that `restore` puts back beside its checkpoint when it has not.
             if (p.parent / "summary.json").exists():
                 write_gz(results / rel.with_name("aqs.csv.gz"), p.read_bytes())
             elif checkpoints:
-                write_gz(results / rel.with_name("aqs.partial.csv.gz"), p.read_bytes())
+                write_gz(results / rel.with_name(PARTIAL[p.name]), p.read_bytes())
             continue
-        if p.name in SKIP:
-            continue
-        if rel.parts[0] == "jamming" or p.name.endswith(".tmp"):
-            continue  # the jamming stage is a link to a committed run
         (results / rel).parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(p, results / rel)
     for done in results.glob("*/summary.json"):
@@ -158,10 +162,8 @@ def restore(results: Path, work: Path) -> None:
         dst.parent.mkdir(parents=True, exist_ok=True)
         if p.name == "checkpoint.json.gz":
             dst.with_name("checkpoint.json").write_bytes(gzip.decompress(p.read_bytes()))
-        elif p.name == "timeseries.partial.csv.gz":
-            dst.with_name("timeseries.csv").write_bytes(gzip.decompress(p.read_bytes()))
-        elif p.name == "aqs.partial.csv.gz":
-            dst.with_name("aqs.csv").write_bytes(gzip.decompress(p.read_bytes()))
+        elif p.name in UNPARTIAL:
+            dst.with_name(UNPARTIAL[p.name]).write_bytes(gzip.decompress(p.read_bytes()))
         else:
             # copy, not copyfile: a script (the chain) keeps its executable bit
             shutil.copy(p, dst)
