@@ -74,6 +74,8 @@ UNPARTIAL = {v: k for k, v in PARTIAL.items()}
 
 
 def write_gz(path: Path, data: bytes) -> None:
+    # A stage's first sync: its directory is not in results/ yet (AQS seed 4, session 42).
+    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "wb") as raw:
         with gzip.GzipFile(fileobj=raw, mode="wb", compresslevel=9, mtime=0, filename="") as f:
