@@ -152,6 +152,9 @@ const VIRIAL: u8 = 1;
 const ALL: u8 = 2;
 /// The elastic virial and the energy (what L-BFGS's line search needs at every evaluation).
 const ENERGY: u8 = 3;
+/// Every pair sum of [`ALL`] and the contact count, without the per-particle s_i, z_i (and
+/// so without s2, z2): what a strain-series row or the piston needs.
+const SUMS: u8 = 4;
 
 /// Compute forces into `state.force`. With `OBS`, also fill `scratch.s`, `scratch.z` and return
 /// the pair sums. Runs in as many blocks as the thread pool has threads (one below
@@ -175,6 +178,33 @@ pub fn compute_virial(
     scratch: &mut Scratch,
 ) -> f64 {
     evaluate::<VIRIAL>(state, nl, field, scratch, parallel_blocks(state.len())).virial_el
+}
+
+/// Compute forces and return every pair sum of `compute::<true>` with its bits (the stresses,
+/// pressures, energy, contact count, largest overlap and sliding count) but `s2` and `z2`,
+/// which are zero; `scratch.s` and `scratch.z` are not to be read after it. What a
+/// strain-series row or the piston needs: when a row comes every step (Δγ = 1e-4 with the
+/// default `output.series_every`), a few per cent of the step (docs/performance.md, session 42).
+pub fn compute_sums(
+    state: &mut State,
+    nl: &NeighborList,
+    field: &ForceField,
+    scratch: &mut Scratch,
+) -> PairSums {
+    compute_sums_in_blocks(state, nl, field, scratch, parallel_blocks(state.len()))
+}
+
+/// [`compute_sums`] with an explicit number of blocks (public so that tests can vary it).
+#[doc(hidden)]
+pub fn compute_sums_in_blocks(
+    state: &mut State,
+    nl: &NeighborList,
+    field: &ForceField,
+    scratch: &mut Scratch,
+    blocks: usize,
+) -> PairSums {
+    // A frictional law observes in full (see `evaluate`); its s2, z2 are dropped likewise.
+    PairSums { s2: 0.0, z2: 0, ..evaluate::<SUMS>(state, nl, field, scratch, blocks) }
 }
 
 /// Compute forces and return the elastic virial and the energy (`virial_el` and `energy` of
@@ -225,15 +255,25 @@ fn evaluate<const LEVEL: u8>(
         (Law::Hertz, None) => {
             evaluate_law::<LEVEL, _>(state, nl, Hertz(field.law), &drive, scratch, blocks)
         }
+        // A law summed in pair order keeps its sums beside the per-particle terms (and
+        // `pair_order_sums` reads them together), so it observes in full for [`SUMS`] too.
         (Law::Hooke, Some(tangential)) => {
             state.enable_rotations();
             let law = Frictional { normal: field.law, tangential };
-            evaluate_law::<LEVEL, _>(state, nl, law, &drive, scratch, blocks)
+            if LEVEL == SUMS {
+                evaluate_law::<ALL, _>(state, nl, law, &drive, scratch, blocks)
+            } else {
+                evaluate_law::<LEVEL, _>(state, nl, law, &drive, scratch, blocks)
+            }
         }
         (Law::Hertz, Some(tangential)) => {
             state.enable_rotations();
             let law = Frictional { normal: Hertz(field.law), tangential };
-            evaluate_law::<LEVEL, _>(state, nl, law, &drive, scratch, blocks)
+            if LEVEL == SUMS {
+                evaluate_law::<ALL, _>(state, nl, law, &drive, scratch, blocks)
+            } else {
+                evaluate_law::<LEVEL, _>(state, nl, law, &drive, scratch, blocks)
+            }
         }
     };
     apply_drag(state, field);
@@ -526,6 +566,10 @@ impl<L: ContactLaw> Pairs<'_, L> {
         } else {
             work.map(one).collect()
         };
+        debug_assert!(
+            !(L::PAIR_ORDER_SUMS && LEVEL == SUMS),
+            "evaluate observes such a law in full"
+        );
         let mut total = PairSums::default();
         if L::PAIR_ORDER_SUMS {
             total = pair_order_sums::<LEVEL>(&per_block, &scratch.s, &scratch.z);
@@ -897,8 +941,12 @@ impl<L: ContactLaw> Pairs<'_, L> {
             if LEVEL == ENERGY {
                 sums.energy += t.energy;
             }
-            if obs {
+            if obs || LEVEL == SUMS {
                 sums.absorb(t);
+            }
+            if LEVEL == SUMS {
+                // Both members' z_i, which ALL counts per particle (exact either way).
+                sums.contacts += 2;
             }
         }
         if obs {

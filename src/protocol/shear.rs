@@ -308,8 +308,11 @@ impl ShearRun {
                 && self.stats.contains(self.state.space.strain - s.strain0);
             // The piston needs the pressure of every step.
             let piston = self.constant_pressure.is_some();
-            let sums = if sample || series || frame || correlate || piston {
+            let sums = if sample || frame {
                 Some(forces::compute::<true>(&mut self.state, &self.nl, &field, &mut self.per))
+            } else if series || correlate || piston {
+                // The pair sums alone: no per-particle term is read on this step.
+                Some(forces::compute_sums(&mut self.state, &self.nl, &field, &mut self.per))
             } else {
                 forces::compute::<false>(&mut self.state, &self.nl, &field, &mut self.per);
                 None
@@ -323,6 +326,11 @@ impl ShearRun {
             if let Some(sums) = sums {
                 let mut o = Observables::from_sums(&self.state, &sums, s.integrator.mass);
                 o.strain -= s.strain0;
+                if !(sample || frame) {
+                    // Not measured on this step: `last` keeps the last full observation's.
+                    (o.sigma_local_sq, o.z_local_sq) =
+                        (self.last.sigma_local_sq, self.last.z_local_sq);
+                }
                 if let Some(cp) = &mut self.constant_pressure {
                     cp.piston.set_force(&self.state, &o);
                     cp.piston.kick(0.5 * s.integrator.dt);

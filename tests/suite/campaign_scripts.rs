@@ -97,3 +97,53 @@ fn splice_refuses_a_file_without_its_markers_and_leaves_it_alone() {
         assert_eq!(std::fs::read_to_string(&f).unwrap(), before);
     }
 }
+
+/// `campaign.py ARGS...` from the repository; returns the exit status.
+fn campaign(args: &[&Path]) -> Option<i32> {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/campaign.py");
+    Command::new("python3").arg(script).args(args).status().unwrap().code()
+}
+
+fn gunzip(p: &Path) -> Vec<u8> {
+    use std::io::Read;
+    let mut out = Vec::new();
+    flate2::read::GzDecoder::new(std::fs::File::open(p).unwrap()).read_to_end(&mut out).unwrap();
+    out
+}
+
+/// `resolution.sh sync` commits the AQS samples with `campaign.py sync WORK/aqs RESULTS
+/// --checkpoints`: a sample whose directory results/ does not have yet (session 42: the first
+/// sync of a new seed failed in the gzip writer and left the workers stopped) gets its
+/// checkpoint and partial series, `restore` gives back the same bytes, and once the sample has
+/// finished the whole series replaces them.
+#[test]
+fn aqs_sync_commits_a_new_sample_and_restore_gives_it_back() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (work, results, back) =
+        (tmp.path().join("aqs"), tmp.path().join("results"), tmp.path().join("back"));
+    let s = work.join("seed=9");
+    std::fs::create_dir_all(&s).unwrap();
+    std::fs::write(s.join("config.toml"), "[system]\nseed = 9\n").unwrap();
+    std::fs::write(s.join("checkpoint.json"), "{\"step\": 7}").unwrap();
+    std::fs::write(s.join("aqs.csv"), "step,strain\n1,5e-5\n").unwrap();
+    let sync = |w: &Path| campaign(&[Path::new("sync"), w, &results, Path::new("--checkpoints")]);
+    assert_eq!(sync(&work), Some(0));
+    let r = results.join("seed=9");
+    assert_eq!(gunzip(&r.join("checkpoint.json.gz")), b"{\"step\": 7}");
+    assert_eq!(gunzip(&r.join("aqs.partial.csv.gz")), b"step,strain\n1,5e-5\n");
+    assert_eq!(campaign(&[Path::new("restore"), &results, &back]), Some(0));
+    for f in ["config.toml", "checkpoint.json", "aqs.csv"] {
+        assert_eq!(
+            std::fs::read(back.join("seed=9").join(f)).unwrap(),
+            std::fs::read(s.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    // finished: the run removes its checkpoint and writes its summary
+    std::fs::remove_file(s.join("checkpoint.json")).unwrap();
+    std::fs::write(s.join("aqs.csv"), "step,strain\n1,5e-5\n2,1e-4\n").unwrap();
+    std::fs::write(s.join("summary.json"), "{}").unwrap();
+    assert_eq!(sync(&work), Some(0));
+    assert_eq!(gunzip(&r.join("aqs.csv.gz")), b"step,strain\n1,5e-5\n2,1e-4\n");
+    assert!(!r.join("checkpoint.json.gz").exists() && !r.join("aqs.partial.csv.gz").exists());
+}

@@ -116,7 +116,7 @@ fn a_busy_directory_and_a_foreign_checkpoint_are_refused() {
 #[test]
 fn force_loop_gives_the_same_bits_in_any_number_of_blocks() {
     use softshear::contact::SpringDashpot;
-    use softshear::forces::{self, ForceField, Scratch};
+    use softshear::forces::{self, ForceField, PairSums, Scratch};
     use softshear::neighbor::NeighborList;
     use softshear::rng::Stream;
     // A dense, sheared, moving packing: damped forces with the affine dashpot term, observed.
@@ -151,13 +151,26 @@ fn force_loop_gives_the_same_bits_in_any_number_of_blocks() {
             forces::compute_in_blocks::<false>(&mut b, &nl, &field, &mut sc, blocks);
             assert_eq!(one.force, b.force, "{blocks} blocks, not observed");
         }
+        // The series' observation: every pair sum of the full one but the per-particle s2, z2.
+        for blocks in [1, 2, 3, 8] {
+            let mut b = s.clone();
+            let p = forces::compute_sums_in_blocks(
+                &mut b,
+                &nl,
+                &field,
+                &mut Scratch::default(),
+                blocks,
+            );
+            assert_eq!(p, PairSums { s2: 0.0, z2: 0, ..p1 }, "{blocks} blocks, sums");
+            assert_eq!(one.force, b.force, "{blocks} blocks, sums");
+        }
     }
 }
 
 #[test]
 fn the_frictional_loop_gives_the_same_bits_in_any_number_of_blocks() {
     use softshear::contact::SpringDashpot;
-    use softshear::forces::{self, ForceField, Scratch};
+    use softshear::forces::{self, ForceField, PairSums, Scratch};
     use softshear::neighbor::NeighborList;
     use softshear::rng::Stream;
     // As above with friction: the later blocks evaluate their cross pairs themselves, reading
@@ -190,6 +203,11 @@ fn the_frictional_loop_gives_the_same_bits_in_any_number_of_blocks() {
         assert_eq!((&one.force, &one.torque), (&b.force, &b.torque), "{blocks} blocks");
         assert_eq!(one.history, b.history, "{blocks} blocks");
         assert_eq!((&sc1.s, &sc1.z), (&sc.s, &sc.z), "{blocks} blocks");
+        let mut c = s.clone();
+        let p =
+            forces::compute_sums_in_blocks(&mut c, &nl, &field, &mut Scratch::default(), blocks);
+        assert_eq!(p, PairSums { s2: 0.0, z2: 0, ..p1 }, "{blocks} blocks, sums");
+        assert_eq!((&one.force, &one.history), (&c.force, &c.history), "{blocks} blocks, sums");
     }
 }
 
