@@ -96,6 +96,11 @@ stop() {
 
 sync_results() {
   stop
+  # A failure below must not leave the campaign stopped (session 42: the first sync of a new
+  # AQS sample failed, and both workers stayed down until they were started by hand).
+  trap 'rc=$?; trap - EXIT; if [ $rc -ne 0 ]; then
+    echo "sync failed (exit $rc): results/ holds what it got this far; the workers restart" >&2
+    start; fi; exit $rc' EXIT
   python3 scripts/campaign.py sync "$W/resolution" results/resolution \
     --skip-in results/lowrate --skip-in results/lowrate_extra --checkpoints
   python3 scripts/campaign.py sync "$W/r7" results/resolution_1e-7 --checkpoints
@@ -113,6 +118,7 @@ sync_results() {
       rm -f "$l"
     fi
   done
+  trap - EXIT
   start
 }
 
