@@ -203,7 +203,7 @@ pub fn compute_sums_in_blocks(
     scratch: &mut Scratch,
     blocks: usize,
 ) -> PairSums {
-    // A frictional law observes in full (see `evaluate`); its s2, z2 are dropped likewise.
+    // A frictional law observes in full (see `evaluate_law`); its s2, z2 are dropped likewise.
     PairSums { s2: 0.0, z2: 0, ..evaluate::<SUMS>(state, nl, field, scratch, blocks) }
 }
 
@@ -255,25 +255,15 @@ fn evaluate<const LEVEL: u8>(
         (Law::Hertz, None) => {
             evaluate_law::<LEVEL, _>(state, nl, Hertz(field.law), &drive, scratch, blocks)
         }
-        // A law summed in pair order keeps its sums beside the per-particle terms (and
-        // `pair_order_sums` reads them together), so it observes in full for [`SUMS`] too.
         (Law::Hooke, Some(tangential)) => {
             state.enable_rotations();
             let law = Frictional { normal: field.law, tangential };
-            if LEVEL == SUMS {
-                evaluate_law::<ALL, _>(state, nl, law, &drive, scratch, blocks)
-            } else {
-                evaluate_law::<LEVEL, _>(state, nl, law, &drive, scratch, blocks)
-            }
+            evaluate_law::<LEVEL, _>(state, nl, law, &drive, scratch, blocks)
         }
         (Law::Hertz, Some(tangential)) => {
             state.enable_rotations();
             let law = Frictional { normal: Hertz(field.law), tangential };
-            if LEVEL == SUMS {
-                evaluate_law::<ALL, _>(state, nl, law, &drive, scratch, blocks)
-            } else {
-                evaluate_law::<LEVEL, _>(state, nl, law, &drive, scratch, blocks)
-            }
+            evaluate_law::<LEVEL, _>(state, nl, law, &drive, scratch, blocks)
         }
     };
     apply_drag(state, field);
@@ -293,6 +283,11 @@ fn evaluate_law<const LEVEL: u8, L: ContactLaw>(
     scratch: &mut Scratch,
     blocks: usize,
 ) -> PairSums {
+    if L::PAIR_ORDER_SUMS && LEVEL == SUMS {
+        // Such a law keeps its sums beside the per-particle terms (`pair_order_sums` reads
+        // them together), so it observes in full for the pair sums too.
+        return evaluate_law::<ALL, L>(state, nl, law, drive, scratch, blocks);
+    }
     let n = state.len();
     let bounds = scratch.balance.bounds(n, blocks);
     // Written only by observing evaluations; sized always so that every block has its share.
@@ -568,7 +563,7 @@ impl<L: ContactLaw> Pairs<'_, L> {
         };
         debug_assert!(
             !(L::PAIR_ORDER_SUMS && LEVEL == SUMS),
-            "evaluate observes such a law in full"
+            "evaluate_law observes such a law in full"
         );
         let mut total = PairSums::default();
         if L::PAIR_ORDER_SUMS {

@@ -308,10 +308,11 @@ impl ShearRun {
                 && self.stats.contains(self.state.space.strain - s.strain0);
             // The piston needs the pressure of every step.
             let piston = self.constant_pressure.is_some();
-            let sums = if sample || frame {
+            // Samples and frames read the per-particle terms; the rest only the pair sums.
+            let full = sample || frame;
+            let sums = if full {
                 Some(forces::compute::<true>(&mut self.state, &self.nl, &field, &mut self.per))
             } else if series || correlate || piston {
-                // The pair sums alone: no per-particle term is read on this step.
                 Some(forces::compute_sums(&mut self.state, &self.nl, &field, &mut self.per))
             } else {
                 forces::compute::<false>(&mut self.state, &self.nl, &field, &mut self.per);
@@ -326,7 +327,7 @@ impl ShearRun {
             if let Some(sums) = sums {
                 let mut o = Observables::from_sums(&self.state, &sums, s.integrator.mass);
                 o.strain -= s.strain0;
-                if !(sample || frame) {
+                if !full {
                     // Not measured on this step: `last` keeps the last full observation's.
                     (o.sigma_local_sq, o.z_local_sq) =
                         (self.last.sigma_local_sq, self.last.z_local_sq);
