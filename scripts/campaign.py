@@ -327,6 +327,23 @@ def summary(report: Path, against, rates) -> str:
     y = h.get("sigma_y")
     if y:
         out += ["", f"AQS yield stress σ_Y = {y['mean']:.3e} ± {y['se']:.2e}."]
+    sizes = [r for r in h.get("finite_size", []) if wanted(r["rate"])]
+    if sizes:
+        # Our own finding (#33 item 6): the peak against N, per observable and rate.
+        out += ["", "| rate | observable | N (fewest samples): peak φ; height | height | "
+                "d ln χ / d ln N | position |", "|---|---|---|---|---|---|"]
+        moves = {-1: "moves down", 0: "stays", 1: "moves up"}
+        heights = {"grows": "grows with N", "saturates": "grows, then saturates",
+                   "stays": "independent of N within the intervals", "falls": "falls with N"}
+        for r in sorted(sizes, key=lambda r: (r["rate"], r["observable"])):
+            name = {"chi_sigma": "χ_σ", "chi_z": "χ_z"}.get(r["observable"], r["observable"])
+            cells = "; ".join([f"{p['n']:g} ({p.get('samples') or '?'}): {p['phi_peak']:.4f}, "
+                               f"{p['chi_peak']:.1f}" for p in r["peaks"]]
+                              + [f"{n:g}: left out ({why})" for n, why in r.get("left_out", [])])
+            b, se = r["height_exponent"]
+            slope = f"{b:.2f} ± {se:.2f}" if se is not None and se == se else f"{b:.2f} (two N)"
+            out.append(f"| {fmt_rate(r['rate'])} | {name} | {cells} | "
+                       f"{heights.get(r['height'], r['height'])} | {slope} | {moves[r['position']]} |")
     if against:
         old = {s["key"]: s for s in json.loads((against / "headline.json").read_text())["scorecard"]}
         score = h["scorecard"]

@@ -131,7 +131,7 @@ report() {
   done
   python3 ../scripts/campaign.py union resolution/report lowrate/plan.json resolution/sweep \
     resolution_1e-7/sweep --task-dirs lowrate/sweep/tasks lowrate_extra/sweep/tasks \
-    --stage "aqs=$aqs" --stage jamming=jamming_n1000
+    --stage "aqs=$aqs" --stage jamming=jamming_n1000 --stage sizes=resolution_n/sweep
   ../target/release/softshear plot resolution/report
   python3 ../scripts/campaign.py summary resolution/report --rates 1e-4,1e-5,1e-6,1e-7 \
     > resolution/report/summary.md

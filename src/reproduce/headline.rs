@@ -56,12 +56,11 @@ impl Headline {
         );
         v.extend(self.finite_size.iter().map(|r| {
             format!(
-                "finite size (ours): {} at {}: height {} (exponent {:.2} ± {:.2}) over N = {}",
+                "finite size (ours): {} at {}: height {} (exponent {}) over N = {}",
                 r.observable,
                 r.curve,
                 r.height.text(),
-                r.height_exponent[0],
-                r.height_exponent[1],
+                r.exponent_text(),
                 r.peaks.iter().map(|p| p.n.to_string()).collect::<Vec<_>>().join(", ")
             )
         }));

@@ -165,23 +165,25 @@ fn size_table(md: &mut String, d: &Data, h: &Headline) {
     let _ = writeln!(md, "\n## Finite size (ours)\n");
     let _ = writeln!(
         md,
-        "The finite-size stage (`{}/`, {} of {} tasks finished) sweeps N. A height grows when the largest N's union interval lies above the smallest's and above the next largest's, with no step down between disjoint intervals; it saturates when it grew but the two largest N overlap (three N at least); the exponent is the least-squares slope of ln χ against ln N. The position moves when the smallest and largest N's intervals are disjoint.\n",
+        "The finite-size stage (`{}/`, {} of {} tasks finished) sweeps N. A height grows when the largest N's union interval lies above the smallest's and above the next largest's, with no step down between disjoint intervals; it saturates when it grew but the two largest N overlap (three N at least); the exponent is the least-squares slope of ln χ against ln N. The position moves when the smallest and largest N's intervals are disjoint. An N whose curve has a point of fewer than {} samples is left out until its seeds have run (with one sample the union is the estimators' spread alone); each N gives the fewest samples at a point of its curve.\n",
         super::data::SIZES,
         sizes.tasks_done,
-        sizes.tasks_total
+        sizes.tasks_total,
+        crate::sweep::finite_size::MIN_SAMPLES
     );
     if h.finite_size.is_empty() {
         let _ = writeln!(md, "No curve has interior peaks at two N yet.");
         return;
     }
-    let _ = writeln!(md, "| observable | curve | N: peak phi [union]; height [union] | height | d ln chi / d ln N | position |\n|---|---|---|---|---|---|");
+    let _ = writeln!(md, "| observable | curve | N (samples): peak phi [union]; height [union] | height | d ln chi / d ln N | position |\n|---|---|---|---|---|---|");
     for r in &h.finite_size {
         let peaks: Vec<String> = r
             .peaks
             .iter()
             .map(|p| {
+                let samples = p.samples.map_or(String::new(), |s| format!(" ({s} samples)"));
                 format!(
-                    "{}: {:.4} [{:.4}, {:.4}]; {:.1} [{:.1}, {:.1}]",
+                    "{}{samples}: {:.4} [{:.4}, {:.4}]; {:.1} [{:.1}, {:.1}]",
                     p.n,
                     p.phi_peak,
                     p.phi_union[0],
@@ -191,17 +193,17 @@ fn size_table(md: &mut String, d: &Data, h: &Headline) {
                     p.chi_union[1]
                 )
             })
+            .chain(r.left_out.iter().map(|(n, why)| format!("{n}: left out ({why})")))
             .collect();
         let position = ["moves down", "stays within the intervals", "moves up"];
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {:.2} ± {:.2} | {} |",
+            "| {} | {} | {} | {} | {} | {} |",
             r.observable,
             r.curve,
             peaks.join("<br>"),
             r.height.text(),
-            r.height_exponent[0],
-            r.height_exponent[1],
+            r.exponent_text(),
             position[(r.position + 1) as usize]
         );
     }

@@ -101,6 +101,11 @@ pub struct WidomRow {
     pub rate: f64,
     pub observable: String,
     pub point: WidomPoint,
+    /// The fewest finished samples at any point of the curve (None in a file written before
+    /// it was recorded). With one, the bootstrap over samples has nothing to resample and the
+    /// union interval is the estimators' spread alone.
+    #[serde(default)]
+    pub samples: Option<usize>,
 }
 
 impl std::fmt::Display for WidomRow {
@@ -249,6 +254,7 @@ fn widom_rows(
                     rate: pts[0].rate,
                     observable: name.into(),
                     point,
+                    samples: pts.iter().map(|r| r.samples).min(),
                 });
             }
         }

@@ -13,18 +13,40 @@ use std::collections::BTreeMap;
 /// The swept particle number's key.
 pub const N_KEY: &str = "system.n";
 
+/// The fewest samples at every point of a curve for its peak to be compared across N: with
+/// one, the bootstrap over samples has nothing to resample, so the union interval is the
+/// estimators' spread alone and would make any two N look apart (a campaign's interim
+/// report meets this at the N whose later seeds have not run yet).
+pub const MIN_SAMPLES: usize = 2;
+
+/// A Widom row's N and its (observable, curve without N); None outside a sweep over N.
+fn size_of(w: &WidomRow) -> Option<(f64, (String, String))> {
+    let n = w.params.iter().find(|(k, _)| k == N_KEY).and_then(|p| p.1.parse().ok())?;
+    let rest: Vec<String> =
+        w.params.iter().filter(|(k, _)| k != N_KEY).map(|(k, v)| format!("{k}={v}")).collect();
+    Some((n, (w.observable.clone(), rest.join(" "))))
+}
+
+/// Why a Widom row's N is not compared across N, if it is not: an edge peak is the grid's,
+/// not χ's, and a curve with a point of fewer than [`MIN_SAMPLES`] samples has no interval.
+fn left_out_because(w: &WidomRow) -> Option<&'static str> {
+    if !w.point.interior() {
+        Some("maximum on the grid's edge")
+    } else if w.samples.is_some_and(|s| s < MIN_SAMPLES) {
+        Some("a point of one sample")
+    } else {
+        None
+    }
+}
+
 /// The interior peaks of each (observable, curve without N) that has them at two N or more,
-/// sorted by N (an edge peak is the grid's, not χ's, and is left out).
+/// sorted by N (those [`left_out_because`] names are left out).
 pub fn by_size(widom: &[WidomRow]) -> BTreeMap<(String, String), Vec<(f64, &WidomRow)>> {
     let mut series: BTreeMap<(String, String), Vec<(f64, &WidomRow)>> = BTreeMap::new();
-    for w in widom.iter().filter(|w| w.point.interior()) {
-        let Some(n) = w.params.iter().find(|(k, _)| k == N_KEY).and_then(|p| p.1.parse().ok())
-        else {
-            continue;
-        };
-        let rest: Vec<String> =
-            w.params.iter().filter(|(k, _)| k != N_KEY).map(|(k, v)| format!("{k}={v}")).collect();
-        series.entry((w.observable.clone(), rest.join(" "))).or_default().push((n, w));
+    for w in widom.iter().filter(|w| left_out_because(w).is_none()) {
+        if let Some((n, key)) = size_of(w) {
+            series.entry(key).or_default().push((n, w));
+        }
     }
     series.retain(|_, v| v.len() >= 2);
     for v in series.values_mut() {
@@ -87,6 +109,9 @@ pub fn height_trend(unions: &[[f64; 2]]) -> Height {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SizePeak {
     pub n: f64,
+    /// The fewest samples at a point of this N's curve.
+    #[serde(default)]
+    pub samples: Option<usize>,
     pub phi_peak: f64,
     pub phi_union: [f64; 2],
     pub chi_peak: f64,
@@ -107,13 +132,39 @@ pub struct SizeRow {
     /// The position's move from the smallest N to the largest: 1 up, -1 down, 0 within the
     /// intervals.
     pub position: i32,
+    /// The N of this curve not compared, each with the reason, ascending.
+    #[serde(default)]
+    pub left_out: Vec<(f64, String)>,
+}
+
+impl SizeRow {
+    /// The exponent with its standard error, or the slope alone through two N.
+    pub fn exponent_text(&self) -> String {
+        let [b, se] = self.height_exponent;
+        if se.is_finite() {
+            format!("{b:.2} ± {se:.2}")
+        } else {
+            format!("{b:.2} (two N)")
+        }
+    }
 }
 
 /// Every (observable, curve) of `widom` with interior peaks at two N or more.
 pub fn rows(widom: &[WidomRow]) -> Vec<SizeRow> {
+    let mut left_out: BTreeMap<(String, String), Vec<(f64, String)>> = BTreeMap::new();
+    for w in widom {
+        if let (Some(why), Some((n, key))) = (left_out_because(w), size_of(w)) {
+            left_out.entry(key).or_default().push((n, why.into()));
+        }
+    }
+    for v in left_out.values_mut() {
+        v.sort_by(|a, b| a.0.total_cmp(&b.0));
+    }
     by_size(widom)
         .into_iter()
-        .map(|((observable, curve), pts)| {
+        .map(|(key, pts)| {
+            let left_out = left_out.remove(&key).unwrap_or_default();
+            let (observable, curve) = key;
             let p: Vec<&WidomPoint> = pts.iter().map(|(_, w)| &w.point).collect();
             let unions: Vec<[f64; 2]> = p.iter().map(|p| p.chi_union).collect();
             let xy: Vec<(f64, f64)> = pts.iter().map(|(n, w)| (*n, w.point.chi_peak)).collect();
@@ -126,6 +177,7 @@ pub fn rows(widom: &[WidomRow]) -> Vec<SizeRow> {
                     .iter()
                     .map(|(n, w)| SizePeak {
                         n: *n,
+                        samples: w.samples,
                         phi_peak: w.point.phi_peak,
                         phi_union: w.point.phi_union,
                         chi_peak: w.point.chi_peak,
@@ -135,6 +187,7 @@ pub fn rows(widom: &[WidomRow]) -> Vec<SizeRow> {
                 height: height_trend(&unions),
                 height_exponent: [b, se],
                 position: interval_order(p[p.len() - 1].phi_union, p[0].phi_union),
+                left_out,
             }
         })
         .collect()
@@ -171,7 +224,14 @@ pub(crate) fn peak_row(
         chi_union: [0.8 * chi, 1.2 * chi],
     };
     let curve = params.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(" ");
-    WidomRow { curve, params, rate: rate.parse().unwrap(), observable: obs.into(), point }
+    WidomRow {
+        curve,
+        params,
+        rate: rate.parse().unwrap(),
+        observable: obs.into(),
+        point,
+        samples: Some(4),
+    }
 }
 
 #[cfg(test)]
@@ -223,7 +283,21 @@ mod tests {
         assert_eq!((s.height, s.position), (Height::Grows, 1));
         assert!((s.height_exponent[0] - 1.0).abs() < 1e-12, "{:?}", s.height_exponent);
         assert!(s.height_exponent[1] < 1e-9);
+        assert_eq!(s.exponent_text(), "1.00 ± 0.00");
         assert_eq!((z.height, z.position, z.peaks.len()), (Height::Stays, 0, 3));
+        assert_eq!(z.left_out, [(4000.0, "maximum on the grid's edge".to_string())]);
+        assert!(s.left_out.is_empty());
+        // A curve whose points have one sample each has no interval over samples: its N is
+        // left out (here N = 4000 of chi_sigma, so the fit runs over the other three).
+        let mut thin = w.clone();
+        thin.iter_mut().filter(|r| r.params[1].1 == "4000").for_each(|r| r.samples = Some(1));
+        let t = rows(&thin);
+        assert_eq!(t[0].peaks.iter().map(|p| p.n).collect::<Vec<_>>(), [500.0, 1000.0, 2000.0]);
+        assert_eq!(t[0].peaks[0].samples, Some(4));
+        assert_eq!(t[0].left_out, [(4000.0, "a point of one sample".to_string())]);
+        // A row written before samples were recorded counts.
+        thin.iter_mut().for_each(|r| r.samples = None);
+        assert_eq!(rows(&thin)[0].peaks.len(), 4);
         // One N left per curve: nothing to say.
         let one: Vec<WidomRow> = w.into_iter().filter(|r| r.params[1].1 == "500").collect();
         assert!(rows(&one).is_empty());
