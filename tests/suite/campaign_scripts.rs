@@ -147,3 +147,47 @@ fn aqs_sync_commits_a_new_sample_and_restore_gives_it_back() {
     assert_eq!(gunzip(&r.join("aqs.csv.gz")), b"step,strain\n1,5e-5\n2,1e-4\n");
     assert!(!r.join("checkpoint.json.gz").exists() && !r.join("aqs.partial.csv.gz").exists());
 }
+
+/// `campaign.py summary REPORT` on a headline with two finite-size rows: one through three N
+/// with a left-out fourth, one through two N whose exponent has no error (serde writes the
+/// NaN as null). Each becomes a table row with its samples, the left-out N and its reason,
+/// the height's words and the slope "(two N)" where there is no error.
+#[test]
+fn the_summary_tables_the_finite_size_rows() {
+    let tmp = tempfile::tempdir().unwrap();
+    let peak = |n: f64, samples: u32, phi: f64, chi: f64| {
+        format!(
+            r#"{{"n": {n}, "samples": {samples}, "phi_peak": {phi}, "phi_union": [0.63, 0.65],
+                "chi_peak": {chi}, "chi_union": [1.0, 200.0]}}"#
+        )
+    };
+    let headline = format!(
+        r#"{{"peaks": [], "scorecard": [], "finite_size": [
+            {{"observable": "chi_sigma", "curve": "shear.rate=0.00001", "rate": 1e-5,
+              "peaks": [{}, {}, {}], "height": "grows", "height_exponent": [0.631, 0.094],
+              "position": 0, "left_out": [[4000.0, "a point of one sample"]]}},
+            {{"observable": "chi_z", "curve": "shear.rate=0.0001", "rate": 1e-4,
+              "peaks": [{}, {}], "height": "stays", "height_exponent": [0.08, null],
+              "position": 1}}]}}"#,
+        peak(500.0, 3, 0.6392, 61.5),
+        peak(1000.0, 2, 0.6396, 105.7),
+        peak(2000.0, 2, 0.6407, 146.6),
+        peak(500.0, 3, 0.6337, 45.3),
+        peak(1000.0, 2, 0.6299, 42.4),
+    );
+    std::fs::write(tmp.path().join("headline.json"), headline).unwrap();
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/campaign.py");
+    let out = Command::new("python3").arg(script).arg("summary").arg(tmp.path()).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    let rows: Vec<&str> = text.lines().filter(|l| l.starts_with("| 1e-")).collect();
+    assert_eq!(
+        rows,
+        [
+            "| 1e-5 | χ_σ | 500 (3): 0.6392, 61.5; 1000 (2): 0.6396, 105.7; 2000 (2): 0.6407, \
+             146.6; 4000: left out (a point of one sample) | grows with N | 0.63 ± 0.09 | stays |",
+            "| 1e-4 | χ_z | 500 (3): 0.6337, 45.3; 1000 (2): 0.6299, 42.4 | independent of N \
+             within the intervals | 0.08 (two N) | moves up |",
+        ]
+    );
+}
