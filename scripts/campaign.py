@@ -337,9 +337,10 @@ def summary(report: Path, against, rates) -> str:
                    "stays": "independent of N within the intervals", "falls": "falls with N"}
         for r in sorted(sizes, key=lambda r: (r["rate"], r["observable"])):
             name = {"chi_sigma": "χ_σ", "chi_z": "χ_z"}.get(r["observable"], r["observable"])
-            cells = "; ".join([f"{p['n']:g} ({p.get('samples') or '?'}): {p['phi_peak']:.4f}, "
-                               f"{p['chi_peak']:.1f}" for p in r["peaks"]]
-                              + [f"{n:g}: left out ({why})" for n, why in r.get("left_out", [])])
+            cells = [(p["n"], f"{p['n']:g} ({p.get('samples') or '?'}): {p['phi_peak']:.4f}, "
+                      f"{p['chi_peak']:.1f}") for p in r["peaks"]]
+            cells += [(n, f"{n:g}: left out ({why})") for n, why in r.get("left_out", [])]
+            cells = "; ".join(c for _, c in sorted(cells))
             b, se = r["height_exponent"]
             slope = f"{b:.2f} ± {se:.2f}" if se is not None and se == se else f"{b:.2f} (two N)"
             out.append(f"| {fmt_rate(r['rate'])} | {name} | {cells} | "
@@ -393,7 +394,34 @@ def status(sweep: Path) -> str:
             held.append(f"  id {t['id']} {t['name']}: pid {pid}, strain {float(strain):.3f} of "
                         f"{cfg['shear']['strain']}")
     head = f"{sweep}: {len(tasks)} tasks, " + ", ".join(f"{v} {k}" for k, v in counts.items())
+    left = core_hours_left(sweep, tasks)
+    if left:
+        head += f"; about {left:.1f} core-hours of shearing left"
     return "\n".join([head] + held)
+
+
+def core_hours_left(sweep: Path, tasks: list) -> float:
+    """The shear time the unfinished tasks of a sweep still need, each counted as the median
+    `shear_wall_s` of the finished tasks of its curve (its name without phi and the seed; the
+    whole sweep's median where a curve has none finished), a checkpointed one in full: an
+    estimate for planning, which leaves the preparations out."""
+    def curve(name: str) -> str:
+        return "_".join(p for p in name.split("_") if p.split("=")[0] not in ("phi", "seed"))
+
+    walls, todo = {}, []
+    for t in tasks:
+        f = sweep / "tasks" / t["name"] / "summary.json"
+        if f.exists():
+            wall = json.loads(f.read_text()).get("performance", {}).get("shear_wall_s")
+            if wall:
+                walls.setdefault(curve(t["name"]), []).append(wall)
+        else:
+            todo.append(curve(t["name"]))
+    every = sorted(w for v in walls.values() for w in v)
+    if not todo or not every:
+        return 0.0
+    median = lambda v: sorted(v)[len(v) // 2]
+    return sum(median(walls[c]) if c in walls else median(every) for c in todo) / 3600
 
 
 if __name__ == "__main__":

@@ -177,12 +177,13 @@ fn size_table(md: &mut String, d: &Data, h: &Headline) {
     }
     let _ = writeln!(md, "| observable | curve | N (samples): peak phi [union]; height [union] | height | d ln chi / d ln N | position |\n|---|---|---|---|---|---|");
     for r in &h.finite_size {
-        let peaks: Vec<String> = r
+        // Every N in ascending order, the left-out ones with their reason.
+        let mut cells: Vec<(f64, String)> = r
             .peaks
             .iter()
             .map(|p| {
                 let samples = p.samples.map_or(String::new(), |s| format!(" ({s} samples)"));
-                format!(
+                let text = format!(
                     "{}{samples}: {:.4} [{:.4}, {:.4}]; {:.1} [{:.1}, {:.1}]",
                     p.n,
                     p.phi_peak,
@@ -191,10 +192,13 @@ fn size_table(md: &mut String, d: &Data, h: &Headline) {
                     p.chi_peak,
                     p.chi_union[0],
                     p.chi_union[1]
-                )
+                );
+                (p.n, text)
             })
-            .chain(r.left_out.iter().map(|(n, why)| format!("{n}: left out ({why})")))
+            .chain(r.left_out.iter().map(|(n, why)| (*n, format!("{n}: left out ({why})"))))
             .collect();
+        cells.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let peaks: Vec<String> = cells.into_iter().map(|c| c.1).collect();
         let position = ["moves down", "stays within the intervals", "moves up"];
         let _ = writeln!(
             md,

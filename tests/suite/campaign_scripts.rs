@@ -149,7 +149,7 @@ fn aqs_sync_commits_a_new_sample_and_restore_gives_it_back() {
 }
 
 /// `campaign.py summary REPORT` on a headline with two finite-size rows: one through three N
-/// with a left-out fourth, one through two N whose exponent has no error (serde writes the
+/// with a left-out smaller one (listed in its place by N), one through two N whose exponent has no error (serde writes the
 /// NaN as null). Each becomes a table row with its samples, the left-out N and its reason,
 /// the height's words and the slope "(two N)" where there is no error.
 #[test]
@@ -165,7 +165,7 @@ fn the_summary_tables_the_finite_size_rows() {
         r#"{{"peaks": [], "scorecard": [], "finite_size": [
             {{"observable": "chi_sigma", "curve": "shear.rate=0.00001", "rate": 1e-5,
               "peaks": [{}, {}, {}], "height": "grows", "height_exponent": [0.631, 0.094],
-              "position": 0, "left_out": [[4000.0, "a point of one sample"]]}},
+              "position": 0, "left_out": [[250.0, "maximum on the grid's edge"]]}},
             {{"observable": "chi_z", "curve": "shear.rate=0.0001", "rate": 1e-4,
               "peaks": [{}, {}], "height": "stays", "height_exponent": [0.08, null],
               "position": 1}}]}}"#,
@@ -184,10 +184,51 @@ fn the_summary_tables_the_finite_size_rows() {
     assert_eq!(
         rows,
         [
-            "| 1e-5 | χ_σ | 500 (3): 0.6392, 61.5; 1000 (2): 0.6396, 105.7; 2000 (2): 0.6407, \
-             146.6; 4000: left out (a point of one sample) | grows with N | 0.63 ± 0.09 | stays |",
+            "| 1e-5 | χ_σ | 250: left out (maximum on the grid's edge); 500 (3): 0.6392, 61.5; \
+             1000 (2): 0.6396, 105.7; 2000 (2): 0.6407, 146.6 | grows with N | 0.63 ± 0.09 | \
+             stays |",
             "| 1e-4 | χ_z | 500 (3): 0.6337, 45.3; 1000 (2): 0.6299, 42.4 | independent of N \
              within the intervals | 0.08 (two N) | moves up |",
         ]
+    );
+}
+
+/// `campaign.py status SWEEP` estimates the shear time left: each unfinished task at the median
+/// `shear_wall_s` of the finished tasks of its curve (name without phi and seed), else of the
+/// whole sweep. Here curve a has 3600 and 7200 s finished (median 7200) and one task left; curve
+/// b none finished, so its two left count the sweep's median (7200): 6 core-hours in all.
+#[test]
+fn status_estimates_the_core_hours_left_per_curve() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = tmp.path();
+    let names = [
+        "rate=1e-4_n=500_phi=0.63_seed=1",
+        "rate=1e-4_n=500_phi=0.64_seed=1",
+        "rate=1e-4_n=500_phi=0.63_seed=2",
+        "rate=1e-5_n=500_phi=0.63_seed=1",
+        "rate=1e-5_n=500_phi=0.64_seed=1",
+    ];
+    let tasks: Vec<String> = names
+        .iter()
+        .enumerate()
+        .map(|(id, n)| format!(r#"{{"id": {id}, "name": "{n}"}}"#))
+        .collect();
+    std::fs::write(sweep.join("tasks.json"), format!(r#"{{"tasks": [{}]}}"#, tasks.join(",")))
+        .unwrap();
+    for (n, wall) in [(names[0], 3600.0), (names[1], 7200.0)] {
+        let d = sweep.join("tasks").join(n);
+        std::fs::create_dir_all(&d).unwrap();
+        let summary = format!(r#"{{"performance": {{"shear_wall_s": {wall}}}}}"#);
+        std::fs::write(d.join("summary.json"), summary).unwrap();
+    }
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/campaign.py");
+    let out = Command::new("python3").arg(script).arg("status").arg(sweep).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains(
+            "2 finished, 0 checkpointed, 3 pending; about 6.0 core-hours of shearing left"
+        ),
+        "{text}"
     );
 }
