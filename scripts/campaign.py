@@ -332,19 +332,15 @@ def summary(report: Path, against, rates) -> str:
         # Our own finding (#33 item 6): the peak against N, per observable and rate.
         out += ["", "| rate | observable | N (fewest samples): peak φ; height | height | "
                 "d ln χ / d ln N | position |", "|---|---|---|---|---|---|"]
-        moves = {-1: "moves down", 0: "stays", 1: "moves up"}
-        heights = {"grows": "grows with N", "saturates": "grows, then saturates",
-                   "stays": "independent of N within the intervals", "falls": "falls with N"}
         for r in sorted(sizes, key=lambda r: (r["rate"], r["observable"])):
             name = {"chi_sigma": "χ_σ", "chi_z": "χ_z"}.get(r["observable"], r["observable"])
             cells = [(p["n"], f"{p['n']:g} ({p.get('samples') or '?'}): {p['phi_peak']:.4f}, "
                       f"{p['chi_peak']:.1f}") for p in r["peaks"]]
             cells += [(n, f"{n:g}: left out ({why})") for n, why in r.get("left_out", [])]
             cells = "; ".join(c for _, c in sorted(cells))
-            b, se = r["height_exponent"]
-            slope = f"{b:.2f} ± {se:.2f}" if se is not None and se == se else f"{b:.2f} (two N)"
-            out.append(f"| {fmt_rate(r['rate'])} | {name} | {cells} | "
-                       f"{heights.get(r['height'], r['height'])} | {slope} | {moves[r['position']]} |")
+            words = r["text"]  # the report's own words (finite_size::SizeText)
+            out.append(f"| {fmt_rate(r['rate'])} | {name} | {cells} | {words['height']} | "
+                       f"{words['exponent']} | {words['position']} |")
     if against:
         old = {s["key"]: s for s in json.loads((against / "headline.json").read_text())["scorecard"]}
         score = h["scorecard"]

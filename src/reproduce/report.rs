@@ -199,7 +199,6 @@ fn size_table(md: &mut String, d: &Data, h: &Headline) {
             .collect();
         cells.sort_by(|a, b| a.0.total_cmp(&b.0));
         let peaks: Vec<String> = cells.into_iter().map(|c| c.1).collect();
-        let position = ["moves down", "stays within the intervals", "moves up"];
         let _ = writeln!(
             md,
             "| {} | {} | {} | {} | {} | {} |",
@@ -208,7 +207,7 @@ fn size_table(md: &mut String, d: &Data, h: &Headline) {
             peaks.join("<br>"),
             r.height.text(),
             r.exponent_text(),
-            position[(r.position + 1) as usize]
+            r.position_text()
         );
     }
 }

@@ -135,9 +135,27 @@ pub struct SizeRow {
     /// The N of this curve not compared, each with the reason, ascending.
     #[serde(default)]
     pub left_out: Vec<(f64, String)>,
+    /// The row's words as the report prints them, for the scripts that read headline.json
+    /// (`scripts/campaign.py summary`), so that they hold no copy of the wording.
+    #[serde(default)]
+    pub text: SizeText,
+}
+
+/// A [`SizeRow`]'s verdicts in words.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SizeText {
+    pub height: String,
+    pub exponent: String,
+    pub position: String,
 }
 
 impl SizeRow {
+    /// The position's move in words.
+    pub fn position_text(&self) -> &'static str {
+        ["moves down", "stays within the intervals", "moves up"]
+            [(self.position.signum() + 1) as usize]
+    }
+
     /// The exponent with its standard error, or the slope alone through two N.
     pub fn exponent_text(&self) -> String {
         let [b, se] = self.height_exponent;
@@ -169,7 +187,7 @@ pub fn rows(widom: &[WidomRow]) -> Vec<SizeRow> {
             let unions: Vec<[f64; 2]> = p.iter().map(|p| p.chi_union).collect();
             let xy: Vec<(f64, f64)> = pts.iter().map(|(n, w)| (*n, w.point.chi_peak)).collect();
             let (b, se) = log_slope(&xy).unwrap_or((f64::NAN, f64::NAN));
-            SizeRow {
+            let mut row = SizeRow {
                 observable,
                 curve,
                 rate: pts[0].1.rate,
@@ -188,7 +206,14 @@ pub fn rows(widom: &[WidomRow]) -> Vec<SizeRow> {
                 height_exponent: [b, se],
                 position: interval_order(p[p.len() - 1].phi_union, p[0].phi_union),
                 left_out,
-            }
+                text: SizeText::default(),
+            };
+            row.text = SizeText {
+                height: row.height.text().into(),
+                exponent: row.exponent_text(),
+                position: row.position_text().into(),
+            };
+            row
         })
         .collect()
 }
@@ -284,6 +309,10 @@ mod tests {
         assert!((s.height_exponent[0] - 1.0).abs() < 1e-12, "{:?}", s.height_exponent);
         assert!(s.height_exponent[1] < 1e-9);
         assert_eq!(s.exponent_text(), "1.00 ± 0.00");
+        // The words the scripts read are the report's.
+        let words = (s.text.height.as_str(), s.text.exponent.as_str(), s.text.position.as_str());
+        assert_eq!(words, ("grows with N", "1.00 ± 0.00", "moves up"));
+        assert_eq!(z.text.position, "stays within the intervals");
         assert_eq!((z.height, z.position, z.peaks.len()), (Height::Stays, 0, 3));
         assert_eq!(z.left_out, [(4000.0, "maximum on the grid's edge".to_string())]);
         assert!(s.left_out.is_empty());

@@ -151,7 +151,7 @@ fn aqs_sync_commits_a_new_sample_and_restore_gives_it_back() {
 /// `campaign.py summary REPORT` on a headline with two finite-size rows: one through three N
 /// with a left-out smaller one (listed in its place by N), one through two N whose exponent has no error (serde writes the
 /// NaN as null). Each becomes a table row with its samples, the left-out N and its reason,
-/// the height's words and the slope "(two N)" where there is no error.
+/// and the report's words for the height, the slope and the position (`SizeRow::text`).
 #[test]
 fn the_summary_tables_the_finite_size_rows() {
     let tmp = tempfile::tempdir().unwrap();
@@ -165,10 +165,13 @@ fn the_summary_tables_the_finite_size_rows() {
         r#"{{"peaks": [], "scorecard": [], "finite_size": [
             {{"observable": "chi_sigma", "curve": "shear.rate=0.00001", "rate": 1e-5,
               "peaks": [{}, {}, {}], "height": "grows", "height_exponent": [0.631, 0.094],
-              "position": 0, "left_out": [[250.0, "maximum on the grid's edge"]]}},
+              "position": 0, "left_out": [[250.0, "maximum on the grid's edge"]],
+              "text": {{"height": "grows with N", "exponent": "0.63 ± 0.09",
+                       "position": "stays within the intervals"}}}},
             {{"observable": "chi_z", "curve": "shear.rate=0.0001", "rate": 1e-4,
               "peaks": [{}, {}], "height": "stays", "height_exponent": [0.08, null],
-              "position": 1}}]}}"#,
+              "position": 1, "text": {{"height": "independent of N within the intervals",
+              "exponent": "0.08 (two N)", "position": "moves up"}}}}]}}"#,
         peak(500.0, 3, 0.6392, 61.5),
         peak(1000.0, 2, 0.6396, 105.7),
         peak(2000.0, 2, 0.6407, 146.6),
@@ -186,7 +189,7 @@ fn the_summary_tables_the_finite_size_rows() {
         [
             "| 1e-5 | χ_σ | 250: left out (maximum on the grid's edge); 500 (3): 0.6392, 61.5; \
              1000 (2): 0.6396, 105.7; 2000 (2): 0.6407, 146.6 | grows with N | 0.63 ± 0.09 | \
-             stays |",
+             stays within the intervals |",
             "| 1e-4 | χ_z | 500 (3): 0.6337, 45.3; 1000 (2): 0.6299, 42.4 | independent of N \
              within the intervals | 0.08 (two N) | moves up |",
         ]
