@@ -87,11 +87,13 @@ pub fn reproduce(p: &Plan, out: &Path, st: &Stages) -> Result<Done, Error> {
     Ok(Done::Finished(Box::new(figures_and_report(out, st.beside)?)))
 }
 
-/// The committed low-rate campaign's headline (`softshear plot results/lowrate`), built into the
-/// binary: the quick presets' reports set its verdicts beside their own, so that a newcomer's
-/// first report says what the project has found, not only what 15 minutes can show.
-const COMMITTED_CAMPAIGN: &str = include_str!("../../results/lowrate/headline.json");
-pub const COMMITTED_CAMPAIGN_LABEL: &str = "the committed campaign (results/lowrate)";
+/// The committed campaign's headline, built into the binary: the combined report of the
+/// low-rate reproduction and the resolution campaign (`softshear plot results/resolution/report`;
+/// docs/model.md §10), the project's final verdict on each claim. The quick presets' reports
+/// set its verdicts beside their own, so that a newcomer's first report says what the project
+/// has found, not only what 15 minutes can show.
+const COMMITTED_CAMPAIGN: &str = include_str!("../../results/resolution/report/headline.json");
+pub const COMMITTED_CAMPAIGN_LABEL: &str = "the committed campaign (results/resolution/report)";
 
 /// What a preset's report sets beside its verdicts when no `--beside` is given: the committed
 /// campaign for the quick presets (in 2D, the 3D campaign), nothing for the others.
@@ -160,7 +162,8 @@ mod tests {
     use super::*;
 
     /// The built-in campaign headline parses, has every claim keyed, and is the one committed
-    /// (its phi_J is results/jamming_n1000's, the lowrate campaign's jamming stage).
+    /// (its phi_J is results/jamming_n1000's, the campaigns' jamming stage, and its sigma_Y the
+    /// mean of the resolution campaign's four AQS samples, not results/lowrate's one).
     #[test]
     fn the_quick_presets_set_the_committed_campaign_beside_and_the_others_nothing() {
         for p in [Preset::Quick, Preset::Quick2d] {
@@ -169,6 +172,7 @@ mod tests {
             let keys: Vec<&str> = b.headline.scorecard.iter().map(|c| c.key.as_str()).collect();
             assert_eq!(keys, scorecard::KEYS.to_vec());
             assert!((b.headline.phi_j.unwrap().mean - 0.64608).abs() < 1e-5);
+            assert!((b.headline.sigma_y.unwrap().mean - 8.961e-5).abs() < 1e-8);
         }
         for p in [Preset::Tiny, Preset::Tiny2d, Preset::Lowrate, Preset::Lowrate2d, Preset::Paper] {
             assert!(default_beside(p).is_none(), "{p:?}");
