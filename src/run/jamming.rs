@@ -227,6 +227,9 @@ pub fn start_sample(cfg: &Config, seed: u64, stop: &AtomicBool) -> Result<(AqsRu
 }
 
 /// Sample `k`'s file `NNN.ext` in the samples directory (result, table, checkpoint, lock).
+/// The extension of a sample's checkpoint (`samples/NNN.ckpt.json`).
+pub const SAMPLE_CHECKPOINT: &str = "ckpt.json";
+
 fn sample_file(dir: &Path, k: usize, ext: &str) -> PathBuf {
     dir.join(format!("{k:03}.{ext}"))
 }
@@ -299,7 +302,7 @@ fn one_sample(
     let place = Place {
         dir: dir.to_path_buf(),
         lock: sample_file(dir, k, "lock"),
-        checkpoint: sample_file(dir, k, "ckpt.json"),
+        checkpoint: sample_file(dir, k, SAMPLE_CHECKPOINT),
         summary: sample_file(dir, k, "json"),
     };
     // AQS steps reported so far (a resumed sample reports its checkpoint's steps first).

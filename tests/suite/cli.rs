@@ -282,6 +282,30 @@ fn exploding_run_stops_with_one_line_and_keeps_its_checkpoint() {
     assert!(!out.join("summary.json").exists());
 }
 
+/// A jamming run stopped inside a sample says where its checkpoint is. Regression: the message
+/// looked for `checkpoint.json` only, so a run whose samples had checkpointed
+/// (`samples/NNN.ckpt.json`) said "interrupted before the first checkpoint; nothing to resume".
+#[test]
+fn a_jamming_run_stopped_in_a_sample_names_its_checkpoint() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("jam");
+    let config = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/jamming.toml");
+    let o = bin()
+        .arg("jamming-point")
+        .arg(&config)
+        .args(["--set", "system.n=64", "--set", "jamming.samples=1", "--set"])
+        .args(["jamming.strain=0.01", "--set", "jamming.average_from=0", "--threads", "1"])
+        .args(["--halt-after-steps", "1", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(75), "{}", stderr(&o));
+    assert!(out.join("samples/000.ckpt.json").exists());
+    let err = stderr(&o);
+    assert!(err.contains("interrupted; checkpoint in"), "{err}");
+    assert!(!err.contains("nothing to resume"), "{err}");
+}
+
 #[test]
 fn jamming_samples_outside_the_run_fail_with_one_line_and_write_nothing() {
     let tmp = tempfile::tempdir().unwrap();

@@ -115,16 +115,19 @@ fn finish<S: OneLine>(out: &Path, outcome: Outcome<S>) -> i32 {
     }
 }
 
-/// Whether `out` or one of its subdirectories (a jamming sample, a flow-curve rate) holds a
-/// checkpoint.
+/// Whether `out` or one of its subdirectories holds a checkpoint: a run's `checkpoint.json`, a
+/// flow-curve rate's, or a jamming sample's `samples/NNN.ckpt.json`.
 fn holds_checkpoint(out: &Path) -> bool {
-    let here = |d: &Path| d.join(run::CHECKPOINT).exists();
-    here(out)
-        || std::fs::read_dir(out).into_iter().flatten().flatten().any(|e| {
-            let p = e.path();
-            here(&p)
-                || std::fs::read_dir(&p).into_iter().flatten().flatten().any(|e| here(&e.path()))
-        })
+    let sample = format!(".{}", run::jamming::SAMPLE_CHECKPOINT);
+    let is_checkpoint = |p: &Path| {
+        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        name == run::CHECKPOINT || name.ends_with(&sample)
+    };
+    let entries = |d: &Path| std::fs::read_dir(d).into_iter().flatten().flatten().map(|e| e.path());
+    entries(out).any(|p| {
+        is_checkpoint(&p)
+            || entries(&p).any(|q| is_checkpoint(&q) || entries(&q).any(|r| is_checkpoint(&r)))
+    })
 }
 
 /// Install the signal handlers, load the config of `a`, show the progress bar, and run `f`.
