@@ -1,7 +1,7 @@
 #!/bin/bash
 # The 2D jamming point at N = 1024 (#30 item 5; README "Two dimensions"): 20 samples by the
 # paper's protocol (examples/jamming.toml: P_t = 1e-5, AQS steps of 1e-3 to gamma = 1, the mean
-# over gamma >= 0.5), about 13 core-hours, run in the background over several sessions and
+# over gamma >= 0.5), about 8 core-hours (1370 s a sample with the host to itself), run in the background over several sessions and
 # committed in pieces as results/jamming2d_n1024/:
 #
 #   scripts/jamming2d.sh start    # the run, from where its directory stands (two samples at a
@@ -21,8 +21,9 @@ W=${JAMMING2D:-/work/jam2d}
 OUT=$W/n1024
 RES=$REPO/results/jamming2d_n1024
 B=$W/softshear
+SAMPLES=20
 ARGS=(examples/jamming.toml --set system.dimension=2 --set system.n=1024 --set system.phi=0.84
-  --set jamming.samples=20 --threads 2)
+  --set jamming.samples=$SAMPLES --threads 2)
 
 running() { pgrep -f "$B jamming-point" || true; }
 
@@ -102,7 +103,7 @@ status() {
   local done flight
   done=$(ls "$OUT"/samples/[0-9][0-9][0-9].json 2> /dev/null | wc -l || true)
   flight=$(ls "$OUT"/samples/*.ckpt.json 2> /dev/null | wc -l || true)
-  echo "$OUT: $done of 20 samples finished, $flight checkpointed"
+  echo "$OUT: $done of $SAMPLES samples finished, $flight checkpointed"
   [ ! -f "$OUT/summary.json" ] || echo "summary.json written"
   echo "run: $(running)"
 }

@@ -226,10 +226,10 @@ pub fn start_sample(cfg: &Config, seed: u64, stop: &AtomicBool) -> Result<(AqsRu
     Ok((AqsRun::new(state, nl, settings, [0.0, j.strain], &rep), rep.iterations))
 }
 
-/// Sample `k`'s file `NNN.ext` in the samples directory (result, table, checkpoint, lock).
 /// The extension of a sample's checkpoint (`samples/NNN.ckpt.json`).
 pub const SAMPLE_CHECKPOINT: &str = "ckpt.json";
 
+/// Sample `k`'s file `NNN.ext` in the samples directory (result, table, checkpoint, lock).
 fn sample_file(dir: &Path, k: usize, ext: &str) -> PathBuf {
     dir.join(format!("{k:03}.{ext}"))
 }

@@ -149,9 +149,10 @@ fn aqs_sync_commits_a_new_sample_and_restore_gives_it_back() {
 }
 
 /// `campaign.py summary REPORT` on a headline with two finite-size rows: one through three N
-/// with a left-out smaller one (listed in its place by N), one through two N whose exponent has no error (serde writes the
-/// NaN as null). Each becomes a table row with its samples, the left-out N and its reason,
-/// and the report's words for the height, the slope and the position (`SizeRow::text`).
+/// with a left-out smaller one (listed in its place by N), one through two N whose exponent
+/// has no error (serde writes the NaN as null). Each becomes a table row with its samples, the
+/// left-out N and its reason, and the report's words for the height, the slope and the
+/// position (`SizeRow::text`).
 #[test]
 fn the_summary_tables_the_finite_size_rows() {
     let tmp = tempfile::tempdir().unwrap();
