@@ -47,6 +47,24 @@ pub const FINAL: &str = "final.xyz";
 pub const CONFIG: &str = "config.toml";
 pub const LOCK: &str = "run.lock";
 
+/// Whether `dir` or a directory below it (two levels down) holds a checkpoint, in any of the
+/// layouts the protocols write: a run's [`CHECKPOINT`] (shear, AQS), a flow curve's rate or
+/// AQS subdirectory's ([`flow_curve`]), or a jamming sample's `samples/NNN.ckpt.json`
+/// ([`jamming::SAMPLE_CHECKPOINT`]). The binary uses it to say whether an interrupted run left
+/// anything to resume.
+pub fn holds_checkpoint(dir: &Path) -> bool {
+    let sample = format!(".{}", jamming::SAMPLE_CHECKPOINT);
+    let is_checkpoint = |p: &Path| {
+        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        name == CHECKPOINT || name.ends_with(&sample)
+    };
+    let entries = |d: &Path| std::fs::read_dir(d).into_iter().flatten().flatten().map(|e| e.path());
+    entries(dir).any(|p| {
+        is_checkpoint(&p)
+            || entries(&p).any(|q| is_checkpoint(&q) || entries(&q).any(|r| is_checkpoint(&r)))
+    })
+}
+
 /// Version of the checkpoint layout; a checkpoint of another layout is refused with a clear
 /// message rather than misread. Bump it whenever a serialised state type changes meaning.
 pub const CHECKPOINT_FORMAT: u32 = 2;
@@ -592,4 +610,32 @@ pub fn relaxed_start(
     (ctl.progress)(relax(0, f64::NAN));
     let mut report = |k: u64, fmax: f64| (ctl.progress)(relax(k, fmax));
     prepare::start(cfg, minimize::Watch { stop: ctl.stop, report: &mut report })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each protocol's layout is recognised, and a directory with outputs but no checkpoint
+    /// (what a run interrupted before its first checkpoint leaves) is not.
+    #[test]
+    fn holds_checkpoint_knows_every_layout() {
+        let tmp = tempfile::tempdir().unwrap();
+        let d = tmp.path();
+        let touch = |rel: &str| {
+            let p = d.join(rel);
+            std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+            std::fs::write(p, "{}").unwrap();
+        };
+        touch("none/config.toml");
+        touch("none/samples/000.csv");
+        touch("run/checkpoint.json");
+        touch("flow/rate_1e-4/checkpoint.json");
+        touch(&format!("jam/samples/003.{}", jamming::SAMPLE_CHECKPOINT));
+        assert!(!holds_checkpoint(&d.join("none")));
+        assert!(!holds_checkpoint(&d.join("missing")));
+        for layout in ["run", "flow", "jam"] {
+            assert!(holds_checkpoint(&d.join(layout)), "{layout}");
+        }
+    }
 }

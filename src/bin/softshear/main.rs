@@ -85,7 +85,7 @@ fn finish<S: OneLine>(out: &Path, outcome: Outcome<S>) -> i32 {
             println!("{}: already complete (summary.json present); nothing to do", out.display());
             0
         }
-        Outcome::Interrupted { .. } if !holds_checkpoint(out) => {
+        Outcome::Interrupted { .. } if !run::holds_checkpoint(out) => {
             eprintln!(
                 "interrupted before the first checkpoint; nothing to resume in {}; rerun the \
                  same command to start",
@@ -113,21 +113,6 @@ fn finish<S: OneLine>(out: &Path, outcome: Outcome<S>) -> i32 {
             0
         }
     }
-}
-
-/// Whether `out` or one of its subdirectories holds a checkpoint: a run's `checkpoint.json`, a
-/// flow-curve rate's, or a jamming sample's `samples/NNN.ckpt.json`.
-fn holds_checkpoint(out: &Path) -> bool {
-    let sample = format!(".{}", run::jamming::SAMPLE_CHECKPOINT);
-    let is_checkpoint = |p: &Path| {
-        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
-        name == run::CHECKPOINT || name.ends_with(&sample)
-    };
-    let entries = |d: &Path| std::fs::read_dir(d).into_iter().flatten().flatten().map(|e| e.path());
-    entries(out).any(|p| {
-        is_checkpoint(&p)
-            || entries(&p).any(|q| is_checkpoint(&q) || entries(&q).any(|r| is_checkpoint(&r)))
-    })
 }
 
 /// Install the signal handlers, load the config of `a`, show the progress bar, and run `f`.
