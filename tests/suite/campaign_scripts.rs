@@ -236,3 +236,105 @@ fn status_estimates_the_core_hours_left_per_curve() {
         "{text}"
     );
 }
+
+/// `scripts/background.sh CMD` on the work directory `w`, the results `res` and the queue
+/// `queue`, with the test's build standing in as the binary of commit `test`.
+fn background(cmd: &str, w: &Path, res: &Path, queue: &Path) -> std::process::Output {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/background.sh");
+    let out = Command::new("bash")
+        .arg(script)
+        .arg(cmd)
+        .env("BACKGROUND", w)
+        .env("BACKGROUND_RESULTS", res)
+        .env("BACKGROUND_QUEUE", queue)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{cmd}: {}", String::from_utf8_lossy(&out.stderr));
+    out
+}
+
+/// Wait (at most two minutes) until `path` exists.
+fn wait_for(path: &Path) -> bool {
+    for _ in 0..1200 {
+        if path.exists() {
+            return true;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    false
+}
+
+/// The background queue (`scripts/background.sh`, which runs #30's and #31's long jamming
+/// points over sessions): its runs go one after the other in the queue's order; `sync` copies
+/// the finished samples into results/; on a fresh host (no work directory) `start` rebuilds the
+/// run from them and its binary must reproduce the first committed sample, else the run is not
+/// resumed and nothing is left behind.
+#[test]
+fn the_background_queue_chains_syncs_and_checks_a_restore() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (w, res, queue) = (tmp.path().join("w"), tmp.path().join("res"), tmp.path().join("q"));
+    let tiny = "examples/jamming.toml --set system.n=64 --set jamming.strain=0.01 \
+                --set jamming.average_from=0.005 --threads 2";
+    std::fs::write(
+        &queue,
+        format!("# two runs\na {tiny} --set jamming.samples=2\nb/c {tiny} --set system.seed=5 --set jamming.samples=1\n"),
+    )
+    .unwrap();
+    std::fs::create_dir_all(w.join("bin/test")).unwrap();
+    std::fs::copy(env!("CARGO_BIN_EXE_softshear"), w.join("bin/test/softshear")).unwrap();
+    for name in ["a", "b/c"] {
+        std::fs::create_dir_all(res.join(name)).unwrap();
+        std::fs::write(res.join(name).join("COMMIT"), "test\n").unwrap();
+    }
+    background("start", &w, &res, &queue);
+    assert!(wait_for(&w.join("b/c/summary.json")), "the queue did not reach its second run");
+    assert!(w.join("a/summary.json").exists());
+    let log = std::fs::read_to_string(w.join("queue.log")).unwrap();
+    let order: Vec<&str> = log.lines().filter(|l| l.ends_with(": start")).collect();
+    assert_eq!(order.len(), 2, "{log}");
+    assert!(order[0].contains(" a: ") && order[1].contains(" b/c: "), "{log}");
+
+    background("sync", &w, &res, &queue);
+    for f in ["a/summary.json", "a/samples/000.csv", "a/samples/001.json", "b/c/samples/000.csv"] {
+        assert!(res.join(f).exists(), "{f} not synced");
+    }
+    let phi_j = |p: &Path| -> f64 {
+        let s: serde_json::Value = serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap();
+        s["phi_j"].as_f64().unwrap()
+    };
+    let committed = phi_j(&res.join("a/samples/001.json"));
+
+    // A fresh host: the run is rebuilt from results/ and checked, and a sample not committed
+    // is run again, to the same bits.
+    for f in ["a/samples/001.json", "a/samples/001.csv", "a/summary.json"] {
+        std::fs::remove_file(res.join(f)).unwrap();
+    }
+    std::fs::remove_dir_all(w.join("a")).unwrap();
+    background("start", &w, &res, &queue);
+    assert!(wait_for(&w.join("a/summary.json")), "the restored run did not finish");
+    assert_eq!(phi_j(&w.join("a/samples/001.json")), committed);
+
+    // A committed sample the binary does not reproduce: no resume, no directory left.
+    let csv = res.join("a/samples/000.csv");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    lines[1] = lines[1].replacen(',', ",9", 1);
+    std::fs::write(&csv, lines.join("\n") + "\n").unwrap();
+    std::fs::remove_dir_all(w.join("a")).unwrap();
+    background("start", &w, &res, &queue);
+    let log = w.join("queue.log");
+    for _ in 0..1200 {
+        if std::fs::read_to_string(&log).unwrap().contains("does not reproduce") {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    assert!(std::fs::read_to_string(&log).unwrap().contains("does not reproduce"));
+    for _ in 0..100 {
+        if !w.join("a").exists() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    assert!(!w.join("a").exists(), "the refused restore left its directory");
+}
