@@ -14,8 +14,9 @@
 # The queue is scripts/background.queue, one run a line: NAME and the jamming-point arguments
 # (without --out). A run's binary is that of results/NAME/COMMIT, recorded by the first `start`
 # that finds the run pending (the checkout's src/ must then be committed), built once into
-# $BACKGROUND/bin/COMMIT and kept, so a run keeps its bits whatever main becomes. Restoring on a fresh host checks that binary on
-# the first committed sample (its isotropic start and first AQS step, byte for byte) first.
+# $BACKGROUND/bin/COMMIT and kept, so a run keeps its bits whatever main becomes. Restoring on
+# a fresh host checks that binary on the first committed sample (its isotropic start and
+# first AQS step, byte for byte) first.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 REPO=$PWD
@@ -31,11 +32,14 @@ entries() { grep -v '^\s*\(#\|$\)' "$QUEUE" | sed 's/^\(\S*\)\s\+/\1\t/'; }
 # another's: a test's queue beside a real one must not see it.
 queue_pid() { pgrep -f "bash $ME loop $W\$" || true; }
 
+# Whether the checkout builds HEAD's binary (src/ and Cargo.* as committed).
+builds_head() { git diff --quiet HEAD -- src Cargo.toml Cargo.lock; }
+
 # The binary of run NAME (built from its COMMIT if this host has none of that commit).
 binary() {
   local res=$RESULTS/$1 commit
   if [ ! -f "$res/COMMIT" ]; then
-    git diff --quiet HEAD -- src Cargo.toml Cargo.lock || {
+    builds_head || {
       echo "background.sh: $1 would record HEAD as its build, but src/ or Cargo.* differ from HEAD; commit first" >&2
       return 1
     }
@@ -45,8 +49,7 @@ binary() {
   local bin=$W/bin/$commit/softshear
   if [ ! -x "$bin" ]; then
     mkdir -p "$W/bin/$commit"
-    if [ "$(git rev-parse --short HEAD)" = "$commit" ] && [ -x target/release/softshear ] &&
-      git diff --quiet HEAD -- src Cargo.toml Cargo.lock; then
+    if [ "$(git rev-parse --short HEAD)" = "$commit" ] && builds_head; then
       cargo build --release --locked -q
       cp target/release/softshear "$bin"
     else
